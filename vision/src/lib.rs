@@ -1,0 +1,1 @@
+//! vision crate (being written).
