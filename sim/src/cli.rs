@@ -1,0 +1,553 @@
+//! The command line: `sim run`, `sim trials`, `sim render`, `sim vision`,
+//! `sim fuzzy`, `sim study` and `sim bench` (DESIGN.md §5).
+//!
+//! Each subcommand parses its arguments with clap, calls library code and
+//! reports errors with the file, key or line at fault. Progress bars appear
+//! only when stderr is a terminal. Nothing here changes simulation results.
+
+use std::io::{BufRead, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::config::{self, Scenario};
+use crate::record::{self, RecordingObserver, Sinks};
+use crate::run::{self, FrameRecord, Observer, RunResult, StepRow};
+use crate::{output, render};
+
+/// Single-camera terrain-slope estimation and fuzzy navigation, simulated.
+#[derive(Parser)]
+#[command(name = "sim", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one scenario; writes path.csv, estimates.csv, summary.json,
+    /// map.png, scatter.png and recording.rrd into DIR.
+    Run(RunArgs),
+    /// Run scenarios/trial1..6.toml in parallel, draw all paths on one map
+    /// (Fig. 4a) and print a table of outcomes.
+    Trials {
+        /// Output directory (default runs/trials).
+        dir: Option<PathBuf>,
+        /// Folder holding trial1.toml ... trial6.toml.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// Skip the Rerun recordings.
+        #[arg(long)]
+        no_rrd: bool,
+    },
+    /// Render the rover camera frame at the scenario's start pose (or the
+    /// pose given) to a PNG.
+    Render {
+        /// Scenario file.
+        scenario: PathBuf,
+        /// Output PNG.
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        /// East coordinate, metres (default: the scenario start).
+        #[arg(long = "x-m")]
+        x_m: Option<f64>,
+        /// North coordinate, metres.
+        #[arg(long = "y-m")]
+        y_m: Option<f64>,
+        /// Heading, degrees counter-clockwise from east.
+        #[arg(long = "heading-deg", allow_hyphen_values = true)]
+        heading_deg: Option<f64>,
+        /// Colour picture instead of the gray frame vision sees.
+        #[arg(long)]
+        rgb: bool,
+    },
+    /// Run the slope estimator on image files (PNG, JPEG).
+    Vision {
+        /// Image files.
+        #[arg(required = true)]
+        images: Vec<PathBuf>,
+        /// One JSON object per image per line on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Draw the estimates over the image (one image: this file; several:
+        /// FILE gets the image's stem appended).
+        #[arg(long)]
+        overlay: Option<PathBuf>,
+        /// Write the Fig. 2 panels (histogram, mask, band-pass, edges,
+        /// overlay) into this directory.
+        #[arg(long)]
+        stages: Option<PathBuf>,
+    },
+    /// Evaluate or export the fuzzy controller.
+    Fuzzy {
+        /// Twelve comma-separated slopes in degrees (far row first, left to
+        /// right), or `-` to read one row per line from stdin. An empty
+        /// field or `nan` is a missing input.
+        #[arg(long, allow_hyphen_values = true)]
+        inputs: Option<String>,
+        /// Print the controller in this language (`fll`).
+        #[arg(long)]
+        export: Option<String>,
+    },
+    /// The accuracy study of both estimators (issue 6): text and plots.
+    Study {
+        /// Output directory (default runs/study).
+        dir: Option<PathBuf>,
+        /// Base scenario (default scenarios/traverse.toml).
+        #[arg(long, default_value = "scenarios/traverse.toml")]
+        scenario: PathBuf,
+    },
+    /// Per-frame and per-step timings (medians), as JSON with --json.
+    Bench {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Scenario to time (default scenarios/trial1.toml).
+        #[arg(long, default_value = "scenarios/trial1.toml")]
+        scenario: PathBuf,
+        /// Repetitions per timing.
+        #[arg(long, default_value_t = 15)]
+        reps: usize,
+    },
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Scenario file.
+    scenario: PathBuf,
+    /// Output directory (default runs/<scenario name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Recording file (default DIR/recording.rrd).
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+    /// Do not write a recording.
+    #[arg(long, conflicts_with = "rrd")]
+    no_rrd: bool,
+    /// Start the Rerun viewer (if installed) and stream to it.
+    #[arg(long)]
+    spawn: bool,
+    /// Stream to a running viewer (default rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, num_args = 0..=1, default_missing_value = record::DEFAULT_CONNECT_URL)]
+    connect: Option<String>,
+}
+
+/// Runs the command line; `Ok` carries the exit code.
+pub fn run() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run(a) => cmd_run(a),
+        Command::Trials { dir, scenarios, no_rrd } => cmd_trials(dir, &scenarios, no_rrd),
+        Command::Render {
+            scenario,
+            out,
+            x_m,
+            y_m,
+            heading_deg,
+            rgb,
+        } => cmd_render(&scenario, &out, x_m, y_m, heading_deg, rgb),
+        Command::Vision {
+            images,
+            json,
+            overlay,
+            stages,
+        } => cmd_vision(&images, json, overlay.as_deref(), stages.as_deref()),
+        Command::Fuzzy { inputs, export } => cmd_fuzzy(inputs.as_deref(), export.as_deref()),
+        Command::Study { dir, scenario } => {
+            crate::study::run_study(&scenario, &dir.unwrap_or_else(|| PathBuf::from("runs/study")))?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Bench { json, scenario, reps } => cmd_bench(&scenario, json, reps.max(1)),
+    }
+}
+
+/// Loads a scenario and builds its world.
+pub fn load(path: &Path) -> Result<(Scenario, worlds::World)> {
+    let sc = config::load_scenario(path)?;
+    let world = worlds::World::new(sc.world.clone())
+        .with_context(|| format!("{}: invalid world", sc.world_path.display()))?;
+    Ok((sc, world))
+}
+
+/// A progress bar over simulated time, drawn only on a terminal.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    last: u64,
+}
+
+impl Progress {
+    fn new(label: &str, duration_s: f64) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(duration_s.ceil() as u64);
+            if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix:>10} [{bar:40}] {pos}/{len} s sim time ({elapsed})") {
+                b.set_style(style.progress_chars("=> "));
+            }
+            b.set_prefix(label.to_owned());
+            b
+        });
+        Self { bar, last: 0 }
+    }
+}
+
+impl Observer for Progress {
+    fn on_step(&mut self, row: &StepRow) {
+        if let Some(b) = &self.bar {
+            let t = row.t_s as u64;
+            if t != self.last {
+                self.last = t;
+                b.set_position(t);
+            }
+        }
+    }
+}
+
+/// Fans one run's events out to several observers.
+struct Fan<'a>(Vec<&'a mut dyn Observer>);
+impl Observer for Fan<'_> {
+    fn on_step(&mut self, row: &StepRow) {
+        for o in &mut self.0 {
+            o.on_step(row);
+        }
+    }
+    fn on_frame(&mut self, f: &FrameRecord<'_>) {
+        for o in &mut self.0 {
+            o.on_frame(f);
+        }
+    }
+}
+
+/// Runs one scenario into `dir` with the given recording sinks.
+pub fn run_into(sc: &Scenario, world: &worlds::World, dir: &Path, sinks: &Sinks, progress: bool) -> Result<(RunResult, serde_json::Value)> {
+    output::begin(dir)?;
+    let mut rec = record::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver { recorder, error: None });
+    let mut prog = if progress { Some(Progress::new(&sc.name, sc.duration_s)) } else { None };
+    let mut obs: Vec<&mut dyn Observer> = Vec::new();
+    if let Some(r) = rec.as_mut() {
+        obs.push(r);
+    }
+    if let Some(p) = prog.as_mut() {
+        obs.push(p);
+    }
+    let res = run::simulate(sc, world, &mut Fan(obs)).with_context(|| format!("{}: run failed", sc.path.display()))?;
+    if let Some(p) = prog.and_then(|p| p.bar) {
+        p.finish_and_clear();
+    }
+    if let Some(r) = rec {
+        if let Some(e) = r.error {
+            return Err(e.context("recording failed"));
+        }
+        r.recorder.finish()?;
+    }
+    let written = output::write_run(dir, sc, world, &res)?;
+    Ok((res, written.summary))
+}
+
+fn cmd_run(a: RunArgs) -> Result<ExitCode> {
+    let (sc, world) = load(&a.scenario)?;
+    let dir = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
+    let sinks = Sinks {
+        rrd: if a.no_rrd { None } else { Some(a.rrd.unwrap_or_else(|| dir.join("recording.rrd"))) },
+        spawn: a.spawn,
+        connect: a.connect,
+    };
+    let (_res, summary) = run_into(&sc, &world, &dir, &sinks, true)?;
+    println!("{}", serde_json::to_string(&summary)?);
+    eprintln!("outputs in {}", dir.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_trials(dir: Option<PathBuf>, scenarios: &Path, no_rrd: bool) -> Result<ExitCode> {
+    let dir = dir.unwrap_or_else(|| PathBuf::from("runs/trials"));
+    let loaded: Vec<(Scenario, worlds::World)> = (1..=6)
+        .map(|i| load(&scenarios.join(format!("trial{i}.toml"))))
+        .collect::<Result<_>>()?;
+    let started = Instant::now();
+    let results: Vec<Result<(RunResult, serde_json::Value)>> = loaded
+        .par_iter()
+        .map(|(sc, world)| {
+            let d = dir.join(&sc.name);
+            let sinks = Sinks {
+                rrd: (!no_rrd).then(|| d.join("recording.rrd")),
+                ..Default::default()
+            };
+            run_into(sc, world, &d, &sinks, false)
+        })
+        .collect();
+    let wall_s = started.elapsed().as_secs_f64();
+    let mut ok = Vec::new();
+    for (r, (sc, _)) in results.into_iter().zip(&loaded) {
+        ok.push((sc.name.clone(), r?));
+    }
+    let runs: Vec<(&str, &RunResult)> = ok.iter().map(|(n, (r, _))| (n.as_str(), r)).collect();
+    let map = output::map_png(&loaded[0].1, &runs, "Trials 1-6 over the course (Fig. 4a)")?;
+    output::write_atomic(&dir.join("map.png"), &map)?;
+    let sim_total: f64 = ok.iter().map(|(_, (r, _))| r.sim_time_s).sum();
+    println!("{:<8} {:<12} {:>8} {:>10} {:>10} {:>8}", "trial", "outcome", "time_s", "distance_m", "max_roll", "level");
+    let mut table = Vec::new();
+    for (name, (_, s)) in &ok {
+        println!(
+            "{:<8} {:<12} {:>8.1} {:>10.1} {:>10.1} {:>7.0}%",
+            name,
+            s["outcome"].as_str().unwrap_or("?"),
+            s["sim_time_s"].as_f64().unwrap_or(f64::NAN),
+            s["distance_m"].as_f64().unwrap_or(f64::NAN),
+            s["max_abs_roll_deg"].as_f64().unwrap_or(f64::NAN),
+            100.0 * s["time_on_level_frac"].as_f64().unwrap_or(f64::NAN)
+        );
+        table.push(s.clone());
+    }
+    println!("six trials: {sim_total:.0} s simulated in {wall_s:.1} s wall (real-time factor {:.1})", sim_total / wall_s);
+    let text = serde_json::to_string_pretty(&json!({ "trials": table })).context("encode trials")? + "\n";
+    output::write_atomic(&dir.join("trials.json"), text.as_bytes())?;
+    eprintln!("map in {}", dir.join("map.png").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_render(scenario: &Path, out: &Path, x_m: Option<f64>, y_m: Option<f64>, heading_deg: Option<f64>, rgb: bool) -> Result<ExitCode> {
+    let (sc, world) = load(scenario)?;
+    let x = x_m.unwrap_or(sc.start.x_m);
+    let y = y_m.unwrap_or(sc.start.y_m);
+    let h = heading_deg.map(f64::to_radians).unwrap_or(sc.start.heading_rad);
+    for (k, v) in [("--x-m", x), ("--y-m", y), ("--heading-deg", h)] {
+        if !v.is_finite() {
+            bail!("{k} must be a finite number");
+        }
+    }
+    let state = crate::rover::place(&world, &sc.rover, glam::DVec2::new(x, y), h, 0.0)
+        .with_context(|| format!("pose ({x}, {y}) m is not on the world (size {:?} m)", world.size_m()))?;
+    let camera = crate::camera::Camera::from_rover_pose(&sc.camera, state.position_in_world, h, state.roll_rad, state.pitch_rad);
+    let params = render::RenderParams::from_camera(&sc.camera);
+    let img: image::DynamicImage = if rgb {
+        render::render_rgb(&world, &camera, &params).into()
+    } else {
+        render::render(&world, &camera, &params, crate::seeds::stream_seed(sc.seed, "pixel_noise", 0))
+            .gray
+            .into()
+    };
+    save_image(&img, out)?;
+    eprintln!("wrote {}", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Encodes an image by the file's extension, through a temporary file.
+fn save_image(img: &image::DynamicImage, out: &Path) -> Result<()> {
+    let fmt = image::ImageFormat::from_path(out).with_context(|| format!("{}: unknown image format (use .png or .jpg)", out.display()))?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, fmt).with_context(|| format!("cannot encode {}", out.display()))?;
+    if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    output::write_atomic(out, &bytes.into_inner())
+}
+
+/// The `sim vision` JSON object of one image.
+pub fn vision_json(name: &str, est: &vision::FrameEstimate) -> serde_json::Value {
+    json!({
+        "image": name,
+        "width": est.width,
+        "height": est.height,
+        "mask_thresholds": [est.mask_thresholds[0], est.mask_thresholds[1]],
+        "cells": est.cells.iter().map(|c| json!({
+            "row": c.row,
+            "col": c.col,
+            "angle_deg": c.angle_rad.to_degrees(),
+            "confidence": c.confidence,
+            "u_px": c.u_px,
+            "v_px": c.v_px,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn cmd_vision(images: &[PathBuf], as_json: bool, overlay: Option<&Path>, stages: Option<&Path>) -> Result<ExitCode> {
+    let mut failed = 0usize;
+    let stdout = std::io::stdout();
+    for path in images {
+        match vision_one(path, images.len(), overlay, stages) {
+            Ok(est) => {
+                let mut out = stdout.lock();
+                if as_json {
+                    writeln!(out, "{}", vision_json(&path.display().to_string(), &est))?;
+                } else {
+                    writeln!(
+                        out,
+                        "{}: {}x{}, mask [{}, {}], {} cells estimated",
+                        path.display(),
+                        est.width,
+                        est.height,
+                        est.mask_thresholds[0],
+                        est.mask_thresholds[1],
+                        est.cells.len()
+                    )?;
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!("error: {e:#}");
+            }
+        }
+    }
+    if failed > 0 {
+        eprintln!("{failed} of {} images failed", images.len());
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn vision_one(path: &Path, n: usize, overlay: Option<&Path>, stages: Option<&Path>) -> Result<vision::FrameEstimate> {
+    let img = image::ImageReader::open(path)
+        .with_context(|| format!("{}: cannot open", path.display()))?
+        .with_guessed_format()
+        .with_context(|| format!("{}: cannot read", path.display()))?
+        .decode()
+        .with_context(|| format!("{}: not a readable PNG or JPEG image", path.display()))?;
+    let gray = vision::to_gray(&img);
+    let params = vision::EstimatorParams::for_size(gray.width(), gray.height());
+    let (est, st) = vision::estimate_with_stages(&gray, &params);
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
+    let draw = || {
+        let mut rgb = img.to_rgb8();
+        vision::draw_overlay(&mut rgb, &est, None, &params);
+        rgb
+    };
+    if let Some(o) = overlay {
+        let target = if n == 1 {
+            o.to_path_buf()
+        } else {
+            let ext = o.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_else(|| "png".into());
+            let base = o.with_extension("");
+            PathBuf::from(format!("{}_{stem}.{ext}", base.display()))
+        };
+        save_image(&draw().into(), &target)?;
+    }
+    if let Some(d) = stages {
+        let d = if n == 1 { d.to_path_buf() } else { d.join(&stem) };
+        std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
+        save_image(&vision::draw_histogram(&st.histogram, est.mask_thresholds, 512, 256).into(), &d.join("1_histogram.png"))?;
+        save_image(&st.mask.clone().into(), &d.join("2_mask.png"))?;
+        save_image(&st.bandpass.clone().into(), &d.join("3_bandpass.png"))?;
+        save_image(&st.edges.clone().into(), &d.join("4_edges.png"))?;
+        save_image(&draw().into(), &d.join("5_overlay.png"))?;
+    }
+    Ok(est)
+}
+
+/// Parses one row of twelve comma-separated inputs.
+fn parse_inputs(line: &str, where_: &str) -> Result<[Option<f64>; 12]> {
+    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+    if fields.len() != 12 {
+        bail!("{where_}: expected 12 comma-separated values, got {}", fields.len());
+    }
+    let mut out = [None; 12];
+    for (i, f) in fields.iter().enumerate() {
+        if f.is_empty() || f.eq_ignore_ascii_case("nan") {
+            continue;
+        }
+        let v: f64 = f.parse().with_context(|| format!("{where_}: value {} ({f:?}) is not a number", i + 1))?;
+        if !v.is_finite() {
+            bail!("{where_}: value {} ({f:?}) is not finite", i + 1);
+        }
+        out[i] = Some(v);
+    }
+    Ok(out)
+}
+
+fn decision_json(d: &nav::Decision) -> serde_json::Value {
+    json!({
+        "output": d.yaw_rate_deg_s,
+        "fired": d.fired.iter().map(|f| json!({"rule": f.index, "text": f.text, "strength": f.strength})).collect::<Vec<_>>(),
+    })
+}
+
+fn cmd_fuzzy(inputs: Option<&str>, export: Option<&str>) -> Result<ExitCode> {
+    let c = nav::Controller::paper();
+    match (inputs, export) {
+        (None, None) => bail!("sim fuzzy: give --inputs v1,...,v12 (or -) or --export fll"),
+        (Some(_), Some(_)) => bail!("sim fuzzy: --inputs and --export are separate uses; give one"),
+        (None, Some(lang)) => {
+            if !lang.eq_ignore_ascii_case("fll") {
+                bail!("--export {lang}: unknown language (supported: fll)");
+            }
+            print!("{}", c.to_fll());
+        }
+        (Some("-"), None) => {
+            let stdin = std::io::stdin();
+            let mut out = std::io::stdout().lock();
+            for (i, line) in stdin.lock().lines().enumerate() {
+                let line = line.context("cannot read stdin")?;
+                if line.trim().is_empty() {
+                    continue;
+                }
+                let v = parse_inputs(&line, &format!("stdin line {}", i + 1))?;
+                writeln!(out, "{}", decision_json(&c.evaluate(&v)))?;
+            }
+        }
+        (Some(s), None) => {
+            let v = parse_inputs(s, "--inputs")?;
+            println!("{}", decision_json(&c.evaluate(&v)));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut v: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn cmd_bench(scenario: &Path, as_json: bool, reps: usize) -> Result<ExitCode> {
+    let (sc, world) = load(scenario)?;
+    let state = crate::rover::place(&world, &sc.rover, glam::DVec2::new(sc.start.x_m, sc.start.y_m), sc.start.heading_rad, 0.0)
+        .context("start pose is off the world")?;
+    let camera = crate::camera::Camera::from_rover_pose(&sc.camera, state.position_in_world, state.heading_rad, state.roll_rad, state.pitch_rad);
+    let params = render::RenderParams::from_camera(&sc.camera);
+    let render_ms = median_ms(reps, || {
+        std::hint::black_box(render::render(&world, &camera, &params, 1));
+    });
+    let hf = render::parry_heightfield(&world);
+    let parry_render_ms = median_ms(reps.min(5), || {
+        std::hint::black_box(render::render_parry(&world, &hf, &camera, &params));
+    });
+    let frame = render::render(&world, &camera, &params, 1);
+    let vparams = run::estimator_params(&sc);
+    let vision_ms = median_ms(reps, || {
+        std::hint::black_box(vision::estimate(&frame.gray, &vparams));
+    });
+    // A whole run of 20 s simulated time, no observers: the loop cost.
+    let mut short = sc.clone();
+    short.duration_s = 20.0_f64.min(sc.duration_s);
+    let t = Instant::now();
+    let res = run::simulate(&short, &world, &mut run::NoObserver)?;
+    let wall_s = t.elapsed().as_secs_f64();
+    let loop_ms = 1e3 * wall_s / res.frames.max(1) as f64;
+    let real_time_factor = res.sim_time_s / wall_s;
+    let v = json!({
+        "scenario": sc.name,
+        "threads": rayon::current_num_threads(),
+        "width_px": sc.camera.width_px,
+        "height_px": sc.camera.height_px,
+        "render_ms": render_ms,
+        "parry_render_ms": parry_render_ms,
+        "render_speedup_vs_parry": parry_render_ms / render_ms,
+        "vision_ms": vision_ms,
+        "loop_ms": loop_ms,
+        "real_time_factor": real_time_factor,
+    });
+    if as_json {
+        println!("{v}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    }
+    Ok(ExitCode::SUCCESS)
+}

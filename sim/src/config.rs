@@ -1,0 +1,614 @@
+//! Scenario and world files: TOML in, validated Rust values out.
+//!
+//! A scenario (`scenarios/*.toml`) names a world file (path relative to the
+//! scenario), the run length, the master seed, the start pose and optional
+//! tables for the rover, camera, sensor, vision, control, ground truth and a
+//! scripted drive. A world file (`worlds/presets/*.toml`) gives the heightfield
+//! size, cell size, elliptical hills, an optional 16-bit heightmap and the
+//! texture/backdrop parameters. Every key is documented in
+//! `scenarios/README.md`; units are in the key names (`_m`, `_s`, `_deg`).
+//!
+//! Unknown keys are rejected; every error names the file and the key (TOML
+//! syntax errors give line and column). Degrees are converted to radians here,
+//! at the edge. This module does not run anything: it only reads and checks.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context, Result};
+use serde::Deserialize;
+
+use crate::camera::CameraParams;
+
+/// A fully parsed and validated scenario, with its world.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Scenario name (the `name` key, or the file stem).
+    pub name: String,
+    /// The scenario file this came from.
+    pub path: PathBuf,
+    /// The resolved world file path.
+    pub world_path: PathBuf,
+    /// The world specification (heights not yet built).
+    pub world: worlds::WorldSpec,
+    /// Simulated run length, seconds.
+    pub duration_s: f64,
+    /// Master seed; every noise source derives its own stream from it.
+    pub seed: u64,
+    /// Fixed simulation step, seconds.
+    pub dt_s: f64,
+    /// Start pose.
+    pub start: StartPose,
+    /// Rover geometry and limits.
+    pub rover: RoverParams,
+    /// Camera mount and intrinsics.
+    pub camera: CameraParams,
+    /// Roll-pitch-yaw sensor noise.
+    pub sensor: SensorParams,
+    /// Vision settings.
+    pub vision: VisionConfig,
+    /// Camera/vision/control rate.
+    pub control: ControlParams,
+    /// Ground-truth settings.
+    pub truth: TruthParams,
+    /// Optional scripted drive replacing the fuzzy controller.
+    pub drive: Option<DriveParams>,
+}
+
+/// Where and how the rover starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartPose {
+    /// East coordinate of the rover origin, metres.
+    pub x_m: f64,
+    /// North coordinate of the rover origin, metres.
+    pub y_m: f64,
+    /// Heading, radians counter-clockwise from +x.
+    pub heading_rad: f64,
+}
+
+/// Rover geometry, speed and limits.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RoverParams {
+    /// Forward speed, m/s.
+    pub speed_m_s: f64,
+    /// Largest yaw rate the rover can turn at, deg/s.
+    pub max_yaw_rate_deg_s: f64,
+    /// Largest change of yaw rate, deg/s².
+    pub yaw_accel_deg_s2: f64,
+    /// Distance between front and rear contact points, metres.
+    pub wheelbase_m: f64,
+    /// Distance between left and right contact points, metres.
+    pub track_m: f64,
+    /// Roll beyond which the rover tips over, degrees.
+    pub tip_roll_deg: f64,
+    /// Pitch beyond which the rover tips over, degrees.
+    pub tip_pitch_deg: f64,
+}
+
+impl Default for RoverParams {
+    fn default() -> Self {
+        Self {
+            speed_m_s: 1.0,
+            max_yaw_rate_deg_s: 20.0,
+            yaw_accel_deg_s2: 40.0,
+            wheelbase_m: 1.0,
+            track_m: 0.8,
+            tip_roll_deg: 30.0,
+            tip_pitch_deg: 35.0,
+        }
+    }
+}
+
+/// Roll-pitch-yaw sensor: Gaussian noise and a constant bias per axis.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorParams {
+    /// Standard deviation of the roll noise, degrees.
+    pub roll_noise_std_deg: f64,
+    /// Standard deviation of the pitch noise, degrees.
+    pub pitch_noise_std_deg: f64,
+    /// Constant roll bias, degrees.
+    pub roll_bias_deg: f64,
+    /// Constant pitch bias, degrees.
+    pub pitch_bias_deg: f64,
+}
+
+impl Default for SensorParams {
+    fn default() -> Self {
+        Self {
+            roll_noise_std_deg: 0.2,
+            pitch_noise_std_deg: 0.2,
+            roll_bias_deg: 0.0,
+            pitch_bias_deg: 0.0,
+        }
+    }
+}
+
+/// Which slope estimator turns image angles into slopes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Estimator {
+    /// The paper: image angle minus measured roll.
+    Paper,
+    /// Camera geometry: vanishing point of the tilted stripe direction.
+    Perspective,
+}
+
+/// Vision settings exposed in scenarios.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VisionConfig {
+    /// Slope estimator.
+    pub estimator: Estimator,
+    /// Grid rows (the paper: 8).
+    pub grid_rows: usize,
+    /// Grid columns (the paper: 8).
+    pub grid_cols: usize,
+    /// Cells below this confidence have no estimate; `None` keeps the
+    /// estimator's default.
+    pub min_confidence: Option<f64>,
+}
+
+impl Default for VisionConfig {
+    fn default() -> Self {
+        Self {
+            estimator: Estimator::Paper,
+            grid_rows: 8,
+            grid_cols: 8,
+            min_confidence: None,
+        }
+    }
+}
+
+/// Rate of the camera → vision → controller chain.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControlParams {
+    /// Frames processed (and commands issued) per simulated second.
+    pub rate_hz: f64,
+}
+
+impl Default for ControlParams {
+    fn default() -> Self {
+        Self { rate_hz: 2.0 }
+    }
+}
+
+/// Ground truth for each estimate (the paper's Sec. VI-B).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TruthParams {
+    /// Distance either side of the hit point along the camera's horizontal
+    /// right vector at which the terrain elevation is measured, metres.
+    pub offset_m: f64,
+}
+
+impl Default for TruthParams {
+    fn default() -> Self {
+        Self { offset_m: 0.5 }
+    }
+}
+
+/// A scripted drive: waypoints followed by pure pursuit at the rover speed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriveParams {
+    /// Waypoints, metres, world frame.
+    pub waypoints_m: Vec<[f64; 2]>,
+    /// Pure-pursuit look-ahead, metres.
+    pub lookahead_m: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: Option<String>,
+    world: String,
+    duration_s: f64,
+    seed: u64,
+    dt_s: Option<f64>,
+    start: RawStart,
+    #[serde(default)]
+    rover: RoverParams,
+    #[serde(default)]
+    camera: CameraParams,
+    #[serde(default)]
+    sensor: SensorParams,
+    #[serde(default)]
+    vision: VisionConfig,
+    #[serde(default)]
+    control: ControlParams,
+    #[serde(default)]
+    truth: TruthParams,
+    drive: Option<RawDrive>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStart {
+    x_m: f64,
+    y_m: f64,
+    heading_deg: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDrive {
+    waypoints_m: Vec<[f64; 2]>,
+    #[serde(default = "default_lookahead_m")]
+    lookahead_m: f64,
+}
+
+fn default_lookahead_m() -> f64 {
+    2.0
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWorld {
+    size_m: [f64; 2],
+    cell_m: f64,
+    #[serde(default)]
+    hills: Vec<RawHill>,
+    heightmap: Option<RawHeightmap>,
+    #[serde(default)]
+    texture: worlds::TextureParams,
+    #[serde(default)]
+    backdrop: worlds::BackdropParams,
+    #[serde(default = "default_texture_seed")]
+    texture_seed: u64,
+}
+
+fn default_texture_seed() -> u64 {
+    1
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawHill {
+    center_m: [f64; 2],
+    semi_axes_m: [f64; 2],
+    height_m: f64,
+    #[serde(default)]
+    rotation_deg: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawHeightmap {
+    path: String,
+    height_range_m: [f64; 2],
+}
+
+/// Reads a TOML file into `T`, with the file named in every error.
+fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().trim_end()))
+}
+
+/// Fails with `file: key: message` unless `value` is finite.
+fn finite(file: &Path, key: &str, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        bail!("{}: `{key}` must be a finite number, got {value}", file.display())
+    }
+}
+
+/// Fails unless `value` is finite and strictly positive.
+fn positive(file: &Path, key: &str, value: f64) -> Result<f64> {
+    if finite(file, key, value)? > 0.0 {
+        Ok(value)
+    } else {
+        bail!("{}: `{key}` must be positive, got {value}", file.display())
+    }
+}
+
+/// Fails unless `value` is finite and not negative.
+fn non_negative(file: &Path, key: &str, value: f64) -> Result<f64> {
+    if finite(file, key, value)? >= 0.0 {
+        Ok(value)
+    } else {
+        bail!("{}: `{key}` must not be negative, got {value}", file.display())
+    }
+}
+
+/// Reads and validates a scenario file and the world it names.
+pub fn load_scenario(path: &Path) -> Result<Scenario> {
+    let raw: RawScenario = read_toml(path)?;
+    let f = path;
+    let name = match raw.name {
+        Some(n) if !n.trim().is_empty() => n,
+        Some(_) => bail!("{}: `name` must not be empty", f.display()),
+        None => path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "scenario".to_owned()),
+    };
+    let base = path.parent().unwrap_or_else(|| Path::new("."));
+    let world_path = base.join(&raw.world);
+    if !world_path.is_file() {
+        bail!(
+            "{}: `world`: world file {} does not exist",
+            f.display(),
+            world_path.display()
+        );
+    }
+    let world = load_world(&world_path)?;
+
+    let duration_s = positive(f, "duration_s", raw.duration_s)?;
+    let dt_s = positive(f, "dt_s", raw.dt_s.unwrap_or(0.05))?;
+    if dt_s > duration_s {
+        bail!("{}: `dt_s` ({dt_s}) is longer than `duration_s` ({duration_s})", f.display());
+    }
+    let start = StartPose {
+        x_m: finite(f, "start.x_m", raw.start.x_m)?,
+        y_m: finite(f, "start.y_m", raw.start.y_m)?,
+        heading_rad: finite(f, "start.heading_deg", raw.start.heading_deg)?.to_radians(),
+    };
+    let [sx, sy] = world.size_m;
+    if !(0.0..=sx).contains(&start.x_m) || !(0.0..=sy).contains(&start.y_m) {
+        bail!(
+            "{}: `start`: ({}, {}) m is outside the world, which spans (0, 0) to ({sx}, {sy}) m",
+            f.display(),
+            start.x_m,
+            start.y_m
+        );
+    }
+
+    let r = raw.rover;
+    positive(f, "rover.speed_m_s", r.speed_m_s)?;
+    positive(f, "rover.max_yaw_rate_deg_s", r.max_yaw_rate_deg_s)?;
+    positive(f, "rover.yaw_accel_deg_s2", r.yaw_accel_deg_s2)?;
+    positive(f, "rover.wheelbase_m", r.wheelbase_m)?;
+    positive(f, "rover.track_m", r.track_m)?;
+    positive(f, "rover.tip_roll_deg", r.tip_roll_deg)?;
+    positive(f, "rover.tip_pitch_deg", r.tip_pitch_deg)?;
+
+    let c = &raw.camera;
+    if c.width_px < 8 || c.height_px < 8 || c.width_px > 8192 || c.height_px > 8192 {
+        bail!(
+            "{}: `camera.width_px`/`camera.height_px` must be 8..=8192, got {}x{}",
+            f.display(),
+            c.width_px,
+            c.height_px
+        );
+    }
+    let hfov = positive(f, "camera.hfov_deg", c.hfov_deg)?;
+    if hfov >= 170.0 {
+        bail!("{}: `camera.hfov_deg` must be below 170, got {hfov}", f.display());
+    }
+    positive(f, "camera.height_m", c.height_m)?;
+    finite(f, "camera.pitch_down_deg", c.pitch_down_deg)?;
+    finite(f, "camera.forward_offset_m", c.forward_offset_m)?;
+    non_negative(f, "camera.pixel_noise_std", c.pixel_noise_std)?;
+
+    let s = raw.sensor;
+    non_negative(f, "sensor.roll_noise_std_deg", s.roll_noise_std_deg)?;
+    non_negative(f, "sensor.pitch_noise_std_deg", s.pitch_noise_std_deg)?;
+    finite(f, "sensor.roll_bias_deg", s.roll_bias_deg)?;
+    finite(f, "sensor.pitch_bias_deg", s.pitch_bias_deg)?;
+
+    let v = raw.vision;
+    if v.grid_rows == 0 || v.grid_cols == 0 || v.grid_rows % 4 != 0 || v.grid_cols % 4 != 0 {
+        bail!(
+            "{}: `vision.grid_rows`/`vision.grid_cols` must be positive multiples of 4, got {}x{}",
+            f.display(),
+            v.grid_rows,
+            v.grid_cols
+        );
+    }
+    if let Some(mc) = v.min_confidence {
+        non_negative(f, "vision.min_confidence", mc)?;
+    }
+    positive(f, "control.rate_hz", raw.control.rate_hz)?;
+    if 1.0 / raw.control.rate_hz < dt_s {
+        bail!(
+            "{}: `control.rate_hz` ({}) is faster than the simulation step `dt_s` ({dt_s})",
+            f.display(),
+            raw.control.rate_hz
+        );
+    }
+    positive(f, "truth.offset_m", raw.truth.offset_m)?;
+
+    let drive = match raw.drive {
+        None => None,
+        Some(d) => {
+            if d.waypoints_m.is_empty() {
+                bail!("{}: `drive.waypoints_m` must list at least one waypoint", f.display());
+            }
+            for (i, w) in d.waypoints_m.iter().enumerate() {
+                finite(f, &format!("drive.waypoints_m[{i}]"), w[0])?;
+                finite(f, &format!("drive.waypoints_m[{i}]"), w[1])?;
+            }
+            positive(f, "drive.lookahead_m", d.lookahead_m)?;
+            Some(DriveParams {
+                waypoints_m: d.waypoints_m,
+                lookahead_m: d.lookahead_m,
+            })
+        }
+    };
+
+    Ok(Scenario {
+        name,
+        path: path.to_path_buf(),
+        world_path,
+        world,
+        duration_s,
+        seed: raw.seed,
+        dt_s,
+        start,
+        rover: raw.rover,
+        camera: raw.camera,
+        sensor: raw.sensor,
+        vision: raw.vision,
+        control: raw.control,
+        truth: raw.truth,
+        drive,
+    })
+}
+
+/// Reads and validates a world file (and its heightmap, if any).
+pub fn load_world(path: &Path) -> Result<worlds::WorldSpec> {
+    let raw: RawWorld = read_toml(path)?;
+    let f = path;
+    let sx = positive(f, "size_m[0]", raw.size_m[0])?;
+    let sy = positive(f, "size_m[1]", raw.size_m[1])?;
+    let cell = positive(f, "cell_m", raw.cell_m)?;
+    if sx / cell > 16384.0 || sy / cell > 16384.0 {
+        bail!(
+            "{}: `cell_m` {cell} gives more than 16384 cells along a side of `size_m` [{sx}, {sy}]",
+            f.display()
+        );
+    }
+    let mut hills = Vec::with_capacity(raw.hills.len());
+    for (i, h) in raw.hills.iter().enumerate() {
+        let k = |name: &str| format!("hills[{i}].{name}");
+        finite(f, &k("center_m"), h.center_m[0])?;
+        finite(f, &k("center_m"), h.center_m[1])?;
+        positive(f, &k("semi_axes_m"), h.semi_axes_m[0])?;
+        positive(f, &k("semi_axes_m"), h.semi_axes_m[1])?;
+        finite(f, &k("height_m"), h.height_m)?;
+        finite(f, &k("rotation_deg"), h.rotation_deg)?;
+        hills.push(worlds::Hill {
+            center_m: h.center_m,
+            semi_axes_m: h.semi_axes_m,
+            height_m: h.height_m,
+            rotation_rad: h.rotation_deg.to_radians(),
+        });
+    }
+    let base = match &raw.heightmap {
+        None => None,
+        Some(hm) => Some(load_heightmap(f, hm, [sx, sy], cell)?),
+    };
+    let spec = worlds::WorldSpec {
+        size_m: [sx, sy],
+        cell_m: cell,
+        hills,
+        base,
+        texture: raw.texture,
+        backdrop: raw.backdrop,
+        seed: raw.texture_seed,
+    };
+    Ok(spec)
+}
+
+/// Decodes a 16-bit grayscale PNG heightmap into world-oriented samples.
+/// Row 0 of the image is the north edge; column 0 the west edge.
+fn load_heightmap(
+    world_file: &Path,
+    hm: &RawHeightmap,
+    size_m: [f64; 2],
+    cell_m: f64,
+) -> Result<worlds::HeightGrid> {
+    let f = world_file;
+    let lo = finite(f, "heightmap.height_range_m[0]", hm.height_range_m[0])?;
+    let hi = finite(f, "heightmap.height_range_m[1]", hm.height_range_m[1])?;
+    if hi < lo {
+        bail!("{}: `heightmap.height_range_m` must be [lo, hi] with lo <= hi", f.display());
+    }
+    let base = f.parent().unwrap_or_else(|| Path::new("."));
+    let img_path = base.join(&hm.path);
+    if !img_path.is_file() {
+        bail!(
+            "{}: `heightmap.path`: heightmap file {} does not exist",
+            f.display(),
+            img_path.display()
+        );
+    }
+    let img = image::ImageReader::open(&img_path)
+        .and_then(|r| r.with_guessed_format())
+        .with_context(|| format!("{}: `heightmap.path`: cannot open {}", f.display(), img_path.display()))?
+        .decode()
+        .with_context(|| format!("{}: `heightmap.path`: cannot decode {}", f.display(), img_path.display()))?;
+    let gray = match img {
+        image::DynamicImage::ImageLuma16(g) => g,
+        other => bail!(
+            "{}: `heightmap.path`: {} must be a 16-bit grayscale PNG, got {:?}",
+            f.display(),
+            img_path.display(),
+            other.color()
+        ),
+    };
+    let nx = (size_m[0] / cell_m).round() as usize + 1;
+    let ny = (size_m[1] / cell_m).round() as usize + 1;
+    let (w, h) = (gray.width() as usize, gray.height() as usize);
+    if w != nx || h != ny {
+        bail!(
+            "{}: `heightmap.path`: {} is {w}x{h} pixels but `size_m` / `cell_m` need {nx}x{ny} samples",
+            f.display(),
+            img_path.display()
+        );
+    }
+    let mut heights_m = vec![0.0; nx * ny];
+    for iy in 0..ny {
+        let row = ny - 1 - iy; // image row 0 is north (largest y)
+        for ix in 0..nx {
+            let p = gray.get_pixel(ix as u32, row as u32).0[0];
+            heights_m[iy * nx + ix] = lo + (hi - lo) * f64::from(p) / 65535.0;
+        }
+    }
+    Ok(worlds::HeightGrid { nx, ny, heights_m })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn tmpdir(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("sim-config-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    const WORLD: &str = "size_m = [20.0, 10.0]\ncell_m = 0.5\n[[hills]]\ncenter_m = [10.0, 5.0]\nsemi_axes_m = [3.0, 2.0]\nheight_m = 1.0\nrotation_deg = 30.0\n";
+
+    #[test]
+    fn good_scenario_parses() {
+        let d = tmpdir("good");
+        write(&d, "w.toml", WORLD);
+        let s = write(&d, "s.toml", "world = \"w.toml\"\nduration_s = 10\nseed = 3\n[start]\nx_m = 1\ny_m = 5\nheading_deg = 90\n");
+        let sc = load_scenario(&s).unwrap();
+        assert_eq!(sc.name, "s");
+        assert_eq!(sc.world.hills.len(), 1);
+        assert!((sc.start.heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((sc.world.hills[0].rotation_rad - 30f64.to_radians()).abs() < 1e-12);
+    }
+
+    fn err_of(world: &str, scenario: &str) -> String {
+        let d = tmpdir(&format!("{:x}", world.len() * 31 + scenario.len()));
+        write(&d, "w.toml", world);
+        let s = write(&d, "s.toml", scenario);
+        format!("{:#}", load_scenario(&s).unwrap_err())
+    }
+
+    const SC: &str = "world = \"w.toml\"\nduration_s = 10\nseed = 3\n[start]\nx_m = 1\ny_m = 5\nheading_deg = 0\n";
+
+    #[test]
+    fn errors_name_file_and_key() {
+        let e = err_of(WORLD, &format!("{SC}bogus = 1\n"));
+        assert!(e.contains("s.toml") && e.contains("bogus"), "{e}");
+        let e = err_of(WORLD, &SC.replace("duration_s = 10", "duration_s = \"x\""));
+        assert!(e.contains("s.toml") && e.contains("duration_s"), "{e}");
+        let e = err_of(WORLD, &SC.replace("duration_s = 10", "duration_s = nan"));
+        assert!(e.contains("duration_s"), "{e}");
+        let e = err_of(WORLD, &SC.replace("x_m = 1", "x_m = 100"));
+        assert!(e.contains("outside the world"), "{e}");
+        let e = err_of(WORLD, &SC.replace("w.toml", "missing.toml"));
+        assert!(e.contains("missing.toml") && e.contains("world"), "{e}");
+        let e = err_of(&WORLD.replace("[3.0, 2.0]", "[0.0, 2.0]"), SC);
+        assert!(e.contains("w.toml") && e.contains("hills[0].semi_axes_m"), "{e}");
+        let e = err_of(&WORLD.replace("cell_m = 0.5", "cell_m = -1"), SC);
+        assert!(e.contains("cell_m"), "{e}");
+        let e = err_of(&format!("{WORLD}[heightmap]\npath = \"nope.png\"\nheight_range_m = [0.0, 1.0]\n"), SC);
+        assert!(e.contains("nope.png"), "{e}");
+        let e = err_of(WORLD, "world = \"w.toml\"\nduration_s = 10\n[start\n");
+        assert!(e.contains("s.toml") && e.contains("line"), "{e}");
+    }
+}

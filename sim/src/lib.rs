@@ -1,0 +1,22 @@
+//! `sim`: the glue of the single-camera slope-estimation simulator.
+//!
+//! It ties the leaf crates together: [`config`] reads scenarios and worlds,
+//! [`camera`] and [`render`] turn a rover pose into a frame, [`rover`] moves
+//! the rover over the terrain and senses its attitude, [`run`] is the closed
+//! loop, [`truth`] computes ground truth with parry, [`output`], [`plot`] and
+//! [`record`] write CSV/JSON, PNG plots and Rerun recordings, [`study`] is the
+//! accuracy study and [`cli`] the command line. Only this crate does file IO.
+
+pub mod camera;
+pub mod cli;
+pub mod config;
+pub mod output;
+pub mod plot;
+pub mod record;
+pub mod render;
+pub mod rover;
+pub mod run;
+pub mod seeds;
+pub mod stats;
+pub mod study;
+pub mod truth;

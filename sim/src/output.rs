@@ -1,0 +1,272 @@
+//! Writing a run's outputs: `path.csv`, `estimates.csv`, `summary.json`,
+//! `map.png`, `scatter.png` and an annotated camera frame (DESIGN.md §5).
+//!
+//! Input: a finished [`RunResult`] and its scenario and world. Angles are
+//! written in degrees (`_deg` columns), distances in metres, times in seconds.
+//! Failure safety: `summary.json` of an earlier run is removed before anything
+//! else is written and the new one is written last (to a temporary name, then
+//! renamed), so a directory with a `summary.json` always holds a complete run.
+//! Numbers are formatted with Rust's shortest round-trip representation, so
+//! identical runs give byte-identical files.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde_json::json;
+
+use crate::config::Scenario;
+use crate::plot;
+use crate::run::{EstimateRow, RunResult, StepRow};
+use crate::stats::{self, Accuracy};
+
+/// Terrain under the rover flatter than this counts as level (issue 5).
+pub const LEVEL_SLOPE_DEG: f64 = 5.0;
+
+/// The header of `path.csv`.
+pub const PATH_HEADER: &str = "t_s,x_m,y_m,z_m,heading_deg,roll_deg,pitch_deg,yaw_rate_cmd_deg_s,yaw_rate_deg_s,roll_meas_deg,pitch_meas_deg,terrain_slope_deg";
+
+/// The header of `estimates.csv`.
+pub const ESTIMATES_HEADER: &str = "t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence,paper_slope_deg,perspective_slope_deg,range_m";
+
+/// Removes a stale `summary.json` so an interrupted run never looks complete.
+pub fn begin(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    let s = dir.join("summary.json");
+    if s.exists() {
+        std::fs::remove_file(&s).with_context(|| format!("cannot remove stale {}", s.display()))?;
+    }
+    Ok(())
+}
+
+/// A CSV number: finite values as shortest round-trip, others empty.
+fn num(out: &mut String, x: f64) {
+    if x.is_finite() {
+        let _ = write!(out, "{x}");
+    }
+}
+
+/// The text of `path.csv`.
+pub fn path_csv(steps: &[StepRow]) -> String {
+    let mut s = String::with_capacity(steps.len() * 120);
+    s.push_str(PATH_HEADER);
+    s.push('\n');
+    for r in steps {
+        let p = r.state.position_in_world;
+        let vals = [
+            r.t_s,
+            p.x,
+            p.y,
+            p.z,
+            r.state.heading_rad.to_degrees(),
+            r.state.roll_rad.to_degrees(),
+            r.state.pitch_rad.to_degrees(),
+            r.yaw_rate_cmd_rad_s.to_degrees(),
+            r.state.yaw_rate_rad_s.to_degrees(),
+            r.measured.roll_rad.to_degrees(),
+            r.measured.pitch_rad.to_degrees(),
+            r.terrain_slope_rad.to_degrees(),
+        ];
+        for (i, v) in vals.iter().enumerate() {
+            if i > 0 {
+                s.push(',');
+            }
+            num(&mut s, *v);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// The text of `estimates.csv`.
+pub fn estimates_csv(rows: &[EstimateRow]) -> String {
+    let mut s = String::with_capacity(rows.len() * 120);
+    s.push_str(ESTIMATES_HEADER);
+    s.push('\n');
+    for r in rows {
+        num(&mut s, r.t_s);
+        let _ = write!(s, ",{},{},{},", r.frame, r.row, r.col);
+        let vals = [
+            r.u_px,
+            r.v_px,
+            r.image_angle_rad.to_degrees(),
+            r.slope_rad.to_degrees(),
+            r.truth_rad.to_degrees(),
+            r.confidence,
+            r.paper_slope_rad.to_degrees(),
+            r.perspective_slope_rad.to_degrees(),
+            r.range_m,
+        ];
+        for (i, v) in vals.iter().enumerate() {
+            if i > 0 {
+                s.push(',');
+            }
+            num(&mut s, *v);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Accuracy of the estimates the controller used.
+pub fn used_accuracy(rows: &[EstimateRow]) -> Accuracy {
+    stats::accuracy(rows.iter().map(|r| (r.truth_rad.to_degrees(), r.slope_rad.to_degrees())))
+}
+
+/// The summary of a run, as written to `summary.json`.
+pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
+    let max_abs_roll_deg = res
+        .steps
+        .iter()
+        .map(|r| r.state.roll_rad.to_degrees().abs())
+        .fold(0.0, f64::max);
+    let max_abs_pitch_deg = res
+        .steps
+        .iter()
+        .map(|r| r.state.pitch_rad.to_degrees().abs())
+        .fold(0.0, f64::max);
+    let level = res
+        .steps
+        .iter()
+        .filter(|r| r.terrain_slope_rad.to_degrees() < LEVEL_SLOPE_DEG)
+        .count();
+    let time_on_level_frac = level as f64 / res.steps.len().max(1) as f64;
+    let acc = used_accuracy(&res.estimates);
+    let paper = stats::accuracy(res.estimates.iter().map(|r| (r.truth_rad.to_degrees(), r.paper_slope_rad.to_degrees())));
+    let persp = stats::accuracy(
+        res.estimates
+            .iter()
+            .map(|r| (r.truth_rad.to_degrees(), r.perspective_slope_rad.to_degrees())),
+    );
+    let last = res.steps.last().map(|r| r.state);
+    json!({
+        "scenario": sc.name,
+        "outcome": res.outcome.as_str(),
+        "sim_time_s": res.sim_time_s,
+        "distance_m": res.distance_m,
+        "max_abs_roll_deg": max_abs_roll_deg,
+        "max_abs_pitch_deg": max_abs_pitch_deg,
+        "time_on_level_frac": time_on_level_frac,
+        "frames": res.frames,
+        "seed": sc.seed,
+        "estimator": match sc.vision.estimator {
+            crate::config::Estimator::Paper => "paper",
+            crate::config::Estimator::Perspective => "perspective",
+        },
+        "final_pose": last.map(|s| json!({
+            "x_m": s.position_in_world.x,
+            "y_m": s.position_in_world.y,
+            "heading_deg": s.heading_rad.to_degrees(),
+        })),
+        "accuracy": acc,
+        "accuracy_by_estimator": { "paper": paper, "perspective": persp },
+    })
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    f.write_all(bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    f.sync_all().ok();
+    drop(f);
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
+/// The world's heights as a plot height map.
+pub fn height_samples(world: &worlds::World) -> (usize, usize, Vec<f64>) {
+    let (nx, ny) = world.vertex_counts();
+    let mut h = Vec::with_capacity(nx * ny);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            h.push(world.vertex_height_m(ix, iy));
+        }
+    }
+    (nx, ny, h)
+}
+
+/// Six distinct path colours.
+pub const PATH_COLORS: [plot::Rgb; 6] = [
+    plot::Rgb(220, 30, 30),
+    plot::Rgb(30, 100, 220),
+    plot::Rgb(20, 150, 40),
+    plot::Rgb(230, 130, 0),
+    plot::Rgb(150, 40, 180),
+    plot::Rgb(0, 160, 170),
+];
+
+/// Fig. 4a for a set of runs: elevation contours and each path.
+pub fn map_png(world: &worlds::World, runs: &[(&str, &RunResult)], title: &str) -> Result<Vec<u8>> {
+    let (nx, ny, h) = height_samples(world);
+    let map = plot::HeightMap {
+        nx,
+        ny,
+        cell_m: world.cell_m(),
+        heights_m: &h,
+    };
+    let paths: Vec<plot::PathSeries> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, (name, r))| plot::PathSeries {
+            label: (*name).to_owned(),
+            color: PATH_COLORS[i % PATH_COLORS.len()],
+            xy_m: r
+                .steps
+                .iter()
+                .map(|s| [s.state.position_in_world.x, s.state.position_in_world.y])
+                .collect(),
+        })
+        .collect();
+    plot::map_png(&map, &paths, &[], title, 1200).map_err(|e| anyhow::anyhow!("map plot: {e}"))
+}
+
+/// Fig. 5: estimate against truth for the estimates the controller used.
+pub fn scatter_png(rows: &[EstimateRow], title: &str) -> Result<Option<Vec<u8>>> {
+    let (t, e): (Vec<f64>, Vec<f64>) = rows
+        .iter()
+        .filter(|r| r.truth_rad.is_finite() && r.slope_rad.is_finite())
+        .map(|r| (r.truth_rad.to_degrees(), r.slope_rad.to_degrees()))
+        .unzip();
+    let a = stats::accuracy(t.iter().copied().zip(e.iter().copied()));
+    let (Some(slope), Some(icpt)) = (a.fit_slope, a.fit_intercept_deg) else {
+        return Ok(None);
+    };
+    let f = |x: Option<f64>| x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
+    let legend = vec![
+        format!("n = {}", a.n),
+        format!("r = {}", f(a.correlation)),
+        format!("fit slope = {}", f(a.fit_slope)),
+        format!("error mean = {} deg", f(a.error_mean_deg)),
+        format!("error std = {} deg", f(a.error_std_deg)),
+    ];
+    plot::scatter_png(&t, &e, (slope, icpt), &legend, title)
+        .map(Some)
+        .map_err(|e| anyhow::anyhow!("scatter plot: {e}"))
+}
+
+/// The output files of one run, for the caller to report.
+pub struct Written {
+    /// The output directory.
+    pub dir: PathBuf,
+    /// The summary that was written.
+    pub summary: serde_json::Value,
+}
+
+/// Writes every output of a finished run into `dir`; `summary.json` last.
+pub fn write_run(dir: &Path, sc: &Scenario, world: &worlds::World, res: &RunResult) -> Result<Written> {
+    write_atomic(&dir.join("path.csv"), path_csv(&res.steps).as_bytes())?;
+    write_atomic(&dir.join("estimates.csv"), estimates_csv(&res.estimates).as_bytes())?;
+    let map = map_png(world, &[(&sc.name, res)], &format!("{}: path over elevation", sc.name))?;
+    write_atomic(&dir.join("map.png"), &map)?;
+    if let Some(sc_png) = scatter_png(&res.estimates, &format!("{}: estimate vs ground truth", sc.name))? {
+        write_atomic(&dir.join("scatter.png"), &sc_png)?;
+    }
+    let summary = summary(sc, res);
+    let text = serde_json::to_string_pretty(&summary).context("cannot encode summary")? + "\n";
+    write_atomic(&dir.join("summary.json"), text.as_bytes())?;
+    Ok(Written {
+        dir: dir.to_path_buf(),
+        summary,
+    })
+}

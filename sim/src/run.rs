@@ -1,0 +1,406 @@
+//! The closed loop: world → camera frame → slope estimates → controller →
+//! rover, one fixed step at a time (the paper's Sec. VI).
+//!
+//! Inputs: a parsed [`Scenario`] and its built [`worlds::World`]. Every
+//! `1 / control.rate_hz` seconds the camera renders a frame from the true
+//! pose, `vision` estimates one line angle per cell, the roll-pitch sensor
+//! turns the angles into slopes in the global frame (paper mode: angle minus
+//! measured roll; perspective mode: the tilted stripe's vanishing point), each
+//! estimate gets its ground truth, and the controller (or a scripted drive)
+//! issues a yaw-rate command that holds until the next frame. Outputs: a
+//! [`RunResult`] with one row per step and one per estimate.
+//!
+//! Observers ([`Observer`]) see every step and frame but cannot change the
+//! run, so recordings and progress bars never alter results. Time is simulated
+//! time only; nothing here reads a clock.
+
+use glam::{DVec2, DVec3};
+
+use crate::camera::Camera;
+use crate::config::{Estimator, Scenario};
+use crate::rover::{self, AttitudeReading, AttitudeSensor, RoverState, Stop};
+use crate::truth::GroundTruth;
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Ran for the whole duration (or reached the last scripted waypoint).
+    Completed,
+    /// A wheel left the heightfield.
+    LeftWorld,
+    /// Roll or pitch passed the tip-over limit.
+    TippedOver,
+}
+
+impl Outcome {
+    /// The name used in `summary.json`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Completed => "completed",
+            Outcome::LeftWorld => "left_world",
+            Outcome::TippedOver => "tipped_over",
+        }
+    }
+}
+
+/// One row of `path.csv`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRow {
+    /// Simulated time, seconds.
+    pub t_s: f64,
+    /// Rover state at `t_s`.
+    pub state: RoverState,
+    /// Yaw-rate command in force, rad/s.
+    pub yaw_rate_cmd_rad_s: f64,
+    /// Attitude sensor reading at the last frame.
+    pub measured: AttitudeReading,
+    /// Slope of the terrain under the rover origin (steepest), radians.
+    pub terrain_slope_rad: f64,
+}
+
+/// One row of `estimates.csv`: one cell estimate of one processed frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EstimateRow {
+    /// Frame time, seconds.
+    pub t_s: f64,
+    /// Frame index.
+    pub frame: usize,
+    /// Grid row (0 = top).
+    pub row: usize,
+    /// Grid column (0 = left).
+    pub col: usize,
+    /// Line centre, pixels.
+    pub u_px: f64,
+    /// Line centre, pixels.
+    pub v_px: f64,
+    /// Image line angle, radians (CCW from horizontal).
+    pub image_angle_rad: f64,
+    /// Slope the controller used, radians.
+    pub slope_rad: f64,
+    /// Paper estimate (angle minus measured roll), radians.
+    pub paper_slope_rad: f64,
+    /// Perspective estimate, radians (NaN where it has no solution).
+    pub perspective_slope_rad: f64,
+    /// Ground truth, radians (NaN where the ray misses the terrain).
+    pub truth_rad: f64,
+    /// Distance from the camera to the ground point, metres (NaN on a miss).
+    pub range_m: f64,
+    /// Estimator confidence in [0, 1].
+    pub confidence: f64,
+}
+
+/// Everything a processed frame produced, for observers.
+pub struct FrameRecord<'a> {
+    /// Frame index.
+    pub index: usize,
+    /// Frame time, seconds.
+    pub t_s: f64,
+    /// The camera that took it (true pose).
+    pub camera: &'a Camera,
+    /// The rendered frame.
+    pub frame: &'a crate::render::Frame,
+    /// The vision result.
+    pub estimate: &'a vision::FrameEstimate,
+    /// The rows this frame added to `estimates.csv`.
+    pub rows: &'a [EstimateRow],
+    /// The controller's decision (None under a scripted drive).
+    pub decision: Option<&'a nav::Decision>,
+    /// Grid columns of the estimator.
+    pub grid_cols: usize,
+}
+
+/// Watches a run without changing it.
+pub trait Observer {
+    /// Called after each step (and once for the start state).
+    fn on_step(&mut self, _row: &StepRow) {}
+    /// Called after each processed frame.
+    fn on_frame(&mut self, _frame: &FrameRecord<'_>) {}
+}
+
+/// An observer that does nothing.
+pub struct NoObserver;
+impl Observer for NoObserver {}
+
+/// The result of one run.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// One row per step, starting with the initial state.
+    pub steps: Vec<StepRow>,
+    /// One row per cell estimate per frame.
+    pub estimates: Vec<EstimateRow>,
+    /// Simulated time at the end, seconds.
+    pub sim_time_s: f64,
+    /// Horizontal distance driven, metres.
+    pub distance_m: f64,
+    /// Frames processed.
+    pub frames: usize,
+}
+
+/// Errors that stop a run before it starts.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The start pose does not fit on the world.
+    #[error("start pose ({x_m}, {y_m}) m: the rover's wheels are not all on the world")]
+    StartOffWorld {
+        /// East, metres.
+        x_m: f64,
+        /// North, metres.
+        y_m: f64,
+    },
+    /// The controller could not take the vision grid.
+    #[error("controller: {0}")]
+    Nav(#[from] nav::NavError),
+}
+
+/// Vision parameters for a scenario's camera.
+pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
+    let mut p = vision::EstimatorParams::for_size(sc.camera.width_px, sc.camera.height_px);
+    p.grid.rows = sc.vision.grid_rows;
+    p.grid.cols = sc.vision.grid_cols;
+    if let Some(c) = sc.vision.min_confidence {
+        p.min_confidence = c;
+    }
+    p
+}
+
+/// Runs a scenario to the end.
+pub fn simulate(
+    sc: &Scenario,
+    world: &worlds::World,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, RunError> {
+    let controller = nav::Controller::paper();
+    let vparams = estimator_params(sc);
+    let truth = GroundTruth::new(world, sc.truth.offset_m);
+    let mut sensor = AttitudeSensor::new(sc.sensor, sc.seed);
+
+    let start_xy = DVec2::new(sc.start.x_m, sc.start.y_m);
+    let mut state = rover::place(world, &sc.rover, start_xy, sc.start.heading_rad, 0.0).ok_or(
+        RunError::StartOffWorld {
+            x_m: sc.start.x_m,
+            y_m: sc.start.y_m,
+        },
+    )?;
+    let n_steps = (sc.duration_s / sc.dt_s).round().max(1.0) as usize;
+    let steps_per_frame = ((1.0 / sc.control.rate_hz) / sc.dt_s).round().max(1.0) as usize;
+
+    let mut steps = Vec::with_capacity(n_steps + 1);
+    let mut estimates = Vec::new();
+    let mut cmd = 0.0;
+    let mut measured = sensor.read(&state);
+    let mut distance_m = 0.0;
+    let mut frames = 0usize;
+    let mut outcome = if rover::check_tip(&sc.rover, &state).is_err() {
+        Some(Outcome::TippedOver)
+    } else {
+        None
+    };
+    let mut waypoint = 0usize;
+    let mut t_s = 0.0;
+
+    let mut i = 0usize;
+    loop {
+        t_s = i as f64 * sc.dt_s;
+        if outcome.is_none() && i % steps_per_frame == 0 {
+            measured = sensor.read(&state);
+            let camera = Camera::from_rover_pose(
+                &sc.camera,
+                state.position_in_world,
+                state.heading_rad,
+                state.roll_rad,
+                state.pitch_rad,
+            );
+            let frame = crate::render::render(
+                world,
+                &camera,
+                &crate::render::RenderParams::from_camera(&sc.camera),
+                crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
+            );
+            let est = vision::estimate(&frame.gray, &vparams);
+            let rows = estimate_rows(sc, &camera, &est, &measured, &truth, t_s, frames);
+            let decision = match &sc.drive {
+                None => {
+                    let grid = slope_grid(sc, &rows);
+                    let d = controller.evaluate_grid(&grid)?;
+                    cmd = d.yaw_rate_deg_s.to_radians();
+                    Some(d)
+                }
+                Some(_) => None,
+            };
+            observer.on_frame(&FrameRecord {
+                index: frames,
+                t_s,
+                camera: &camera,
+                frame: &frame,
+                estimate: &est,
+                rows: &rows,
+                decision: decision.as_ref(),
+                grid_cols: sc.vision.grid_cols,
+            });
+            estimates.extend_from_slice(&rows);
+            frames += 1;
+        }
+        if let Some(d) = &sc.drive {
+            let (c, done) = pure_pursuit(&state, &d.waypoints_m, &mut waypoint, d.lookahead_m, sc.rover.speed_m_s);
+            cmd = c;
+            if done && outcome.is_none() {
+                outcome = Some(Outcome::Completed);
+            }
+        }
+        let row = StepRow {
+            t_s,
+            state,
+            yaw_rate_cmd_rad_s: cmd,
+            measured,
+            terrain_slope_rad: terrain_slope_rad(world, state.position_in_world),
+        };
+        observer.on_step(&row);
+        steps.push(row);
+        if outcome.is_some() || i >= n_steps {
+            break;
+        }
+        match rover::step(world, &sc.rover, &state, cmd, sc.dt_s) {
+            Ok(next) => {
+                distance_m += (next.position_in_world.truncate() - state.position_in_world.truncate()).length();
+                state = next;
+            }
+            Err(Stop::LeftWorld) => outcome = Some(Outcome::LeftWorld),
+            Err(Stop::TippedOver) => {
+                // Record the state that tipped, then stop.
+                let (fwd, _) = rover::heading_axes(state.heading_rad);
+                let xy = state.position_in_world.truncate() + fwd * sc.rover.speed_m_s * sc.dt_s;
+                if let Some(s) = rover::place(world, &sc.rover, xy, state.heading_rad, state.yaw_rate_rad_s) {
+                    distance_m += (s.position_in_world.truncate() - state.position_in_world.truncate()).length();
+                    state = s;
+                }
+                outcome = Some(Outcome::TippedOver);
+                i += 1;
+                continue;
+            }
+        }
+        i += 1;
+    }
+    Ok(RunResult {
+        outcome: outcome.unwrap_or(Outcome::Completed),
+        steps,
+        estimates,
+        sim_time_s: t_s,
+        distance_m,
+        frames,
+    })
+}
+
+/// Steepest terrain slope at a point, radians (0 off the world).
+pub fn terrain_slope_rad(world: &worlds::World, p: DVec3) -> f64 {
+    world
+        .normal(p.x, p.y)
+        .map(|n| n.z.clamp(-1.0, 1.0).acos())
+        .unwrap_or(0.0)
+}
+
+/// Turns a frame's cell estimates into `estimates.csv` rows: both slope
+/// estimates, the one the controller uses, and the ground truth.
+fn estimate_rows(
+    sc: &Scenario,
+    camera: &Camera,
+    est: &vision::FrameEstimate,
+    measured: &AttitudeReading,
+    truth: &GroundTruth,
+    t_s: f64,
+    frame: usize,
+) -> Vec<EstimateRow> {
+    // What the rover knows: intrinsics, mount and the measured attitude.
+    let known = Camera::from_rover_pose(&sc.camera, DVec3::ZERO, 0.0, measured.roll_rad, measured.pitch_rad);
+    let model = vision::perspective::CameraModel {
+        fx_px: known.intrinsics.fx_px,
+        fy_px: known.intrinsics.fy_px,
+        cx_px: known.intrinsics.cx_px,
+        cy_px: known.intrinsics.cy_px,
+        world_from_camera: glam::DMat3::from(known.world_from_camera.matrix3),
+    };
+    let pparams = vision::perspective::PerspectiveParams::default();
+    est.cells
+        .iter()
+        .map(|c| {
+            let paper = vision::paper_slope_rad(c.angle_rad, measured.roll_rad);
+            let persp = vision::perspective::perspective_slope_rad(&model, c.u_px, c.v_px, c.angle_rad, &pparams)
+                .unwrap_or(f64::NAN);
+            let slope = match sc.vision.estimator {
+                Estimator::Paper => paper,
+                Estimator::Perspective => persp,
+            };
+            let (truth_rad, range_m) = truth.slope_at_pixel(camera, c.u_px, c.v_px).unwrap_or((f64::NAN, f64::NAN));
+            EstimateRow {
+                t_s,
+                frame,
+                row: c.row,
+                col: c.col,
+                u_px: c.u_px,
+                v_px: c.v_px,
+                image_angle_rad: c.angle_rad,
+                slope_rad: slope,
+                paper_slope_rad: paper,
+                perspective_slope_rad: persp,
+                truth_rad,
+                range_m,
+                confidence: c.confidence,
+            }
+        })
+        .collect()
+}
+
+/// The controller's input grid from a frame's rows (degrees; missing cells
+/// and estimates without a solution are `None`).
+fn slope_grid(sc: &Scenario, rows: &[EstimateRow]) -> nav::SlopeGrid {
+    let (nr, nc) = (sc.vision.grid_rows, sc.vision.grid_cols);
+    let mut slopes_deg = vec![None; nr * nc];
+    for r in rows {
+        if r.row < nr && r.col < nc && r.slope_rad.is_finite() {
+            slopes_deg[r.row * nc + r.col] = Some(r.slope_rad.to_degrees());
+        }
+    }
+    nav::SlopeGrid {
+        rows: nr,
+        cols: nc,
+        slopes_deg,
+    }
+}
+
+/// Pure pursuit along a waypoint polyline (Coulter, "Implementation of the
+/// pure pursuit path tracking algorithm", CMU-RI-TR-92-01). Returns the yaw
+/// rate command (rad/s) and whether the last waypoint has been reached.
+fn pure_pursuit(
+    s: &RoverState,
+    waypoints: &[[f64; 2]],
+    next: &mut usize,
+    lookahead_m: f64,
+    speed_m_s: f64,
+) -> (f64, bool) {
+    let p = s.position_in_world.truncate();
+    // Advance past waypoints already within the look-ahead circle.
+    while *next < waypoints.len() && (DVec2::from(waypoints[*next]) - p).length() < lookahead_m {
+        *next += 1;
+    }
+    if *next >= waypoints.len() {
+        let last = DVec2::from(waypoints[waypoints.len() - 1]);
+        if (last - p).length() < 0.5 * lookahead_m || waypoints.len() == 1 {
+            return (0.0, true);
+        }
+        *next = waypoints.len() - 1;
+    }
+    let target = DVec2::from(waypoints[*next]);
+    let (fwd, left) = rover::heading_axes(s.heading_rad);
+    let d = target - p;
+    let ld = d.length().max(1e-6);
+    let sin_alpha = d.dot(left) / ld;
+    let curvature = 2.0 * sin_alpha / ld;
+    // Behind the rover: turn at the full rate toward the target.
+    let rate = if d.dot(fwd) < 0.0 && sin_alpha.abs() < 0.2 {
+        speed_m_s * 2.0 / ld
+    } else {
+        speed_m_s * curvature
+    };
+    (rate, false)
+}
