@@ -1,0 +1,171 @@
+//! The `sim` command line as outside programs use it (DESIGN.md §5): bad
+//! input gives a clear error naming the file and key and a non-zero exit,
+//! never a panic and never a `summary.json`; `sim vision --json` and
+//! `sim fuzzy` print the documented JSON.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn sim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("run sim")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sim-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const WORLD: &str = "size_m = [30.0, 20.0]\ncell_m = 0.25\n[[hills]]\ncenter_m = [15.0, 14.0]\nsemi_axes_m = [4.0, 3.0]\nheight_m = 1.0\nrotation_deg = 0.0\n";
+const SCENARIO: &str = "world = \"w.toml\"\nduration_s = 2\nseed = 1\n[start]\nx_m = 3\ny_m = 10\nheading_deg = 0\n";
+
+/// Runs a scenario made of `world` and `scenario` texts; returns the output
+/// and the run directory.
+fn run_texts(tag: &str, world: &str, scenario: &str) -> (Output, PathBuf) {
+    let d = tmp(tag);
+    std::fs::write(d.join("w.toml"), world).unwrap();
+    std::fs::write(d.join("s.toml"), scenario).unwrap();
+    let out = d.join("out");
+    let o = sim(&["run", d.join("s.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-rrd"]);
+    (o, out)
+}
+
+fn assert_bad(tag: &str, world: &str, scenario: &str, must_mention: &[&str]) {
+    let (o, out) = run_texts(tag, world, scenario);
+    let e = stderr(&o);
+    assert!(!o.status.success(), "{tag}: succeeded");
+    assert_ne!(o.status.code(), Some(101), "{tag}: panicked: {e}");
+    assert!(!e.contains("panicked"), "{tag}: panicked: {e}");
+    for m in must_mention {
+        assert!(e.contains(m), "{tag}: error does not mention {m:?}: {e}");
+    }
+    assert!(!out.join("summary.json").exists(), "{tag}: left a summary.json");
+}
+
+#[test]
+fn good_run_writes_every_output() {
+    let (o, out) = run_texts("good", WORLD, SCENARIO);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["path.csv", "estimates.csv", "summary.json", "map.png"] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for k in ["scenario", "outcome", "sim_time_s", "distance_m", "max_abs_roll_deg", "time_on_level_frac", "accuracy"] {
+        assert!(s.get(k).is_some(), "summary lacks {k}");
+    }
+    for k in ["n", "correlation", "fit_slope", "error_mean_deg", "error_std_deg"] {
+        assert!(s["accuracy"].get(k).is_some(), "accuracy lacks {k}");
+    }
+    let path = std::fs::read_to_string(out.join("path.csv")).unwrap();
+    assert!(path.starts_with("t_s,x_m,y_m,z_m,heading_deg,roll_deg,pitch_deg,yaw_rate_cmd_deg_s"));
+    let est = std::fs::read_to_string(out.join("estimates.csv")).unwrap();
+    assert!(est.starts_with("t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence"));
+}
+
+#[test]
+fn bad_inputs_name_file_and_key() {
+    assert_bad("unknown_key", WORLD, &format!("{SCENARIO}speed = 3\n"), &["s.toml", "speed"]);
+    assert_bad("wrong_type", WORLD, &SCENARIO.replace("duration_s = 2", "duration_s = \"long\""), &["s.toml", "duration_s"]);
+    assert_bad("missing_key", WORLD, &SCENARIO.replace("seed = 1\n", ""), &["s.toml", "seed"]);
+    assert_bad("missing_world", WORLD, &SCENARIO.replace("w.toml", "nope.toml"), &["nope.toml"]);
+    assert_bad("nan", WORLD, &SCENARIO.replace("x_m = 3", "x_m = nan"), &["s.toml", "x_m"]);
+    assert_bad("inf", WORLD, &SCENARIO.replace("duration_s = 2", "duration_s = inf"), &["duration_s"]);
+    assert_bad("off_world", WORLD, &SCENARIO.replace("x_m = 3", "x_m = 300"), &["s.toml", "start"]);
+    assert_bad("syntax", WORLD, "world = \"w.toml\"\nduration_s = = 2\n", &["s.toml", "line"]);
+    assert_bad("zero_size", &WORLD.replace("[30.0, 20.0]", "[0.0, 20.0]"), SCENARIO, &["w.toml", "size_m"]);
+    assert_bad("neg_cell", &WORLD.replace("cell_m = 0.25", "cell_m = -0.25"), SCENARIO, &["w.toml", "cell_m"]);
+    assert_bad("zero_axis", &WORLD.replace("[4.0, 3.0]", "[4.0, 0.0]"), SCENARIO, &["w.toml", "semi_axes_m"]);
+    assert_bad("world_unknown", &format!("{WORLD}colour = 1\n"), SCENARIO, &["w.toml", "colour"]);
+    assert_bad(
+        "missing_heightmap",
+        &format!("{WORLD}[heightmap]\npath = \"h.png\"\nheight_range_m = [0.0, 2.0]\n"),
+        SCENARIO,
+        &["w.toml", "h.png"],
+    );
+}
+
+#[test]
+fn heightmap_must_be_16_bit_and_match_size() {
+    let d = tmp("hm");
+    // 8-bit image: rejected.
+    image::GrayImage::new(121, 81).save(d.join("h8.png")).unwrap();
+    // 16-bit of the wrong size: rejected. Of the right size: accepted.
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(10, 10).save(d.join("h16_small.png")).unwrap();
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(121, 81, |x, _| image::Luma([(x * 100) as u16]))
+        .save(d.join("h16.png"))
+        .unwrap();
+    for (name, ok) in [("h8.png", false), ("h16_small.png", false), ("h16.png", true)] {
+        let world = format!("{WORLD}[heightmap]\npath = \"{}\"\nheight_range_m = [0.0, 2.0]\n", d.join(name).display());
+        let (o, _) = run_texts(&format!("hm_{name}"), &world, SCENARIO);
+        assert_eq!(o.status.success(), ok, "{name}: {}", stderr(&o));
+        if !ok {
+            assert!(stderr(&o).contains(name), "{name}: {}", stderr(&o));
+        }
+    }
+}
+
+#[test]
+fn vision_json_and_bad_files() {
+    let d = tmp("vision");
+    let frame = d.join("frame.png");
+    let o = sim(&["render", "scenarios/trial1.toml", "-o", frame.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(d.join("empty.png"), b"").unwrap();
+    std::fs::write(d.join("text.jpg"), b"not an image").unwrap();
+    let o = sim(&["vision", "--json", d.join("empty.png").to_str().unwrap(), frame.to_str().unwrap(), d.join("text.jpg").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("empty.png") && e.contains("text.jpg"), "{e}");
+    let out = String::from_utf8(o.stdout).unwrap();
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 1, "one JSON line for the one good image");
+    let v: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
+    assert_eq!(v["width"], 640);
+    assert_eq!(v["height"], 480);
+    assert_eq!(v["mask_thresholds"].as_array().unwrap().len(), 2);
+    let cells = v["cells"].as_array().unwrap();
+    assert!(cells.len() > 20, "only {} cells estimated on a rendered frame", cells.len());
+    for c in cells {
+        for k in ["row", "col", "angle_deg", "confidence", "u_px", "v_px"] {
+            assert!(c.get(k).is_some(), "cell lacks {k}");
+        }
+        let a = c["angle_deg"].as_f64().unwrap();
+        assert!(a > -90.0 && a <= 90.0);
+    }
+}
+
+#[test]
+fn fuzzy_inputs_and_export() {
+    let o = sim(&["fuzzy", "--inputs", "0,0,0,0,0,0,0,0,0,0,0,0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["output"].as_f64().unwrap().abs() < 1e-9, "{v}");
+    assert!(v["fired"].is_array());
+    let right = sim(&["fuzzy", "--inputs", "0,0,10,15,0,0,10,15,0,0,10,15"]);
+    let left = sim(&["fuzzy", "--inputs", "-15,-10,0,0,-15,-10,0,0,-15,-10,0,0"]);
+    let r: serde_json::Value = serde_json::from_slice(&right.stdout).unwrap();
+    let l: serde_json::Value = serde_json::from_slice(&left.stdout).unwrap();
+    assert!(r["output"].as_f64().unwrap() > 0.5, "hill on the right must turn left: {r}");
+    assert_eq!(r["output"].as_f64().unwrap(), -l["output"].as_f64().unwrap());
+    let bad = sim(&["fuzzy", "--inputs", "1,2,3"]);
+    assert!(!bad.status.success());
+    assert!(stderr(&bad).contains("12"));
+    let fll = sim(&["fuzzy", "--export", "fll"]);
+    assert!(fll.status.success());
+    let text = String::from_utf8(fll.stdout).unwrap();
+    assert!(text.contains("Engine:") && text.contains("RuleBlock:"));
+    assert!(text.matches("rule:").count() >= 14);
+}

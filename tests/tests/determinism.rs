@@ -1,0 +1,35 @@
+//! Determinism: the same scenario and seed give bit-identical `path.csv` and
+//! `estimates.csv` with 1 and 2 threads, and with the Rerun recording on and
+//! off (after rapier's `issue_868_same_machine_determinism.rs`: run twice,
+//! compare the bits).
+
+use std::path::Path;
+
+use tests::{out_dir, repo_root};
+
+fn run(dir: &Path, threads: usize, record: bool) -> (Vec<u8>, Vec<u8>) {
+    let (mut sc, world) = sim::cli::load(&repo_root().join("scenarios/trial4.toml")).unwrap();
+    sc.duration_s = 15.0;
+    let sinks = sim::record::Sinks {
+        rrd: record.then(|| dir.join("recording.rrd")),
+        ..Default::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| sim::cli::run_into(&sc, &world, dir, &sinks, false)).unwrap();
+    (
+        std::fs::read(dir.join("path.csv")).unwrap(),
+        std::fs::read(dir.join("estimates.csv")).unwrap(),
+    )
+}
+
+#[test]
+fn same_bits_across_threads_and_logging() {
+    let base = out_dir("determinism");
+    let a = run(&base.join("t1_log"), 1, true);
+    let b = run(&base.join("t2_nolog"), 2, false);
+    let c = run(&base.join("t2_log"), 2, true);
+    assert!(a.1.len() > 1000, "too few estimates to be a meaningful check");
+    assert!(a.0 == b.0 && a.0 == c.0, "path.csv differs between runs");
+    assert!(a.1 == b.1 && a.1 == c.1, "estimates.csv differs between runs");
+    assert!(base.join("t1_log/recording.rrd").metadata().unwrap().len() > 0);
+}
