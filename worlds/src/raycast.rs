@@ -1,0 +1,319 @@
+//! Exact ray cast against the triangulated heightfield with hierarchical
+//! empty-space skipping (a min/max-height pyramid).
+//!
+//! Input: a ray `origin + t·dir` in the world frame (ENU metres, `dir` need
+//! not be unit), `max_t` in units of `dir`. Output: the first hit `t`, point
+//! and geometric (facet) normal, or `None` if the ray misses or leaves the
+//! world rectangle `[0, size_x] × [0, size_y]` first.
+//!
+//! Algorithm: the stackless "maximum mipmap" traversal of Tevs, Ihrke and
+//! Seidel, "Maximum Mipmaps for Fast, Accurate, and Scalable Dynamic Height
+//! Field Rendering" (I3D 2008), with a branching factor of 4 per level and a
+//! min-height as well as a max-height per block. At level `k` a block covers
+//! `4^k × 4^k` cells. For the block under the current ray position the ray's
+//! lowest `z` over the block's extent (`min(z(t_enter), z(t_exit))`, the ray
+//! is a line) is compared with the block's max height: above → skip the
+//! whole block and go up one level; flat block (`min == max`, e.g. level
+//! snow between hills) → intersect the plane `z = h` directly, which is
+//! exact there; otherwise descend. At level 0 the cell's two triangles are
+//! intersected exactly (ray/plane, then a barycentric test in the cell).
+//! The cell triangulation is parry3d's default `HeightField` one under the
+//! axis mapping of `sim::render`: each cell is split along its south-west →
+//! north-east diagonal.
+//!
+//! Deliberately not done: no SIMD or ray packets, no hits from below the
+//! surface are filtered (a ray starting underground hits the underside).
+
+use crate::World;
+use glam::DVec3;
+
+/// Blocks per level step (each block has `BRANCH × BRANCH` children).
+pub(crate) const BRANCH: usize = 4;
+
+/// One pyramid level: `min`/`max` vertex height over each block.
+#[derive(Clone, Debug)]
+pub(crate) struct Level {
+    /// Block edge in cells (`BRANCH^k`).
+    pub(crate) block_cells: f64,
+    pub(crate) nbx: usize,
+    pub(crate) nby: usize,
+    /// `[min, max]` per block, row-major (`by * nbx + bx`).
+    pub(crate) min_max: Vec<[f32; 2]>,
+}
+
+/// Builds levels 1.. from vertex heights (`nx × ny` vertices).
+pub(crate) fn build_pyramid(heights: &[f32], nx: usize, ny: usize) -> Vec<Level> {
+    let ncx = nx - 1;
+    let ncy = ny - 1;
+    let mut levels = Vec::new();
+    // Level 1 from the vertices.
+    let nbx = ncx.div_ceil(BRANCH);
+    let nby = ncy.div_ceil(BRANCH);
+    let mut mm = Vec::with_capacity(nbx * nby);
+    for by in 0..nby {
+        let y0 = by * BRANCH;
+        let y1 = (y0 + BRANCH).min(ny - 1);
+        for bx in 0..nbx {
+            let x0 = bx * BRANCH;
+            let x1 = (x0 + BRANCH).min(nx - 1);
+            let mut lo = f32::INFINITY;
+            let mut hi = f32::NEG_INFINITY;
+            for iy in y0..=y1 {
+                for &h in &heights[iy * nx + x0..=iy * nx + x1] {
+                    lo = lo.min(h);
+                    hi = hi.max(h);
+                }
+            }
+            mm.push([lo, hi]);
+        }
+    }
+    levels.push(Level {
+        block_cells: BRANCH as f64,
+        nbx,
+        nby,
+        min_max: mm,
+    });
+    while {
+        let last = &levels[levels.len() - 1];
+        last.nbx > 1 || last.nby > 1
+    } {
+        let prev = &levels[levels.len() - 1];
+        let nbx = prev.nbx.div_ceil(BRANCH);
+        let nby = prev.nby.div_ceil(BRANCH);
+        let mut mm = Vec::with_capacity(nbx * nby);
+        for by in 0..nby {
+            for bx in 0..nbx {
+                let mut lo = f32::INFINITY;
+                let mut hi = f32::NEG_INFINITY;
+                for cy in by * BRANCH..((by + 1) * BRANCH).min(prev.nby) {
+                    for cx in bx * BRANCH..((bx + 1) * BRANCH).min(prev.nbx) {
+                        let [l, h] = prev.min_max[cy * prev.nbx + cx];
+                        lo = lo.min(l);
+                        hi = hi.max(h);
+                    }
+                }
+                mm.push([lo, hi]);
+            }
+        }
+        let block_cells = prev.block_cells * BRANCH as f64;
+        levels.push(Level {
+            block_cells,
+            nbx,
+            nby,
+            min_max: mm,
+        });
+    }
+    levels
+}
+
+/// Result of the traversal in grid units.
+pub(crate) struct GridHit {
+    pub(crate) t: f64,
+    /// Height gradient of the hit facet, metres per metre.
+    pub(crate) grad: [f64; 2],
+}
+
+impl World {
+    /// Intersects the two triangles of cell `(cx, cy)`; ray in grid units
+    /// (`o`, `d` with x, y divided by the cell size). Returns the smallest
+    /// `t` in `[0, max_t]` and the facet gradient in grid units.
+    #[inline]
+    pub(crate) fn cell_hit(
+        &self,
+        cx: usize,
+        cy: usize,
+        o: DVec3,
+        d: DVec3,
+        max_t: f64,
+    ) -> Option<(f64, f64, f64)> {
+        let nx = self.nx;
+        let i00 = cy * nx + cx;
+        let h00 = f64::from(self.heights[i00]);
+        let h10 = f64::from(self.heights[i00 + 1]);
+        let h01 = f64::from(self.heights[i00 + nx]);
+        let h11 = f64::from(self.heights[i00 + nx + 1]);
+        let lx = o.x - cx as f64;
+        let ly = o.y - cy as f64;
+        const EPS: f64 = 1e-9;
+        let mut best: Option<(f64, f64, f64)> = None;
+        // Triangle A (north-west of the diagonal, fy >= fx) and B (fx >= fy).
+        for (a, b, upper) in [(h11 - h01, h01 - h00, true), (h10 - h00, h11 - h10, false)] {
+            let den = d.z - a * d.x - b * d.y;
+            if den == 0.0 {
+                continue;
+            }
+            let t = (h00 + a * lx + b * ly - o.z) / den;
+            if !(t >= 0.0 && t <= max_t) {
+                continue;
+            }
+            if let Some((bt, _, _)) = best {
+                if t >= bt {
+                    continue;
+                }
+            }
+            let fx = lx + d.x * t;
+            let fy = ly + d.y * t;
+            if fx < -EPS || fx > 1.0 + EPS || fy < -EPS || fy > 1.0 + EPS {
+                continue;
+            }
+            let inside = if upper {
+                fy - fx >= -EPS
+            } else {
+                fx - fy >= -EPS
+            };
+            if inside {
+                best = Some((t, a, b));
+            }
+        }
+        best
+    }
+
+    /// The hierarchical traversal; returns `t` along the caller's `dir`.
+    pub(crate) fn traverse(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<GridHit> {
+        if !(origin.is_finite() && dir.is_finite() && max_t >= 0.0) || dir == DVec3::ZERO {
+            return None;
+        }
+        let inv_cell = 1.0 / self.cell_m;
+        let o = DVec3::new(origin.x * inv_cell, origin.y * inv_cell, origin.z);
+        let d = DVec3::new(dir.x * inv_cell, dir.y * inv_cell, dir.z);
+        let gx = self.ncx as f64;
+        let gy = self.ncy as f64;
+        let top = &self.levels[self.levels.len() - 1];
+        let [zmin, zmax] = top.min_max[0];
+        let (zmin, zmax) = (f64::from(zmin), f64::from(zmax));
+        // Clip to the world box.
+        let mut t0: f64 = 0.0;
+        let mut t1: f64 = max_t;
+        for (oc, dc, lo, hi) in [
+            (o.x, d.x, 0.0, gx),
+            (o.y, d.y, 0.0, gy),
+            (o.z, d.z, zmin, zmax),
+        ] {
+            if dc == 0.0 {
+                if oc < lo || oc > hi {
+                    return None;
+                }
+            } else {
+                let inv = 1.0 / dc;
+                let (ta, tb) = ((lo - oc) * inv, (hi - oc) * inv);
+                let (ta, tb) = if ta <= tb { (ta, tb) } else { (tb, ta) };
+                t0 = t0.max(ta);
+                t1 = t1.min(tb);
+            }
+        }
+        if !(t0 <= t1) {
+            return None;
+        }
+        let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
+        let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
+        let top_level = self.levels.len(); // level index k: 0 = cells, k >= 1 = levels[k-1]
+        let mut level = top_level;
+        let mut t = t0;
+        let ncx = self.ncx as isize;
+        let ncy = self.ncy as isize;
+        loop {
+            let (size, nbx, nby) = if level == 0 {
+                (1.0, ncx, ncy)
+            } else {
+                let l = &self.levels[level - 1];
+                (l.block_cells, l.nbx as isize, l.nby as isize)
+            };
+            let px = o.x + d.x * t;
+            let py = o.y + d.y * t;
+            let inv_size = 1.0 / size;
+            let mut bx = ((px * inv_size).floor() as isize).clamp(0, nbx - 1);
+            let mut by = ((py * inv_size).floor() as isize).clamp(0, nby - 1);
+            // Exit parameters; step over a boundary we are sitting on.
+            let exit_x = |bx: isize| -> f64 {
+                if d.x > 0.0 {
+                    ((bx + 1) as f64 * size - o.x) * inv_dx
+                } else if d.x < 0.0 {
+                    (bx as f64 * size - o.x) * inv_dx
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let exit_y = |by: isize| -> f64 {
+                if d.y > 0.0 {
+                    ((by + 1) as f64 * size - o.y) * inv_dy
+                } else if d.y < 0.0 {
+                    (by as f64 * size - o.y) * inv_dy
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let mut tx = exit_x(bx);
+            if tx <= t {
+                bx += if d.x > 0.0 { 1 } else { -1 };
+                if bx < 0 || bx >= nbx {
+                    return None;
+                }
+                tx = exit_x(bx);
+            }
+            let mut ty = exit_y(by);
+            if ty <= t {
+                by += if d.y > 0.0 { 1 } else { -1 };
+                if by < 0 || by >= nby {
+                    return None;
+                }
+                ty = exit_y(by);
+            }
+            let t_exit = tx.min(ty).min(t1);
+            if level == 0 {
+                if let Some((th, a, b)) = self.cell_hit(bx as usize, by as usize, o, d, max_t) {
+                    return Some(GridHit {
+                        t: th,
+                        grad: [a * inv_cell, b * inv_cell],
+                    });
+                }
+            } else {
+                let [lo, hi] =
+                    self.levels[level - 1].min_max[by as usize * nbx as usize + bx as usize];
+                let (lo, hi) = (f64::from(lo), f64::from(hi));
+                let z_lo = (o.z + d.z * t).min(o.z + d.z * t_exit);
+                if z_lo <= hi {
+                    if lo == hi {
+                        // Flat block: the surface is the plane z = hi here.
+                        if d.z != 0.0 {
+                            let tp = (hi - o.z) / d.z;
+                            let tol = 1e-9 * (1.0 + t_exit.abs());
+                            if tp >= t - tol && tp <= t_exit + tol && tp >= 0.0 && tp <= max_t {
+                                return Some(GridHit {
+                                    t: tp,
+                                    grad: [0.0, 0.0],
+                                });
+                            }
+                        }
+                    } else {
+                        level -= 1;
+                        continue;
+                    }
+                }
+            }
+            if t_exit >= t1 {
+                return None;
+            }
+            t = t_exit;
+            if level < top_level {
+                level += 1;
+            }
+        }
+    }
+
+    /// Public wrapper producing world-frame results.
+    pub(crate) fn raycast_impl(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        max_t: f64,
+    ) -> Option<crate::RayHit> {
+        let hit = self.traverse(origin, dir, max_t)?;
+        let point = origin + dir * hit.t;
+        let normal = DVec3::new(-hit.grad[0], -hit.grad[1], 1.0).normalize();
+        Some(crate::RayHit {
+            t: hit.t,
+            point,
+            normal,
+        })
+    }
+}

@@ -1,0 +1,184 @@
+//! Procedural, seeded snow albedo: sastrugi-like light/dark bands plus fine grain.
+//!
+//! Input: a world point `(x_m, y_m)` (ENU metres) and the pixel footprint on
+//! the ground (metres; either isotropic, or as the two ground-plane
+//! derivatives of the hit point per pixel step). Output: albedo in `[0, 1]`.
+//!
+//! Model. Let `a` be the unit stripe direction (the direction the bands run
+//! along, `stripe_direction_deg` counter-clockwise from +x) and
+//! `c = (-a_y, a_x)` the unit vector across the bands (90° counter-clockwise
+//! from `a`). The band coordinate is
+//! `s = p·c + A·sin(2π (p·a)/λ + φ1) + ¼A·sin(2π (p·a)/(0.47 λ) + φ2)`
+//! (meander amplitude `A`, wavelength `λ`). Along `s` a seeded table of
+//! half-bands alternates light and dark; each half-band has a random width in
+//! `[period_min/2, period_max/2]` and a random contrast factor. Edges between
+//! half-bands are smoothstep ramps whose half-width is
+//! `min(w_left, w_right) / (2·sharpness)`. Grain is 2D value noise of size
+//! `grain_scale_m`.
+//!
+//! Pre-filtering (anti-aliasing): a box/Gaussian filter of standard deviation
+//! `σ` attenuates a sinusoid of period `P` by `exp(-2π²σ²/P²)`; each band's
+//! deviation from the mean and the grain are multiplied by that factor, with
+//! `σ = footprint / 2` and `P` = the local light+dark cycle (`2·w`) or the
+//! grain size. Edge ramps widen with `σ` too. Detail finer than the footprint
+//! therefore fades to the mean albedo instead of aliasing.
+//!
+//! Deliberately not done: no 2D sastrugi shapes, no colour, no lighting (the
+//! renderer shades), no texture images.
+
+use crate::noise::{mix64, unit_from_hash, value2};
+use crate::TextureParams;
+use glam::DVec2;
+
+/// Number of half-bands in the periodic band table (even, so light/dark
+/// alternation is consistent across the wrap).
+const HALF_BANDS: usize = 4096;
+
+/// Precomputed band table for one world.
+#[derive(Clone, Debug)]
+pub(crate) struct Texture {
+    params: TextureParams,
+    along: DVec2,
+    across: DVec2,
+    phase1: f64,
+    phase2: f64,
+    /// Half-band left edges along `s`, metres; `edges[HALF_BANDS]` = period.
+    edges: Vec<f64>,
+    /// Signed deviation of each half-band from the base albedo.
+    deviation: Vec<f64>,
+    /// Lookup: first half-band overlapping bin `k` (bins of width `bin_m`).
+    bins: Vec<u32>,
+    bin_m: f64,
+    period_m: f64,
+    grain_seed: u64,
+}
+
+#[inline]
+fn smoothstep01(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+impl Texture {
+    pub(crate) fn new(params: &TextureParams, seed: u64) -> Texture {
+        let dir = params.stripe_direction_deg.to_radians();
+        let along = DVec2::new(dir.cos(), dir.sin());
+        let across = DVec2::new(-along.y, along.x);
+        let mut state = mix64(seed ^ 0x5EED_7E87_0000_0001);
+        let mut next = || {
+            state = mix64(state);
+            unit_from_hash(state)
+        };
+        let phase1 = next() * std::f64::consts::TAU;
+        let phase2 = next() * std::f64::consts::TAU;
+        let mut edges = Vec::with_capacity(HALF_BANDS + 1);
+        let mut deviation = Vec::with_capacity(HALF_BANDS);
+        let mut s = 0.0;
+        let half_min = 0.5 * params.stripe_period_min_m;
+        let half_max = 0.5 * params.stripe_period_max_m;
+        for i in 0..HALF_BANDS {
+            edges.push(s);
+            let w = half_min + (half_max - half_min) * next();
+            s += w;
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            let c = 1.0 - params.stripe_contrast_variation * next();
+            deviation.push(sign * 0.5 * params.stripe_contrast * c);
+        }
+        edges.push(s);
+        let period_m = s;
+        let bin_m = half_min;
+        let nbins = (period_m / bin_m).ceil() as usize + 1;
+        let mut bins = Vec::with_capacity(nbins);
+        let mut band = 0usize;
+        for k in 0..nbins {
+            let x = k as f64 * bin_m;
+            while band + 1 < HALF_BANDS && edges[band + 1] <= x {
+                band += 1;
+            }
+            bins.push(band as u32);
+        }
+        Texture {
+            params: params.clone(),
+            along,
+            across,
+            phase1,
+            phase2,
+            edges,
+            deviation,
+            bins,
+            bin_m,
+            period_m,
+            grain_seed: mix64(seed ^ 0x6A41_0000_0000_0002),
+        }
+    }
+
+    /// The unit vector across the bands (the direction `s` increases).
+    pub(crate) fn across(&self) -> DVec2 {
+        self.across
+    }
+
+    /// Band coordinate `s` (metres) of a world point.
+    #[inline]
+    fn band_coordinate(&self, p: DVec2) -> f64 {
+        let t = p.dot(self.along);
+        let lambda = self.params.meander_wavelength_m;
+        let amp = self.params.meander_amplitude_m;
+        let tau = std::f64::consts::TAU;
+        p.dot(self.across)
+            + amp * (tau * t / lambda + self.phase1).sin()
+            + 0.25 * amp * (tau * t / (0.47 * lambda) + self.phase2).sin()
+    }
+
+    /// Albedo with separate footprints across the bands and for the grain (metres).
+    pub(crate) fn albedo(&self, p: DVec2, footprint_across_m: f64, footprint_grain_m: f64) -> f64 {
+        let prm = &self.params;
+        let s = self.band_coordinate(p).rem_euclid(self.period_m);
+        let bin = ((s / self.bin_m) as usize).min(self.bins.len() - 1);
+        let mut i = self.bins[bin] as usize;
+        while i + 1 < HALF_BANDS && self.edges[i + 1] <= s {
+            i += 1;
+        }
+        let left = self.edges[i];
+        let right = self.edges[i + 1];
+        let w = right - left;
+        let sigma = 0.5 * footprint_across_m.max(0.0);
+        let atten = |width: f64| {
+            let period = 2.0 * width;
+            (-2.0 * std::f64::consts::PI.powi(2) * sigma * sigma / (period * period)).exp()
+        };
+        let wrap = |k: isize| (k.rem_euclid(HALF_BANDS as isize)) as usize;
+        let own = self.deviation[i] * atten(w);
+        // Nearest edge and the neighbour across it.
+        let (dist, nb) = if s - left < right - s {
+            (s - left, wrap(i as isize - 1))
+        } else {
+            (right - s, wrap(i as isize + 1))
+        };
+        let nb_w = self.edges[nb + 1] - self.edges[nb];
+        let ramp0 = 0.5 * w.min(nb_w) / prm.stripe_sharpness.max(1.0);
+        let ramp = (ramp0 * ramp0 + sigma * sigma)
+            .sqrt()
+            .min(0.5 * w.min(nb_w));
+        let band = if dist < ramp {
+            let other = self.deviation[nb] * atten(nb_w);
+            // weight of the neighbour: 0.5 at the edge, 0 at distance `ramp`.
+            let wn = 0.5 * (1.0 - smoothstep01(dist / ramp));
+            own + (other - own) * wn
+        } else {
+            own
+        };
+        let mut albedo = prm.base_albedo + band;
+        if prm.grain_amplitude > 0.0 {
+            let g_sigma = 0.5 * footprint_grain_m.max(0.0);
+            let period = 2.0 * prm.grain_scale_m;
+            let g_att =
+                (-2.0 * std::f64::consts::PI.powi(2) * g_sigma * g_sigma / (period * period)).exp();
+            if g_att > 1e-4 {
+                let inv = 1.0 / prm.grain_scale_m;
+                let g = value2(self.grain_seed, p.x * inv, p.y * inv) - 0.5;
+                albedo += 2.0 * prm.grain_amplitude * g * g_att;
+            }
+        }
+        albedo.clamp(0.0, 1.0)
+    }
+}
