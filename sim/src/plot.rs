@@ -305,6 +305,7 @@ pub fn draw_text_vertical(pixmap: &mut Pixmap, x: i32, y: i32, text: &str, scale
 /// 3 bytes per pixel) with its top-left corner at `(x, y)`, scale 1-16, with a
 /// one-pixel dark (or light, for dark text) outline so it reads on any background.
 /// Does nothing if the buffer is smaller than `width * height * 3`.
+#[allow(clippy::too_many_arguments)] // the signature the glue code calls
 pub fn draw_text_rgb(
     rgb: &mut [u8],
     width: u32,
@@ -463,9 +464,21 @@ pub fn nice_range(lo: f64, hi: f64, max_ticks: usize) -> (f64, f64) {
     }
     let step = nice_step(hi - lo, max_ticks);
     (
-        (lo / step - 1e-9).floor() * step,
-        (hi / step + 1e-9).ceil() * step,
+        (lo / step + 1e-9).floor() * step,
+        (hi / step - 1e-9).ceil() * step,
     )
+}
+
+/// `text` cut to fit `avail_px` at `scale`, ending in ".." when cut.
+fn fit_text(text: &str, scale: u32, avail_px: i32) -> String {
+    if text_width_px(text, scale) as i32 <= avail_px {
+        return text.to_string();
+    }
+    let per = (GLYPH_PX * scale.max(1)) as i32;
+    let keep = usize::try_from(avail_px / per - 2).unwrap_or(0);
+    let mut out: String = text.chars().take(keep).collect();
+    out.push_str("..");
+    out
 }
 
 /// Formats a tick value with just enough decimals for `step`.
@@ -860,11 +873,18 @@ fn draw_decor(pm: &mut Pixmap, f: &Frame, d: &Decor) {
         draw_text_vertical(pm, x.max(2), cy + w / 2, d.y_label, d.s, black);
     }
     if !d.title.is_empty() {
-        let ts = d.s;
-        let w = text_width_px(d.title, ts) as i32;
+        // Shrink, then shorten, a title too wide for the image.
+        let avail = pm.width() as i32 - 4;
+        let mut ts = d.s;
+        while ts > 1 && text_width_px(d.title, ts) as i32 > avail {
+            ts -= 1;
+        }
+        let title = fit_text(d.title, ts, avail);
+        let w = text_width_px(&title, ts) as i32;
         let cx = ((f.l + f.r) / 2.0) as i32;
         let x = (cx - w / 2).clamp(2, (pm.width() as i32 - w - 2).max(2));
-        draw_text(pm, x, (f.t as i32 - pad - ch).max(2), d.title, ts, black);
+        let y = f.t as i32 - pad - ch + (ch - (GLYPH_PX * ts) as i32) / 2;
+        draw_text(pm, x, y.max(2), &title, ts, black);
     }
 }
 
@@ -977,11 +997,11 @@ fn place_legend(
     size: (i32, i32),
     pts_px: &[(f32, f32)],
     corners: &[usize],
-) -> (i32, i32) {
+) -> ((i32, i32), usize) {
     let inset = 8;
     let (w, h) = size;
     let pos = |c: usize| -> (i32, i32) {
-        let x = if c % 2 == 0 {
+        let x = if c.is_multiple_of(2) {
             f.l as i32 + inset
         } else {
             f.r as i32 - inset - w
@@ -1007,7 +1027,7 @@ fn place_legend(
             best = (n, (x, y));
         }
     }
-    best.1
+    (best.1, best.0)
 }
 
 // ---------------------------------------------------------------------------
@@ -1196,7 +1216,7 @@ fn decimate(map: &HeightMap, k: usize) -> (usize, usize, Vec<f64>) {
 /// Pale terrain colour ramp for `t` in [0, 1] (low = blue-grey, high = white).
 fn terrain_colour(t: f64) -> [f64; 3] {
     const STOPS: [(f64, [f64; 3]); 5] = [
-        (0.0, [150.0, 185.0, 215.0]),
+        (0.0, [175.0, 200.0, 222.0]),
         (0.3, [185.0, 220.0, 185.0]),
         (0.6, [225.0, 215.0, 165.0]),
         (0.85, [215.0, 185.0, 150.0]),
@@ -1391,9 +1411,13 @@ pub fn map_png(
             text: m.label.clone(),
         });
     }
-    let legend = Legend { items, s };
     let interval = contour_interval_m(h_hi - h_lo);
     let levels = ticks_with_step(h_lo, h_hi, interval);
+    items.push(LegendItem {
+        swatch: Swatch::Line(Rgb(90, 90, 90)),
+        text: format!("contour {} m", format_tick(interval, interval)),
+    });
+    let legend = Legend { items, s };
     let bar_label_w = levels
         .iter()
         .map(|&v| text_width_px(&format_tick(v, interval), s) as i32)
@@ -1423,7 +1447,7 @@ pub fn map_png(
     }
     let pw = ((x1 - x0) * k_px_per_m).round().max(1.0) as i32;
     let ph = ((y1 - y0) * k_px_per_m).round().max(1.0) as i32;
-    let min_panel_h = legend.size().1 + 3 * ch + 120;
+    let min_panel_h = legend.size().1 + 4 * ch + 140;
     let height_px =
         u32::try_from((mt + ph.max(min_panel_h) + mb).max(MIN_SIDE_PX as i32)).unwrap_or(0);
     let mut pm = new_pixmap(width_px, height_px)?;
@@ -1489,7 +1513,9 @@ pub fn map_png(
     } else {
         *map
     };
-    for &level in &levels {
+    // Levels within a quarter interval of the lowest height would only trace
+    // small ripples on flat ground: they are not drawn.
+    for &level in levels.iter().filter(|&&v| v > h_lo + 0.25 * interval) {
         let major = ((level / interval).round() as i64) % 5 == 0;
         let (col, wdt, alpha) = if major {
             (Rgb(60, 60, 60), 1.4, 230)
@@ -1531,9 +1557,9 @@ pub fn map_png(
     }
     let r = 3.0 + 1.5 * s as f32;
     for p in paths {
-        let mut finite = p.xy_m.iter().filter_map(|&q| f.px_opt(q));
-        if let Some(first) = finite.next() {
-            let last = finite.last().unwrap_or(first);
+        let first = p.xy_m.iter().find_map(|&q| f.px_opt(q));
+        let last = p.xy_m.iter().rev().find_map(|&q| f.px_opt(q));
+        if let (Some(first), Some(last)) = (first, last) {
             draw_glyph(&mut pm, Glyph::Ring, first, r, p.color, mask);
             draw_glyph(&mut pm, Glyph::Cross, last, r, p.color, mask);
         }
@@ -1575,9 +1601,17 @@ pub fn map_png(
         } else {
             legend.size().1
         } + 2 * ch
-            + 16;
+            + ch / 2
+            + 24;
     let bar_bottom = (mt + ph).max(bar_top + 100);
-    draw_text(&mut pm, panel_x, bar_top - ch - 8, bar_title, s, Rgb::BLACK);
+    draw_text(
+        &mut pm,
+        panel_x,
+        bar_top - ch - ch / 2 - 8,
+        bar_title,
+        s,
+        Rgb::BLACK,
+    );
     let bar_h = bar_bottom - bar_top;
     for j in 0..bar_h {
         let t = 1.0 - (f64::from(j) + 0.5) / f64::from(bar_h);
@@ -1602,10 +1636,12 @@ pub fn map_png(
         1.0,
     );
     let span = view.hi - view.lo;
-    let n_major = levels
-        .iter()
-        .filter(|&&v| ((v / interval).round() as i64) % 5 == 0)
-        .count();
+    let level_index = |v: f64| (v / interval).round() as i64;
+    // Label every `stride`-th level, stride 1-2-5 so that at most 7 labels show.
+    let stride = [1i64, 2, 5, 10, 20, 50, 100]
+        .into_iter()
+        .find(|&st| levels.iter().filter(|&&v| level_index(v) % st == 0).count() <= 7)
+        .unwrap_or(1000);
     for &level in &levels {
         let major = ((level / interval).round() as i64) % 5 == 0;
         let yy = bar_bottom as f32 - ((level - view.lo) / span * f64::from(bar_h)) as f32;
@@ -1623,8 +1659,7 @@ pub fn map_png(
             1.0,
             None,
         );
-        // Label heavy levels; with fewer than two of those, label every level.
-        if major || n_major < 2 {
+        if level_index(level) % stride == 0 {
             let label = format_tick(level, interval);
             draw_text(
                 &mut pm,
@@ -1636,15 +1671,6 @@ pub fn map_png(
             );
         }
     }
-    let note = format!("contours {} m", format_tick(interval, interval));
-    draw_text(
-        &mut pm,
-        panel_x,
-        bar_bottom + 8,
-        &note,
-        s.max(2) - 1,
-        Rgb(60, 60, 60),
-    );
     encode(&pm)
 }
 
@@ -1774,7 +1800,7 @@ pub fn scatter_png(
         text: t.clone(),
     }));
     let legend = Legend { items, s };
-    let (lx, ly) = place_legend(&f, legend.size(), &pts_px, &[0, 3]);
+    let ((lx, ly), _) = place_legend(&f, legend.size(), &pts_px, &[0, 3]);
     legend.draw(&mut pm, lx, ly);
     encode(&pm)
 }
@@ -1866,24 +1892,60 @@ pub fn xy_png(
         s,
     };
     let mut pm = new_pixmap(width_px, height_px)?;
+    let items: Vec<LegendItem> = series
+        .iter()
+        .filter(|ser| !ser.label.is_empty())
+        .map(|ser| LegendItem {
+            swatch: match ser.style {
+                Style::Line => Swatch::Line(ser.color),
+                Style::Points => Swatch::Glyph(Glyph::Dot, ser.color),
+                Style::LinePoints => Swatch::LineGlyph(Glyph::Dot, ser.color),
+            },
+            text: ser.label.clone(),
+        })
+        .collect();
+    let legend = Legend { items, s };
     let (ml, mt, mr, mb) = decor.margins();
-    let (pw, ph) = (width_px as i32 - ml - mr, height_px as i32 - mt - mb);
-    if pw < 20 || ph < 20 {
-        return Err(PlotError::BadSize {
-            width_px,
-            height_px,
-        });
-    }
-    let f = Frame {
-        l: ml as f32,
-        t: mt as f32,
-        r: (ml + pw) as f32,
-        b: (mt + ph) as f32,
-        x0,
-        x1,
-        y0,
-        y1,
+    let frame_with_right = |mr: i32| -> Result<Frame, PlotError> {
+        let (pw, ph) = (width_px as i32 - ml - mr, height_px as i32 - mt - mb);
+        if pw < 20 || ph < 20 {
+            return Err(PlotError::BadSize {
+                width_px,
+                height_px,
+            });
+        }
+        Ok(Frame {
+            l: ml as f32,
+            t: mt as f32,
+            r: (ml + pw) as f32,
+            b: (mt + ph) as f32,
+            x0,
+            x1,
+            y0,
+            y1,
+        })
     };
+    let mut f = frame_with_right(mr)?;
+    // Legend inside, in the corner covering no data; if every corner covers
+    // some, outside to the right of the plot (when the image is wide enough).
+    let mut legend_at = None;
+    if !legend.items.is_empty() {
+        let (pos, covered) = place_legend(
+            &f,
+            legend.size(),
+            &series_samples_px(series, &f),
+            &[1, 0, 3, 2],
+        );
+        legend_at = Some(pos);
+        if covered > 0 {
+            if let Ok(f2) = frame_with_right(mr + legend.size().0 + 4) {
+                if f2.r - f2.l >= 0.5 * (f.r - f.l) {
+                    f = f2;
+                    legend_at = Some((f.r as i32 + 12, f.t as i32));
+                }
+            }
+        }
+    }
     draw_grid(&mut pm, &f, &decor);
     let mask = clip_mask(&pm, &f);
     let mask = mask.as_ref();
@@ -1908,25 +1970,36 @@ pub fn xy_png(
         }
     }
     draw_decor(&mut pm, &f, &decor);
-    let items: Vec<LegendItem> = series
-        .iter()
-        .filter(|ser| !ser.label.is_empty())
-        .map(|ser| LegendItem {
-            swatch: match ser.style {
-                Style::Line => Swatch::Line(ser.color),
-                Style::Points => Swatch::Glyph(Glyph::Dot, ser.color),
-                Style::LinePoints => Swatch::LineGlyph(Glyph::Dot, ser.color),
-            },
-            text: ser.label.clone(),
-        })
-        .collect();
-    if !items.is_empty() {
-        let legend = Legend { items, s };
-        let pts_px: Vec<(f32, f32)> = finite.iter().filter_map(|&p| f.px_opt(p)).collect();
-        let (lx, ly) = place_legend(&f, legend.size(), &pts_px, &[1, 0, 3, 2]);
+    if let Some((lx, ly)) = legend_at {
         legend.draw(&mut pm, lx, ly);
     }
     encode(&pm)
+}
+
+/// Pixel positions of every finite point, plus samples every ~4 px along line
+/// segments (at most 256 per segment), for legend placement.
+fn series_samples_px(series: &[Series], f: &Frame) -> Vec<(f32, f32)> {
+    let mut out = Vec::new();
+    for ser in series {
+        let lines = matches!(ser.style, Style::Line | Style::LinePoints);
+        let mut prev: Option<(f32, f32)> = None;
+        for &p in &ser.points {
+            let q = f.px_opt(p).map(|(x, y)| (clamp_px(x), clamp_px(y)));
+            if let Some(q) = q {
+                out.push(q);
+                if let (true, Some(a)) = (lines, prev) {
+                    let len = ((q.0 - a.0).powi(2) + (q.1 - a.1).powi(2)).sqrt();
+                    let n = ((len / 4.0).ceil() as usize).min(256);
+                    for k in 1..n {
+                        let t = k as f32 / n as f32;
+                        out.push((a.0 + t * (q.0 - a.0), a.1 + t * (q.1 - a.1)));
+                    }
+                }
+            }
+            prev = q;
+        }
+    }
+    out
 }
 
 // ---------------------------------------------------------------------------
