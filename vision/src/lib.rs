@@ -1,1 +1,247 @@
-//! vision crate (being written).
+//! Monocular terrain-slope estimation from snow striations: the pipeline of
+//! Williams & Howard, "A Single Camera Terrain Slope Estimation Technique for
+//! Natural Arctic Environments" (ICRA 2008), Sec. IV.
+//!
+//! Input: an 8-bit grayscale image (any size, pixel (i, j) centred at
+//! (i + 0.5, j + 0.5), u right, v down). Output: per grid cell, the angle of
+//! the dominant striation line in the image (radians, counter-clockwise from
+//! the image horizontal, in (-π/2, π/2], positive when the line rises to the
+//! right), the centre of that line's segment inside the cell (full-image
+//! pixels) and a confidence in [0, 1]. Cells below the confidence threshold
+//! have no estimate; missing estimates are data, not errors.
+//!
+//! Stages, one module each, each with a documented `...Params` struct:
+//! [`gray`] → [`mask`] (histogram peak thresholds + erosion) → [`bandpass`]
+//! (difference of Gaussians) → [`canny`] (edges, masked) → [`grid`] cells →
+//! [`hough`] (Fast Hough Transform or ρ-θ accumulator, then a least-squares
+//! refit). [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
+//! striated test frames with known angles, [`slope`] converts image angles to
+//! terrain slopes.
+//!
+//! Deliberately not here: file IO (the caller decodes and writes images),
+//! knowledge of the world or camera pose beyond the measured roll, threads
+//! (the pipeline is single-threaded and deterministic).
+
+pub mod bandpass;
+pub mod canny;
+pub mod gray;
+pub mod grid;
+pub mod hough;
+pub mod mask;
+pub mod overlay;
+pub mod slope;
+pub mod synth;
+
+pub use bandpass::BandPassParams;
+pub use canny::CannyParams;
+pub use gray::to_gray;
+pub use grid::GridParams;
+pub use hough::{HoughMethod, HoughParams};
+pub use mask::MaskParams;
+pub use overlay::{draw_histogram, draw_overlay, slope_color};
+pub use slope::paper_slope_rad;
+pub use synth::bench_frame;
+
+use image::GrayImage;
+
+/// All parameters of the estimator. `Default` is tuned for a 640×480 frame;
+/// use [`EstimatorParams::for_size`] for other sizes (the band-pass σ, the
+/// erosion radius and the inlier tolerance scale with the image width).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EstimatorParams {
+    /// Region mask (histogram thresholds, erosion).
+    pub mask: MaskParams,
+    /// Difference-of-Gaussians band-pass.
+    pub bandpass: BandPassParams,
+    /// Canny edge detector on the band-passed image.
+    pub canny: CannyParams,
+    /// Grid of cells, one estimate per cell.
+    pub grid: GridParams,
+    /// Line finding per cell.
+    pub hough: HoughParams,
+    /// Cells whose confidence is below this have no estimate, in [0, 1].
+    pub min_confidence: f64,
+}
+
+impl EstimatorParams {
+    /// Parameters scaled for an image of `width` × `height` pixels.
+    pub fn for_size(width: u32, height: u32) -> Self {
+        Self {
+            mask: MaskParams::for_size(width, height),
+            bandpass: BandPassParams::for_size(width, height),
+            canny: CannyParams::for_size(width, height),
+            grid: GridParams::default(),
+            hough: HoughParams::for_size(width, height),
+            min_confidence: 0.3,
+        }
+    }
+}
+
+impl Default for EstimatorParams {
+    fn default() -> Self {
+        Self::for_size(640, 480)
+    }
+}
+
+/// The estimate of one grid cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellEstimate {
+    /// Grid row, 0 at the top.
+    pub row: usize,
+    /// Grid column, 0 at the left.
+    pub col: usize,
+    /// Image line angle, radians, counter-clockwise from the image horizontal,
+    /// in (-π/2, π/2], positive when the line rises to the right.
+    pub angle_rad: f64,
+    /// Inlier edge pixels divided by the number of pixels a full-length edge
+    /// line through the cell centre at this angle would have, clamped to
+    /// [0, 1] (see [`hough`]).
+    pub confidence: f64,
+    /// Centre of the line's segment inside the cell, full-image pixels (u right).
+    pub u_px: f64,
+    /// Centre of the line's segment inside the cell, full-image pixels (v down).
+    pub v_px: f64,
+    /// Edge pixels supporting the fitted line.
+    pub inliers: usize,
+}
+
+/// The result for one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameEstimate {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Inclusive gray-level range `[lo, hi]` of the region mask.
+    pub mask_thresholds: [u8; 2],
+    /// Only cells with an estimate, row-major.
+    pub cells: Vec<CellEstimate>,
+}
+
+/// Intermediate images of the pipeline, for display (the panels of Fig. 2).
+#[derive(Clone, Debug)]
+pub struct Stages {
+    /// 256-bin gray-level histogram of the input.
+    pub histogram: [u32; 256],
+    /// Eroded region mask, 255 inside, 0 outside.
+    pub mask: GrayImage,
+    /// Band-passed image rescaled for display: 128 is zero, ±127 is the
+    /// largest absolute response.
+    pub bandpass: GrayImage,
+    /// Canny edges inside the mask, 255 on edges.
+    pub edges: GrayImage,
+}
+
+/// Runs the whole pipeline on one grayscale frame.
+pub fn estimate(gray: &GrayImage, params: &EstimatorParams) -> FrameEstimate {
+    run(gray, params, false).0
+}
+
+/// Runs the pipeline and also returns the intermediate images.
+pub fn estimate_with_stages(gray: &GrayImage, params: &EstimatorParams) -> (FrameEstimate, Stages) {
+    let (est, stages) = run(gray, params, true);
+    let stages = stages.unwrap_or_else(|| Stages {
+        histogram: [0; 256],
+        mask: GrayImage::new(gray.width(), gray.height()),
+        bandpass: GrayImage::new(gray.width(), gray.height()),
+        edges: GrayImage::new(gray.width(), gray.height()),
+    });
+    (est, stages)
+}
+
+fn run(gray: &GrayImage, params: &EstimatorParams, want_stages: bool) -> (FrameEstimate, Option<Stages>) {
+    let (w, h) = gray.dimensions();
+    let (wu, hu) = (w as usize, h as usize);
+    let histogram = mask::histogram(gray);
+    let thresholds = mask::thresholds(&histogram, &params.mask);
+    let region = mask::region_mask(gray, thresholds, &params.mask);
+    let bp = bandpass::dog(gray.as_raw(), wu, hu, &params.bandpass);
+    let edges = canny::canny(&bp, wu, hu, Some(&region), &params.canny);
+    let layout = grid::CellLayout::new(wu, hu, &params.grid);
+    let mut cells = Vec::new();
+    let mut finder = hough::LineFinder::new(&params.hough);
+    for (idx, points) in layout.bucket_edges(&edges).iter().enumerate() {
+        let rect = layout.rect(idx);
+        if let Some(fit) = finder.find(points, &rect) {
+            if fit.confidence >= params.min_confidence {
+                cells.push(CellEstimate {
+                    row: idx / layout.cols(),
+                    col: idx % layout.cols(),
+                    angle_rad: fit.angle_rad,
+                    confidence: fit.confidence,
+                    u_px: fit.u_px,
+                    v_px: fit.v_px,
+                    inliers: fit.inliers,
+                });
+            }
+        }
+    }
+    let est = FrameEstimate { width: w, height: h, mask_thresholds: thresholds, cells };
+    let stages = want_stages.then(|| Stages {
+        histogram,
+        mask: mask::mask_image(&region, w, h),
+        bandpass: bandpass::display_image(&bp, w, h),
+        edges: edges.to_image(w, h),
+    });
+    (est, stages)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params_for(img: &GrayImage) -> EstimatorParams {
+        EstimatorParams::for_size(img.width(), img.height())
+    }
+
+    #[test]
+    fn degenerate_images_do_not_panic() {
+        for (w, h) in [(0, 0), (1, 1), (1, 4000), (4000, 1), (3, 2), (7, 9), (8, 8), (17, 5)] {
+            let img = GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13) % 256) as u8]));
+            let (est, stages) = estimate_with_stages(&img, &params_for(&img));
+            assert_eq!((est.width, est.height), (w, h));
+            assert_eq!(stages.mask.dimensions(), (w, h));
+            assert!(est.cells.len() <= 64);
+        }
+    }
+
+    #[test]
+    fn uniform_image_has_no_cells() {
+        for g in [0u8, 77, 255] {
+            let img = GrayImage::from_pixel(320, 240, image::Luma([g]));
+            let est = estimate(&img, &params_for(&img));
+            assert!(est.cells.is_empty(), "uniform {g}: {:?}", est.cells);
+        }
+    }
+
+    #[test]
+    fn empty_mask_gives_no_cells() {
+        let img = synth::striated(&synth::SynthParams::default()).image;
+        let mut p = params_for(&img);
+        // An erosion larger than the image removes every mask pixel.
+        p.mask.erosion_radius_px = 10_000;
+        p.mask.erode_at_border = true;
+        assert!(estimate(&img, &p).cells.is_empty());
+    }
+
+    #[test]
+    fn single_slanted_frame_is_estimated() {
+        let s = synth::striated(&synth::SynthParams { angle_deg: [20.0, 20.0], ..Default::default() });
+        let est = estimate(&s.image, &params_for(&s.image));
+        assert!(est.cells.len() > 30, "only {} cells", est.cells.len());
+        let mut errs: Vec<f64> = est.cells.iter().map(|c| (c.angle_rad.to_degrees() - 20.0).abs()).collect();
+        errs.sort_by(f64::total_cmp);
+        assert!(errs[errs.len() / 2] < 0.5, "median error {}", errs[errs.len() / 2]);
+        for c in &est.cells {
+            assert!((0.0..=1.0).contains(&c.confidence));
+            assert!(c.angle_rad > -std::f64::consts::FRAC_PI_2 && c.angle_rad <= std::f64::consts::FRAC_PI_2);
+        }
+    }
+
+    #[test]
+    fn deterministic() {
+        let img = bench_frame();
+        let p = params_for(&img);
+        assert_eq!(estimate(&img, &p), estimate(&img, &p));
+    }
+}

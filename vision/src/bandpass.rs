@@ -1,0 +1,185 @@
+//! Stage 3: band-pass by difference of Gaussians (paper Sec. IV-B).
+//!
+//! Input: 8-bit gray pixels, row-major, `w` × `h`. Output: `f32` band-passed
+//! image `G(σ_low) * I - G(σ_high) * I` (gray levels, zero mean on flat
+//! areas), with `σ_high = ratio · σ_low` (the paper uses twice). The low-pass
+//! removes the fine snow grain, the subtraction removes illumination
+//! gradients and large shapes, leaving the mid-band striations.
+//!
+//! Each Gaussian is applied separably (rows, then columns) with a kernel
+//! truncated at `truncate_sigmas · σ` and replicated borders. The inner loops
+//! run along whole rows so the compiler vectorises them.
+//!
+//! Does not: threshold or normalise contrast (Canny's thresholds are adaptive).
+
+use image::GrayImage;
+
+/// Parameters of the difference-of-Gaussians band-pass.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BandPassParams {
+    /// σ of the low-pass Gaussian (removes grain), pixels.
+    pub sigma_low_px: f64,
+    /// σ_high / σ_low; the paper uses 2.
+    pub sigma_ratio: f64,
+    /// Kernel half-width in units of σ.
+    pub truncate_sigmas: f64,
+}
+
+impl BandPassParams {
+    /// Defaults for a `width`-pixel-wide image: σ_low = width / 200 (3.2 px at
+    /// 640, passing striations of roughly 10-60 px period), at least 0.5 px.
+    pub fn for_size(width: u32, _height: u32) -> Self {
+        Self { sigma_low_px: (width as f64 / 200.0).max(0.5), sigma_ratio: 2.0, truncate_sigmas: 3.0 }
+    }
+}
+
+impl Default for BandPassParams {
+    fn default() -> Self {
+        Self::for_size(640, 480)
+    }
+}
+
+/// Half of a normalised Gaussian kernel: `k[0]` is the centre tap, the full
+/// kernel is `k[r]..k[1], k[0], k[1]..k[r]`.
+pub fn half_kernel(sigma: f64, truncate_sigmas: f64) -> Vec<f32> {
+    if !(sigma > 0.0) || !sigma.is_finite() {
+        return vec![1.0];
+    }
+    let r = ((truncate_sigmas.max(1.0) * sigma).ceil() as usize).max(1);
+    let k: Vec<f64> = (0..=r).map(|i| (-((i * i) as f64) / (2.0 * sigma * sigma)).exp()).collect();
+    let sum = k[0] + 2.0 * k[1..].iter().sum::<f64>();
+    k.iter().map(|&v| (v / sum) as f32).collect()
+}
+
+/// Horizontal pass of one row: `padded` holds the row with `r` replicated
+/// pixels on both sides.
+fn conv_row(padded: &[f32], k: &[f32], out: &mut [f32]) {
+    let r = k.len() - 1;
+    let w = out.len();
+    let centre = &padded[r..r + w];
+    for (o, &c) in out.iter_mut().zip(centre) {
+        *o = k[0] * c;
+    }
+    for (i, &ki) in k.iter().enumerate().skip(1) {
+        let a = &padded[r - i..r - i + w];
+        let b = &padded[r + i..r + i + w];
+        for ((o, &av), &bv) in out.iter_mut().zip(a).zip(b) {
+            *o += ki * (av + bv);
+        }
+    }
+}
+
+/// Vertical pass for output row `y`.
+fn conv_col(src: &[f32], w: usize, h: usize, y: usize, k: &[f32], out: &mut [f32]) {
+    let row = |yy: i64| {
+        let yy = yy.clamp(0, h as i64 - 1) as usize;
+        &src[yy * w..(yy + 1) * w]
+    };
+    for (o, &c) in out.iter_mut().zip(row(y as i64)) {
+        *o = k[0] * c;
+    }
+    for (i, &ki) in k.iter().enumerate().skip(1) {
+        let a = row(y as i64 - i as i64);
+        let b = row(y as i64 + i as i64);
+        for ((o, &av), &bv) in out.iter_mut().zip(a).zip(b) {
+            *o += ki * (av + bv);
+        }
+    }
+}
+
+/// Separable Gaussian blur of an `f32` image, replicated borders.
+pub fn gaussian_blur(src: &[f32], w: usize, h: usize, k: &[f32]) -> Vec<f32> {
+    let mut tmp = vec![0.0f32; w * h];
+    if w == 0 || h == 0 {
+        return tmp;
+    }
+    let r = k.len() - 1;
+    let mut padded = vec![0.0f32; w + 2 * r];
+    for y in 0..h {
+        let row = &src[y * w..(y + 1) * w];
+        padded[..r].fill(row[0]);
+        padded[r..r + w].copy_from_slice(row);
+        padded[r + w..].fill(row[w - 1]);
+        conv_row(&padded, k, &mut tmp[y * w..(y + 1) * w]);
+    }
+    let mut out = vec![0.0f32; w * h];
+    for (y, o) in out.chunks_exact_mut(w).enumerate() {
+        conv_col(&tmp, w, h, y, k, o);
+    }
+    out
+}
+
+/// The band-passed image `G(σ_low) * I - G(σ_high) * I`, row-major `f32`.
+pub fn dog(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f32> {
+    if w == 0 || h == 0 || gray.len() != w * h {
+        return vec![0.0; w * h];
+    }
+    let src: Vec<f32> = gray.iter().map(|&p| p as f32).collect();
+    let k_low = half_kernel(params.sigma_low_px, params.truncate_sigmas);
+    let k_high = half_kernel(params.sigma_low_px * params.sigma_ratio, params.truncate_sigmas);
+    let mut low = gaussian_blur(&src, w, h, &k_low);
+    let high = gaussian_blur(&src, w, h, &k_high);
+    for (l, &hv) in low.iter_mut().zip(&high) {
+        *l -= hv;
+    }
+    low
+}
+
+/// The band-passed image for display: 128 + 127 · v / max|v|.
+pub fn display_image(bp: &[f32], w: u32, h: u32) -> GrayImage {
+    let m = bp.iter().fold(0.0f32, |m, &v| m.max(v.abs()));
+    let scale = if m > 0.0 { 127.0 / m } else { 0.0 };
+    let data = bp.iter().map(|&v| (128.0 + v * scale).round().clamp(0.0, 255.0) as u8).collect();
+    GrayImage::from_raw(w, h, data).unwrap_or_else(|| GrayImage::new(w, h))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_is_normalised() {
+        for s in [0.6, 1.0, 3.2, 10.0] {
+            let k = half_kernel(s, 3.0);
+            let sum: f32 = k[0] + 2.0 * k[1..].iter().sum::<f32>();
+            assert!((sum - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn blur_matches_direct_convolution() {
+        let (w, h) = (13, 9);
+        let src: Vec<f32> = (0..w * h).map(|i| ((i * 37) % 101) as f32).collect();
+        let k = half_kernel(1.5, 3.0);
+        let r = k.len() as i64 - 1;
+        let fast = gaussian_blur(&src, w, h, &k);
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let mut s = 0.0f64;
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        let xx = (x + dx).clamp(0, w as i64 - 1) as usize;
+                        let yy = (y + dy).clamp(0, h as i64 - 1) as usize;
+                        s += (k[dx.unsigned_abs() as usize] * k[dy.unsigned_abs() as usize]) as f64 * src[yy * w + xx] as f64;
+                    }
+                }
+                assert!((s - fast[y as usize * w + x as usize] as f64).abs() < 1e-3);
+            }
+        }
+    }
+
+    #[test]
+    fn dog_rejects_constant_and_ramp_passes_midband() {
+        let (w, h) = (64, 48);
+        let p = BandPassParams { sigma_low_px: 2.0, ..Default::default() };
+        let flat = vec![100u8; w * h];
+        assert!(dog(&flat, w, h, &p).iter().all(|v| v.abs() < 1e-3));
+        // Stripes of period 14 px: strong response. Grain (period 2): weak.
+        let stripes: Vec<u8> = (0..w * h).map(|i| if (i % w) % 14 < 7 { 80 } else { 160 }).collect();
+        let grain: Vec<u8> = (0..w * h).map(|i| if (i % w + i / w) % 2 == 0 { 80 } else { 160 }).collect();
+        let amp = |v: Vec<f32>| v.iter().skip(w * (h / 2)).take(w).fold(0.0f32, |m, x| m.max(x.abs()));
+        let a_stripes = amp(dog(&stripes, w, h, &p));
+        let a_grain = amp(dog(&grain, w, h, &p));
+        assert!(a_stripes > 20.0 * a_grain, "stripes {a_stripes} grain {a_grain}");
+    }
+}

@@ -1,0 +1,243 @@
+//! Stage 4: Canny edge detector on the band-passed image (paper Sec. IV-B;
+//! J. Canny, "A Computational Approach to Edge Detection", PAMI 1986).
+//!
+//! Input: `f32` band-passed image, row-major `w` × `h`, and optionally the
+//! region mask (one byte per pixel, non-zero inside). Output: an [`EdgeMap`],
+//! the edge pixels inside the mask in row-major order with their Sobel
+//! gradient (gray levels of the band-passed image per pixel, ×8 Sobel gain;
+//! the gradient is normal to the edge line).
+//!
+//! Steps: 3×3 Sobel gradient, non-maximum suppression along the gradient
+//! direction quantised to four sectors, hysteresis (8-connected) between a low
+//! and a high threshold. The band-pass has already smoothed the image, so no
+//! extra Gaussian is applied. The thresholds are adaptive: the high threshold
+//! is a quantile of the gradient magnitude over the masked pixels (so the
+//! result does not depend on lighting or contrast), with an absolute floor so
+//! that flat images give no edges. Edges outside the mask are dropped after
+//! hysteresis; the one-pixel image border never has edges.
+
+use image::GrayImage;
+
+/// Parameters of the Canny detector.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CannyParams {
+    /// The high threshold is this quantile (0..1) of the gradient magnitude
+    /// over the masked pixels.
+    pub high_quantile: f64,
+    /// Low threshold = `low_ratio` × high threshold.
+    pub low_ratio: f64,
+    /// Floor of the high threshold, Sobel magnitude of the band-passed image.
+    pub min_high_threshold: f64,
+}
+
+impl CannyParams {
+    /// Defaults for a `width`-pixel-wide image. The floor scales as 1/width
+    /// because the band-pass σ grows with the width and the gradients of the
+    /// band-passed image shrink accordingly.
+    pub fn for_size(width: u32, _height: u32) -> Self {
+        let scale = 640.0 / (width.max(1) as f64);
+        Self { high_quantile: 0.8, low_ratio: 0.4, min_high_threshold: (4.0 * scale).min(4.0) }
+    }
+}
+
+impl Default for CannyParams {
+    fn default() -> Self {
+        Self::for_size(640, 480)
+    }
+}
+
+/// One edge pixel: pixel indices and the Sobel gradient there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgePoint {
+    /// Column (u), pixels.
+    pub x: u32,
+    /// Row (v, down), pixels.
+    pub y: u32,
+    /// Sobel gradient along u.
+    pub gx: f32,
+    /// Sobel gradient along v.
+    pub gy: f32,
+}
+
+/// Edge pixels of an image, row-major order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EdgeMap {
+    /// Image width, pixels.
+    pub width: usize,
+    /// Image height, pixels.
+    pub height: usize,
+    /// The edge pixels.
+    pub points: Vec<EdgePoint>,
+}
+
+impl EdgeMap {
+    /// The edges as a displayable image, 255 on edges.
+    pub fn to_image(&self, w: u32, h: u32) -> GrayImage {
+        let mut img = GrayImage::new(w, h);
+        for p in &self.points {
+            if p.x < w && p.y < h {
+                img.put_pixel(p.x, p.y, image::Luma([255]));
+            }
+        }
+        img
+    }
+}
+
+/// Sobel gradients with replicated borders.
+fn sobel(src: &[f32], w: usize, h: usize) -> (Vec<f32>, Vec<f32>) {
+    let mut gx = vec![0.0f32; w * h];
+    let mut gy = vec![0.0f32; w * h];
+    let mut s = vec![0.0f32; w];
+    let mut d = vec![0.0f32; w];
+    for y in 0..h {
+        let rm = &src[y.saturating_sub(1) * w..][..w];
+        let r0 = &src[y * w..][..w];
+        let rp = &src[(y + 1).min(h - 1) * w..][..w];
+        for x in 0..w {
+            s[x] = rm[x] + 2.0 * r0[x] + rp[x];
+            d[x] = rp[x] - rm[x];
+        }
+        let gxr = &mut gx[y * w..][..w];
+        let gyr = &mut gy[y * w..][..w];
+        if w >= 3 {
+            for x in 1..w - 1 {
+                gxr[x] = s[x + 1] - s[x - 1];
+                gyr[x] = d[x - 1] + 2.0 * d[x] + d[x + 1];
+            }
+        }
+    }
+    (gx, gy)
+}
+
+/// Runs Canny; see the module doc. `mask`, if given, must have `w * h` bytes.
+pub fn canny(src: &[f32], w: usize, h: usize, mask: Option<&[u8]>, params: &CannyParams) -> EdgeMap {
+    let mut out = EdgeMap { width: w, height: h, points: Vec::new() };
+    if w < 3 || h < 3 || src.len() != w * h || mask.is_some_and(|m| m.len() != w * h) {
+        return out;
+    }
+    let in_mask = |i: usize| mask.is_none_or(|m| m[i] != 0);
+    let (gx, gy) = sobel(src, w, h);
+    let mut mag: Vec<f32> = gx.iter().zip(&gy).map(|(&a, &b)| (a * a + b * b).sqrt()).collect();
+    // Zero the border so that neighbour look-ups below stay inside.
+    for x in 0..w {
+        mag[x] = 0.0;
+        mag[(h - 1) * w + x] = 0.0;
+    }
+    for y in 0..h {
+        mag[y * w] = 0.0;
+        mag[y * w + w - 1] = 0.0;
+    }
+
+    // Adaptive high threshold: quantile of the masked magnitudes.
+    let (mut max_m, mut count) = (0.0f32, 0usize);
+    for (i, &m) in mag.iter().enumerate() {
+        if in_mask(i) {
+            max_m = max_m.max(m);
+            count += 1;
+        }
+    }
+    if count == 0 || !(max_m > 0.0) {
+        return out;
+    }
+    const BINS: usize = 2048;
+    let mut hist = vec![0u32; BINS];
+    let to_bin = (BINS - 1) as f32 / max_m;
+    for (i, &m) in mag.iter().enumerate() {
+        if in_mask(i) {
+            hist[(m * to_bin) as usize] += 1;
+        }
+    }
+    let target = (params.high_quantile.clamp(0.0, 1.0) * count as f64).ceil() as u64;
+    let mut acc = 0u64;
+    let mut qbin = BINS - 1;
+    for (b, &c) in hist.iter().enumerate() {
+        acc += c as u64;
+        if acc >= target {
+            qbin = b;
+            break;
+        }
+    }
+    let high = (((qbin + 1) as f32 / to_bin) as f64).max(params.min_high_threshold) as f32;
+    let low = high * params.low_ratio.clamp(0.0, 1.0) as f32;
+
+    // Non-maximum suppression; state 1 = weak, 2 = strong.
+    const TAN_22_5: f32 = 0.414_213_57;
+    let mut state = vec![0u8; w * h];
+    let mut stack = Vec::new();
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let i = y * w + x;
+            let m = mag[i];
+            if m < low {
+                continue;
+            }
+            let (a, b) = (gx[i], gy[i]);
+            let (ax, ay) = (a.abs(), b.abs());
+            let (n1, n2) = if ay <= TAN_22_5 * ax {
+                (mag[i - 1], mag[i + 1])
+            } else if ax <= TAN_22_5 * ay {
+                (mag[i - w], mag[i + w])
+            } else if (a > 0.0) == (b > 0.0) {
+                (mag[i - w - 1], mag[i + w + 1])
+            } else {
+                (mag[i - w + 1], mag[i + w - 1])
+            };
+            if m > n1 && m >= n2 {
+                if m >= high {
+                    state[i] = 2;
+                    stack.push(i);
+                } else {
+                    state[i] = 1;
+                }
+            }
+        }
+    }
+    // Hysteresis.
+    while let Some(i) = stack.pop() {
+        for j in [i - w - 1, i - w, i - w + 1, i - 1, i + 1, i + w - 1, i + w, i + w + 1] {
+            if state[j] == 1 {
+                state[j] = 2;
+                stack.push(j);
+            }
+        }
+    }
+    for (i, &s) in state.iter().enumerate() {
+        if s == 2 && in_mask(i) {
+            out.points.push(EdgePoint { x: (i % w) as u32, y: (i / w) as u32, gx: gx[i], gy: gy[i] });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn step_edge_gives_one_thin_vertical_line() {
+        let (w, h) = (40, 30);
+        let src: Vec<f32> = (0..w * h).map(|i| if i % w < 20 { 0.0 } else { 50.0 }).collect();
+        // Smooth it a little so the edge has a profile.
+        let k = crate::bandpass::half_kernel(1.5, 3.0);
+        let src = crate::bandpass::gaussian_blur(&src, w, h, &k);
+        let e = canny(&src, w, h, None, &CannyParams::default());
+        assert!(!e.points.is_empty());
+        for p in &e.points {
+            assert!(p.x == 19 || p.x == 20, "edge at x={}", p.x);
+            assert!(p.gx > 0.0 && p.gy.abs() < 1e-3);
+        }
+        // One pixel per row except the border rows.
+        assert_eq!(e.points.len(), h - 2);
+    }
+
+    #[test]
+    fn mask_drops_edges_and_flat_gives_none() {
+        let (w, h) = (40, 30);
+        let src: Vec<f32> = (0..w * h).map(|i| if i % w < 20 { 0.0 } else { 50.0 }).collect();
+        let mask = vec![0u8; w * h];
+        assert!(canny(&src, w, h, Some(&mask), &CannyParams::default()).points.is_empty());
+        let flat = vec![3.0f32; w * h];
+        assert!(canny(&flat, w, h, None, &CannyParams::default()).points.is_empty());
+        assert!(canny(&[], 0, 0, None, &CannyParams::default()).points.is_empty());
+    }
+}

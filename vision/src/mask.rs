@@ -1,0 +1,249 @@
+//! Stage 2: region-of-interest mask by adaptive histogram thresholds
+//! (paper Sec. IV-A, after its ref. [4]).
+//!
+//! Input: 8-bit grayscale image. Output: the 256-bin histogram, the inclusive
+//! gray range `[lo, hi]` of the largest histogram peak, and a binary mask
+//! (one byte per pixel, row-major, 1 inside) of the pixels in that range,
+//! eroded by a square structuring element so that the borders of excluded
+//! objects (rocks, the rover, sky) are concealed.
+//!
+//! Peak boundaries: the histogram is smoothed with a Gaussian (so single-bin
+//! noise cannot make a minimum), its maximum located, then searched outwards
+//! in both directions for the first local minimum that is the lowest value
+//! within `min_separation_bins` on either side (the paper's "criteria on the
+//! number of points between consecutive local minima"). If no minimum exists
+//! the search ends at 0 or 255.
+//!
+//! Does not: separate regions of the same gray range (grey clouds pass, as the
+//! paper notes), or look at texture.
+
+use image::GrayImage;
+
+/// Parameters of the region mask.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaskParams {
+    /// Standard deviation of the Gaussian that smooths the histogram, bins.
+    /// 0 disables smoothing.
+    pub smooth_sigma_bins: f64,
+    /// A local minimum must be the lowest smoothed value within this many bins
+    /// on either side.
+    pub min_separation_bins: usize,
+    /// Erosion radius, pixels: a pixel stays in the mask only if the whole
+    /// (2r+1)×(2r+1) square around it is in the thresholded range.
+    pub erosion_radius_px: usize,
+    /// If true, pixels outside the image count as outside the mask, so the
+    /// image border is eroded too. Default false: the border is not an object.
+    pub erode_at_border: bool,
+}
+
+impl MaskParams {
+    /// Defaults for a `width` × `height` image: erosion radius width/160
+    /// (4 px at 640), at least 1.
+    pub fn for_size(width: u32, _height: u32) -> Self {
+        Self {
+            smooth_sigma_bins: 2.0,
+            min_separation_bins: 8,
+            erosion_radius_px: ((width as f64 / 160.0).round() as usize).max(1),
+            erode_at_border: false,
+        }
+    }
+}
+
+impl Default for MaskParams {
+    fn default() -> Self {
+        Self::for_size(640, 480)
+    }
+}
+
+/// 256-bin histogram of the gray levels.
+pub fn histogram(gray: &GrayImage) -> [u32; 256] {
+    let mut h = [0u32; 256];
+    for &p in gray.as_raw() {
+        h[p as usize] += 1;
+    }
+    h
+}
+
+fn smooth(hist: &[u32; 256], sigma: f64) -> [f64; 256] {
+    let mut out = [0.0; 256];
+    if sigma <= 0.0 {
+        for (o, &v) in out.iter_mut().zip(hist) {
+            *o = v as f64;
+        }
+        return out;
+    }
+    let r = (3.0 * sigma).ceil() as i64;
+    let k: Vec<f64> = (-r..=r).map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp()).collect();
+    for (i, o) in out.iter_mut().enumerate() {
+        let (mut s, mut ws) = (0.0, 0.0);
+        for (j, &kj) in (-r..=r).zip(&k) {
+            let b = i as i64 + j;
+            if (0..256).contains(&b) {
+                s += kj * hist[b as usize] as f64;
+                ws += kj;
+            }
+        }
+        *o = s / ws;
+    }
+    out
+}
+
+/// The inclusive gray range `[lo, hi]` bounding the largest histogram peak.
+/// An empty histogram gives `[0, 255]`.
+pub fn thresholds(hist: &[u32; 256], params: &MaskParams) -> [u8; 2] {
+    if hist.iter().all(|&v| v == 0) {
+        return [0, 255];
+    }
+    let s = smooth(hist, params.smooth_sigma_bins);
+    // First maximum, for determinism.
+    let mut peak = 0;
+    for i in 1..256 {
+        if s[i] > s[peak] {
+            peak = i;
+        }
+    }
+    let sep = params.min_separation_bins as i64;
+    let is_min = |i: usize| {
+        let lo = (i as i64 - sep).max(0) as usize;
+        let hi = (i as i64 + sep).min(255) as usize;
+        s[lo..=hi].iter().all(|&v| s[i] <= v)
+    };
+    let lo = (0..peak).rev().find(|&i| is_min(i)).unwrap_or(0);
+    let hi = (peak + 1..256).find(|&i| is_min(i)).unwrap_or(255);
+    [lo as u8, hi as u8]
+}
+
+/// Thresholds `gray` to `[lo, hi]` and erodes the result. One byte per pixel,
+/// row-major, 1 inside the mask.
+pub fn region_mask(gray: &GrayImage, thresholds: [u8; 2], params: &MaskParams) -> Vec<u8> {
+    let [lo, hi] = thresholds;
+    let mut m: Vec<u8> = gray.as_raw().iter().map(|&p| u8::from(p >= lo && p <= hi)).collect();
+    erode(&mut m, gray.width() as usize, gray.height() as usize, params.erosion_radius_px, params.erode_at_border);
+    m
+}
+
+/// Binary erosion with a (2r+1)² square, separable, O(1) per pixel: a pixel
+/// survives a 1-D pass if the runs of ones reaching it from both sides are
+/// longer than `r`.
+pub fn erode(m: &mut [u8], w: usize, h: usize, r: usize, at_border: bool) {
+    if r == 0 || w == 0 || h == 0 {
+        return;
+    }
+    let border_run = if at_border { 0 } else { r + 1 };
+    let need = r + 1;
+    // Horizontal pass, row by row.
+    let mut run_left = vec![0usize; w];
+    for row in m.chunks_exact_mut(w) {
+        let mut run = border_run;
+        for (x, &v) in row.iter().enumerate() {
+            run = if v != 0 { run + 1 } else { 0 };
+            run_left[x] = run;
+        }
+        let mut run = border_run;
+        for x in (0..w).rev() {
+            run = if row[x] != 0 { run + 1 } else { 0 };
+            row[x] = u8::from(run >= need && run_left[x] >= need);
+        }
+    }
+    // Vertical pass, with per-column run counters swept down then up.
+    let mut down = vec![0usize; w * h];
+    let mut run = vec![border_run; w];
+    for y in 0..h {
+        let row = &m[y * w..(y + 1) * w];
+        for x in 0..w {
+            run[x] = if row[x] != 0 { run[x] + 1 } else { 0 };
+            down[y * w + x] = run[x];
+        }
+    }
+    run.fill(border_run);
+    for y in (0..h).rev() {
+        let row = &mut m[y * w..(y + 1) * w];
+        for x in 0..w {
+            run[x] = if row[x] != 0 { run[x] + 1 } else { 0 };
+            row[x] = u8::from(run[x] >= need && down[y * w + x] >= need);
+        }
+    }
+}
+
+/// The mask as a displayable image, 255 inside.
+pub fn mask_image(mask: &[u8], w: u32, h: u32) -> GrayImage {
+    let data = mask.iter().map(|&v| if v != 0 { 255 } else { 0 }).collect();
+    GrayImage::from_raw(w, h, data).unwrap_or_else(|| GrayImage::new(w, h))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute_erode(m: &[u8], w: usize, h: usize, r: usize, at_border: bool) -> Vec<u8> {
+        let mut out = vec![0; w * h];
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let mut ok = true;
+                for dy in -(r as i64)..=r as i64 {
+                    for dx in -(r as i64)..=r as i64 {
+                        let (xx, yy) = (x + dx, y + dy);
+                        let inside = xx >= 0 && yy >= 0 && xx < w as i64 && yy < h as i64;
+                        let v = if inside { m[(yy as usize) * w + xx as usize] != 0 } else { !at_border };
+                        ok &= v;
+                    }
+                }
+                out[y as usize * w + x as usize] = u8::from(ok);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn erosion_matches_brute_force() {
+        let (w, h) = (23, 17);
+        let mut state = 12345u64;
+        let m: Vec<u8> = (0..w * h)
+            .map(|_| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                u8::from((state >> 33) % 7 != 0)
+            })
+            .collect();
+        for r in 0..4 {
+            for at_border in [false, true] {
+                let mut fast = m.clone();
+                erode(&mut fast, w, h, r, at_border);
+                assert_eq!(fast, brute_erode(&m, w, h, r, at_border), "r={r} border={at_border}");
+            }
+        }
+    }
+
+    #[test]
+    fn thresholds_bracket_largest_peak() {
+        // Dark rocks around 40, big snow peak around 160, sky around 235.
+        let mut hist = [0u32; 256];
+        let mut add = |c: f64, s: f64, n: f64| {
+            for (i, hv) in hist.iter_mut().enumerate() {
+                *hv += (n * (-((i as f64 - c).powi(2)) / (2.0 * s * s)).exp()) as u32;
+            }
+        };
+        add(40.0, 8.0, 500.0);
+        add(160.0, 15.0, 3000.0);
+        add(235.0, 5.0, 800.0);
+        // Noise spikes that a naive minimum search would stop at.
+        hist[150] += 200;
+        hist[170] += 200;
+        let [lo, hi] = thresholds(&hist, &MaskParams::default());
+        assert!((70..=110).contains(&lo), "lo {lo}");
+        assert!((195..=225).contains(&hi), "hi {hi}");
+    }
+
+    #[test]
+    fn thresholds_of_degenerate_histograms() {
+        let p = MaskParams::default();
+        assert_eq!(thresholds(&[0; 256], &p), [0, 255]);
+        let mut h = [0u32; 256];
+        h[0] = 10;
+        let [lo, hi] = thresholds(&h, &p);
+        assert_eq!(lo, 0);
+        assert!(hi > 0);
+        let mut h = [0u32; 256];
+        h[255] = 10;
+        assert_eq!(thresholds(&h, &p)[1], 255);
+    }
+}
