@@ -481,6 +481,17 @@ fn fit_text(text: &str, scale: u32, avail_px: i32) -> String {
     out
 }
 
+/// The data extent widened by 4 % on each side (so no point sits on the frame);
+/// a zero-width extent is widened as [`nice_range`] does.
+fn padded_range(lo: f64, hi: f64) -> (f64, f64) {
+    let span = hi - lo;
+    if span > f64::EPSILON * lo.abs().max(hi.abs()).max(1e-300) && span.is_finite() {
+        (lo - 0.04 * span, hi + 0.04 * span)
+    } else {
+        nice_range(lo, hi, 8)
+    }
+}
+
 /// Formats a tick value with just enough decimals for `step`.
 fn format_tick(v: f64, step: f64) -> String {
     let a = v.abs().max(step.abs());
@@ -768,6 +779,8 @@ struct Decor<'a> {
     y_step: f64,
     /// Text scale.
     s: u32,
+    /// Image width, pixels (for fitting the title).
+    img_w: u32,
 }
 
 impl Decor<'_> {
@@ -781,6 +794,39 @@ impl Decor<'_> {
             .max()
             .unwrap_or(0)
     }
+    /// Title lines and their scale: one line if it fits, else word-wrapped into
+    /// two, else at a smaller scale, finally cut with "..".
+    fn title_layout(&self) -> (Vec<String>, u32) {
+        let avail = self.img_w as i32 - 8;
+        let fits = |t: &str, sc: u32| text_width_px(t, sc) as i32 <= avail;
+        for sc in (1..=self.s).rev() {
+            if fits(self.title, sc) {
+                return (vec![self.title.to_string()], sc);
+            }
+            // Two lines, split at the space that best balances their lengths.
+            let chars: Vec<char> = self.title.chars().collect();
+            let best = chars
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| **c == ' ')
+                .map(|(i, _)| i)
+                .min_by_key(|&i| i.max(chars.len() - i - 1));
+            let lines: Vec<String> = match best {
+                Some(i) => vec![
+                    chars[..i].iter().collect::<String>().trim().to_string(),
+                    chars[i + 1..].iter().collect::<String>().trim().to_string(),
+                ],
+                None => vec![self.title.to_string()],
+            };
+            if lines.len() <= 2 && lines.iter().all(|l| fits(l, sc)) {
+                return (lines, sc);
+            }
+        }
+        (vec![fit_text(self.title, 1, avail)], 1)
+    }
+    fn title_line_h(sc: u32) -> i32 {
+        (GLYPH_PX * sc) as i32 + 4
+    }
     /// Margins (left, top, right, bottom) in pixels.
     fn margins(&self) -> (i32, i32, i32, i32) {
         let ch = self.ch();
@@ -790,7 +836,8 @@ impl Decor<'_> {
         let top = if self.title.is_empty() {
             pad + ch / 2
         } else {
-            2 * pad + ch
+            let (lines, sc) = self.title_layout();
+            2 * pad + lines.len() as i32 * Self::title_line_h(sc) - 4
         };
         let bottom = 8 + ch + pad + if self.x_label.is_empty() { 0 } else { ch + pad };
         // Room for the last x tick label to stick out to the right.
@@ -873,18 +920,15 @@ fn draw_decor(pm: &mut Pixmap, f: &Frame, d: &Decor) {
         draw_text_vertical(pm, x.max(2), cy + w / 2, d.y_label, d.s, black);
     }
     if !d.title.is_empty() {
-        // Shrink, then shorten, a title too wide for the image.
-        let avail = pm.width() as i32 - 4;
-        let mut ts = d.s;
-        while ts > 1 && text_width_px(d.title, ts) as i32 > avail {
-            ts -= 1;
+        let (lines, ts) = d.title_layout();
+        let lh = Decor::title_line_h(ts);
+        let top = f.t as i32 - pad - lines.len() as i32 * lh + 4;
+        for (k, line) in lines.iter().enumerate() {
+            let w = text_width_px(line, ts) as i32;
+            let cx = ((f.l + f.r) / 2.0) as i32;
+            let x = (cx - w / 2).clamp(2, (pm.width() as i32 - w - 2).max(2));
+            draw_text(pm, x, (top + k as i32 * lh).max(2), line, ts, black);
         }
-        let title = fit_text(d.title, ts, avail);
-        let w = text_width_px(&title, ts) as i32;
-        let cx = ((f.l + f.r) / 2.0) as i32;
-        let x = (cx - w / 2).clamp(2, (pm.width() as i32 - w - 2).max(2));
-        let y = f.t as i32 - pad - ch + (ch - (GLYPH_PX * ts) as i32) / 2;
-        draw_text(pm, x, y.max(2), &title, ts, black);
     }
 }
 
@@ -1373,19 +1417,24 @@ pub fn map_png(
     if !(x1 - x0 > 0.0 && y1 - y0 > 0.0) {
         return Err(PlotError::BadMap("zero extent".to_string()));
     }
+    // About 8 ticks along the longer side, proportionally fewer (at least 2)
+    // along the shorter one.
     let span_max = (x1 - x0).max(y1 - y0);
-    let step = nice_step(span_max, 8);
-    let x_ticks = ticks_with_step(x0, x1, step);
-    let y_ticks = ticks_with_step(y0, y1, step);
+    let n_ticks = |span: f64| ((8.0 * span / span_max).round() as usize).clamp(2, 8);
+    let x_step = nice_step(x1 - x0, n_ticks(x1 - x0));
+    let y_step = nice_step(y1 - y0, n_ticks(y1 - y0));
+    let x_ticks = ticks_with_step(x0, x1, x_step);
+    let y_ticks = ticks_with_step(y0, y1, y_step);
     let decor = Decor {
         title,
         x_label: "x east (m)",
         y_label: "y north (m)",
         x_ticks: &x_ticks,
         y_ticks: &y_ticks,
-        x_step: step,
-        y_step: step,
+        x_step,
+        y_step,
         s,
+        img_w: width_px,
     };
     // Legend and colour bar to the right of the map.
     let mut items: Vec<LegendItem> = paths
@@ -1413,10 +1462,19 @@ pub fn map_png(
     }
     let interval = contour_interval_m(h_hi - h_lo);
     let levels = ticks_with_step(h_lo, h_hi, interval);
-    items.push(LegendItem {
-        swatch: Swatch::Line(Rgb(90, 90, 90)),
-        text: format!("contour {} m", format_tick(interval, interval)),
-    });
+    // Levels within a quarter interval of the lowest height would only trace
+    // small ripples on flat ground: they are not drawn.
+    let drawn_levels: Vec<f64> = levels
+        .iter()
+        .copied()
+        .filter(|&v| v > h_lo + 0.25 * interval)
+        .collect();
+    if !drawn_levels.is_empty() {
+        items.push(LegendItem {
+            swatch: Swatch::Line(Rgb(90, 90, 90)),
+            text: format!("contour {} m", format_tick(interval, interval)),
+        });
+    }
     let legend = Legend { items, s };
     let bar_label_w = levels
         .iter()
@@ -1513,9 +1571,7 @@ pub fn map_png(
     } else {
         *map
     };
-    // Levels within a quarter interval of the lowest height would only trace
-    // small ripples on flat ground: they are not drawn.
-    for &level in levels.iter().filter(|&&v| v > h_lo + 0.25 * interval) {
+    for &level in &drawn_levels {
         let major = ((level / interval).round() as i64) % 5 == 0;
         let (col, wdt, alpha) = if major {
             (Rgb(60, 60, 60), 1.4, 230)
@@ -1717,6 +1773,7 @@ pub fn scatter_png(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
             (a.min(p[0]).min(p[1]), b.max(p[0]).max(p[1]))
         });
+    let (lo, hi) = padded_range(lo, hi);
     let (lo, hi) = nice_range(lo, hi, 8);
     let step = nice_step(hi - lo, 8);
     let ticks = ticks_with_step(lo, hi, step);
@@ -1730,6 +1787,7 @@ pub fn scatter_png(
         x_step: step,
         y_step: step,
         s,
+        img_w: SCATTER_SIZE_PX,
     };
     let size = SCATTER_SIZE_PX as i32;
     let mut pm = new_pixmap(SCATTER_SIZE_PX, SCATTER_SIZE_PX)?;
@@ -1808,8 +1866,8 @@ pub fn scatter_png(
 /// Generic x-y plot of `series` with nice 1-2-5 ticks.
 ///
 /// Ranges: `Some((lo, hi))` fixes an axis (must be finite, lo < hi, else
-/// [`PlotError::BadRange`]); `None` takes the finite data extent rounded out to
-/// nice steps. Points outside the ranges are clipped. Non-finite points are
+/// [`PlotError::BadRange`]); `None` takes the finite data extent widened by 4 %
+/// on each side (ticks at nice values inside). Points outside the ranges are clipped. Non-finite points are
 /// skipped (breaking lines). With no finite point at all: empty axes if both
 /// ranges are given, else [`PlotError::NoData`]. Series with an empty label stay
 /// out of the legend, which sits in the plot corner covering the fewest points.
@@ -1861,7 +1919,7 @@ pub fn xy_png(
         });
         match fixed {
             Some(r) => Some(r),
-            None if lo.is_finite() => Some(nice_range(lo, hi, 8)),
+            None if lo.is_finite() => Some(padded_range(lo, hi)),
             None => None,
         }
     };
@@ -1890,6 +1948,7 @@ pub fn xy_png(
         x_step,
         y_step,
         s,
+        img_w: width_px,
     };
     let mut pm = new_pixmap(width_px, height_px)?;
     let items: Vec<LegendItem> = series
