@@ -1386,6 +1386,18 @@ pub fn map_png(
     title: &str,
     width_px: u32,
 ) -> Result<Vec<u8>, PlotError> {
+    let (pm, _) = map_pixmap(map, paths, markers, title, width_px)?;
+    encode(&pm)
+}
+
+/// [`map_png`] before encoding, with the plot-area frame (for tests).
+fn map_pixmap(
+    map: &HeightMap,
+    paths: &[PathSeries],
+    markers: &[Marker],
+    title: &str,
+    width_px: u32,
+) -> Result<(Pixmap, Frame), PlotError> {
     let (h_lo, h_hi) = validate_map(map)?;
     if !(MIN_SIDE_PX..=MAX_SIDE_PX).contains(&width_px) {
         return Err(PlotError::BadSize {
@@ -1727,7 +1739,7 @@ pub fn map_png(
             );
         }
     }
-    encode(&pm)
+    Ok((pm, f))
 }
 
 // ---------------------------------------------------------------------------
@@ -1860,6 +1872,36 @@ pub fn scatter_png(
     let legend = Legend { items, s };
     let ((lx, ly), _) = place_legend(&f, legend.size(), &pts_px, &[0, 3]);
     legend.draw(&mut pm, lx, ly);
+    encode(&pm)
+}
+
+/// Encodes an RGB8 image (`rgb.len() == width * height * 3`, row-major) as PNG,
+/// e.g. a camera frame annotated with [`draw_text_rgb`] and [`draw_line_rgb`].
+///
+/// Errors: zero or above [`MAX_SIDE_PX`] sides ([`PlotError::BadSize`]), wrong
+/// buffer length ([`PlotError::LengthMismatch`]).
+pub fn rgb_to_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, PlotError> {
+    if width == 0 || height == 0 || width > MAX_SIDE_PX || height > MAX_SIDE_PX {
+        return Err(PlotError::BadSize {
+            width_px: width,
+            height_px: height,
+        });
+    }
+    let n = width as usize * height as usize;
+    if rgb.len() != n * 3 {
+        return Err(PlotError::LengthMismatch {
+            what: "rgb buffer and width * height * 3",
+            a: rgb.len(),
+            b: n * 3,
+        });
+    }
+    let mut pm = Pixmap::new(width, height).ok_or(PlotError::BadSize {
+        width_px: width,
+        height_px: height,
+    })?;
+    for (p, c) in pm.pixels_mut().iter_mut().zip(rgb.chunks_exact(3)) {
+        *p = opaque(Rgb(c[0], c[1], c[2]));
+    }
     encode(&pm)
 }
 
@@ -2437,6 +2479,124 @@ mod tests {
             }
         }
         assert_eq!(text_width_px("abc", 3), 72);
+    }
+
+    #[test]
+    fn map_orientation_north_up_east_right() {
+        // Heights rise to the north (h = 0.1 y) on a 40 m x 40 m map; a short red
+        // path sits in the north-east corner.
+        let (nx, ny) = (81usize, 81usize);
+        let h: Vec<f64> = (0..nx * ny).map(|i| 0.1 * 0.5 * (i / nx) as f64).collect();
+        let map = HeightMap {
+            nx,
+            ny,
+            cell_m: 0.5,
+            heights_m: &h,
+        };
+        let path = PathSeries {
+            label: "ne".into(),
+            color: Rgb(255, 0, 0),
+            xy_m: vec![[33.0, 33.0], [37.0, 37.0]],
+        };
+        let (pm, f) = map_pixmap(&map, &[path], &[], "", 600).expect("map");
+        // Half-way between contour levels (interval 0.5 m): low at y = 2.5 m, high at 37.5 m.
+        let (xl, yl) = f.px(5.0, 2.5);
+        let (xh, yh) = f.px(5.0, 37.5);
+        assert!(yh < yl, "north must be up");
+        let low = rgb_at(&pm, xl as u32, yl as u32);
+        let high = rgb_at(&pm, xh as u32, yh as u32);
+        assert!(low.2 > low.0 + 20, "low ground is blue-grey: {low:?}");
+        assert!(high.0 >= high.2, "high ground is tan/white: {high:?}");
+        // Red pixels only in the north-east quadrant of the plot area.
+        let (cx, cy) = ((f.l + f.r) / 2.0, (f.t + f.b) / 2.0);
+        let mut ne = 0;
+        let mut other = 0;
+        for y in f.t as u32..f.b as u32 {
+            for x in f.l as u32..f.r as u32 {
+                let (r, g, b) = rgb_at(&pm, x, y);
+                if r > 200 && g < 60 && b < 60 {
+                    if (x as f32) > cx && (y as f32) < cy {
+                        ne += 1;
+                    } else {
+                        other += 1;
+                    }
+                }
+            }
+        }
+        assert!(ne > 20 && other == 0, "ne {ne}, elsewhere {other}");
+    }
+
+    #[test]
+    fn decimation_averages_blocks_and_keeps_rings() {
+        let (nx, ny, h) = cone();
+        let map = HeightMap {
+            nx,
+            ny,
+            cell_m: 1.0,
+            heights_m: &h,
+        };
+        let (nx2, ny2, h2) = decimate(&map, 4);
+        assert_eq!((nx2, ny2), (26, 21));
+        // Node (jx, jy) = (0, 0) averages the 3x3 block of nodes 0..=2 (clipped).
+        let want: f64 = (0..3)
+            .flat_map(|iy| (0..3).map(move |ix| (ix, iy)))
+            .map(|(ix, iy): (usize, usize)| h[iy * nx + ix])
+            .sum::<f64>()
+            / 9.0;
+        assert!((h2[0] - want).abs() < 1e-12);
+        let coarse = HeightMap {
+            nx: nx2,
+            ny: ny2,
+            cell_m: 4.0,
+            heights_m: &h2,
+        };
+        let rings = contour_lines(&coarse, 5.0);
+        assert_eq!(rings.len(), 1);
+        assert!(rings[0].closed);
+    }
+
+    #[test]
+    fn long_titles_wrap_into_two_fitting_lines() {
+        let d = Decor {
+            title: "a rather long title that cannot fit on one line at all",
+            x_label: "",
+            y_label: "",
+            x_ticks: &[],
+            y_ticks: &[],
+            x_step: 1.0,
+            y_step: 1.0,
+            s: 2,
+            img_w: 500,
+        };
+        let (lines, sc) = d.title_layout();
+        assert_eq!((lines.len(), sc), (2, 2));
+        assert!(lines.iter().all(|l| text_width_px(l, sc) <= 492));
+        assert_eq!(lines.join(" "), d.title);
+        let short = Decor {
+            title: "short",
+            ..d
+        };
+        assert_eq!(short.title_layout(), (vec!["short".to_string()], 2));
+        assert_eq!(fit_text("abcdefghij", 1, 48), "abcd..");
+    }
+
+    #[test]
+    fn rgb_to_png_round_trips() {
+        let (w, h) = (5u32, 3u32);
+        let rgb: Vec<u8> = (0..w * h * 3).map(|i| (i * 7 % 256) as u8).collect();
+        let pm = decode(&rgb_to_png(&rgb, w, h).expect("png"));
+        assert_eq!((pm.width(), pm.height()), (w, h));
+        let p = rgb_at(&pm, 2, 1);
+        let i = ((w + 2) * 3) as usize;
+        assert_eq!(p, (rgb[i], rgb[i + 1], rgb[i + 2]));
+        assert!(matches!(
+            rgb_to_png(&rgb[1..], w, h),
+            Err(PlotError::LengthMismatch { .. })
+        ));
+        assert!(matches!(
+            rgb_to_png(&[], 0, 0),
+            Err(PlotError::BadSize { .. })
+        ));
     }
 
     #[test]
