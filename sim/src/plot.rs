@@ -1563,10 +1563,11 @@ fn map_pixmap(
     let mask = clip_mask(&pm, &f);
     let mask = mask.as_ref();
 
-    // Contours; on a grid much finer than the pixels, contour a block average.
+    // Contours; on a grid finer than the pixels, contour a block average with
+    // about one node per pixel.
     let nodes_per_px = 1.0 / (map.cell_m * k_px_per_m);
-    let k = if nodes_per_px > 1.5 {
-        (nodes_per_px / 1.5).floor() as usize
+    let k = if nodes_per_px >= 2.0 {
+        nodes_per_px.floor() as usize
     } else {
         1
     };
