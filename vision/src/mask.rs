@@ -14,6 +14,15 @@
 //! number of points between consecutive local minima"). If no minimum exists
 //! the search ends at 0 or 255.
 //!
+//! Two additions to the paper, both switchable off, make it robust on
+//! striated snow: a minimum only separates two modes if it is at most
+//! `max_valley_ratio` times the lower of the two peaks it separates (the light
+//! and dark bands of strong striations otherwise split the snow in two), and
+//! with `largest_by_mass` the mode holding the most pixels is chosen instead
+//! of the tallest one (a narrow, uniform sky band can be taller than the broad
+//! snow mode while holding fewer pixels; the paper's assumption is that snow
+//! fills most of the image).
+//!
 //! Does not: separate regions of the same gray range (grey clouds pass, as the
 //! paper notes), or look at texture.
 
@@ -28,6 +37,13 @@ pub struct MaskParams {
     /// A local minimum must be the lowest smoothed value within this many bins
     /// on either side.
     pub min_separation_bins: usize,
+    /// A minimum separates two modes only if its smoothed count is at most
+    /// this fraction of the lower of the two peaks beside it. 1 accepts any
+    /// local minimum (the paper).
+    pub max_valley_ratio: f64,
+    /// Choose the mode with the most pixels (true) or the tallest (false,
+    /// the paper).
+    pub largest_by_mass: bool,
     /// Erosion radius, pixels: a pixel stays in the mask only if the whole
     /// (2r+1)×(2r+1) square around it is in the thresholded range.
     pub erosion_radius_px: usize,
@@ -43,6 +59,8 @@ impl MaskParams {
         Self {
             smooth_sigma_bins: 2.0,
             min_separation_bins: 8,
+            max_valley_ratio: 0.3,
+            largest_by_mass: true,
             erosion_radius_px: ((width as f64 / 160.0).round() as usize).max(1),
             erode_at_border: false,
         }
@@ -91,26 +109,81 @@ fn smooth(hist: &[u32; 256], sigma: f64) -> [f64; 256] {
 /// The inclusive gray range `[lo, hi]` bounding the largest histogram peak.
 /// An empty histogram gives `[0, 255]`.
 pub fn thresholds(hist: &[u32; 256], params: &MaskParams) -> [u8; 2] {
-    if hist.iter().all(|&v| v == 0) {
+    let total: u64 = hist.iter().map(|&v| v as u64).sum();
+    if total == 0 {
         return [0, 255];
     }
     let s = smooth(hist, params.smooth_sigma_bins);
-    // First maximum, for determinism.
-    let mut peak = 0;
-    for i in 1..256 {
-        if s[i] > s[peak] {
-            peak = i;
+    let mut used = [false; 256];
+    let mut best: Option<(u64, [u8; 2])> = None;
+    // Modes in order of height; with `largest_by_mass`, keep looking until one
+    // holds more than half of the pixels or none is left.
+    for _ in 0..16 {
+        let Some(peak) = (0..256).filter(|&i| !used[i]).fold(None, |b: Option<usize>, i| match b {
+            Some(j) if s[j] >= s[i] => Some(j),
+            _ => Some(i),
+        }) else {
+            break;
+        };
+        let [lo, hi] = mode_bounds(&s, &used, peak, params);
+        let mass: u64 = hist[lo..=hi].iter().map(|&v| v as u64).sum();
+        for u in &mut used[lo..=hi] {
+            *u = true;
+        }
+        if best.is_none_or(|(m, _)| mass > m) {
+            best = Some((mass, [lo as u8, hi as u8]));
+        }
+        if !params.largest_by_mass || 2 * mass > total {
+            break;
         }
     }
+    best.map_or([0, 255], |(_, t)| t)
+}
+
+/// Bounds of the mode around `peak`: the first qualifying minimum on each
+/// side, not crossing bins already assigned to another mode.
+fn mode_bounds(s: &[f64; 256], used: &[bool; 256], peak: usize, params: &MaskParams) -> [usize; 2] {
     let sep = params.min_separation_bins as i64;
+    let ratio = params.max_valley_ratio;
     let is_min = |i: usize| {
         let lo = (i as i64 - sep).max(0) as usize;
         let hi = (i as i64 + sep).min(255) as usize;
         s[lo..=hi].iter().all(|&v| s[i] <= v)
     };
-    let lo = (0..peak).rev().find(|&i| is_min(i)).unwrap_or(0);
-    let hi = (peak + 1..256).find(|&i| is_min(i)).unwrap_or(255);
-    [lo as u8, hi as u8]
+    // Left: the outer side is s[..i], limited to unused bins.
+    let mut lo = 0;
+    let mut i = peak;
+    while i > 0 {
+        i -= 1;
+        if used[i] {
+            lo = i + 1;
+            break;
+        }
+        if is_min(i) {
+            let outer = (0..i).rev().take_while(|&j| !used[j]).fold(0.0f64, |m, j| m.max(s[j]));
+            if s[i] <= ratio * outer.min(s[peak]) || outer <= s[i] && s[i] == 0.0 {
+                lo = i;
+                break;
+            }
+        }
+    }
+    let mut hi = 255;
+    let mut i = peak;
+    while i < 255 {
+        i += 1;
+        if used[i] {
+            hi = i - 1;
+            break;
+        }
+        if is_min(i) {
+            let outer = (i + 1..256).take_while(|&j| !used[j]).fold(0.0f64, |m, j| m.max(s[j]));
+            if s[i] <= ratio * outer.min(s[peak]) || outer <= s[i] && s[i] == 0.0 {
+                hi = i;
+                break;
+            }
+        }
+    }
+    [lo, hi]
 }
 
 /// Thresholds `gray` to `[lo, hi]` and erodes the result. One byte per pixel,

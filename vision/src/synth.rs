@@ -201,7 +201,7 @@ impl Profile {
         let mut sign = 1.0;
         while i < n {
             let width = rng.range(0.3, 0.7) * period / STEP;
-            let amp = sign * rng.range(0.5, 1.0);
+            let amp = sign * rng.range(0.25, 1.0);
             let end = (i + width.max(1.0) as usize).min(n);
             raw[i..end].fill(amp);
             i = end;
