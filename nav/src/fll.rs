@@ -9,7 +9,7 @@
 //! indented `key: value` lines; `#` starts a comment to the end of the line.
 //! Keys: `description`, `enabled`, `range`, `lock-range`, `term` (Triangle,
 //! Trapezoid, Rectangle, optional trailing height 1.0), `aggregation`
-//! (Maximum), `defuzzifier` (Centroid [resolution], default 1000), `default`,
+//! (Maximum), `defuzzifier` (`Centroid [RESOLUTION]`, default 1000), `default`,
 //! `lock-previous` (false), `conjunction` (Minimum), `disjunction` (Maximum),
 //! `implication` (Minimum), `activation` (General), `rule`. Rules:
 //! `if A then OUT is TERM`, where `A` is built from `VAR is TERM`, `and`,

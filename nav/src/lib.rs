@@ -515,7 +515,7 @@ impl Controller {
             s.push_str(&o.terms[ot].name);
             s
         };
-        for (i, (e, ot, intent, _)) in base.iter().enumerate() {
+        for (e, ot, intent, _) in &base {
             rules.push(Rule {
                 antecedent: e.clone(),
                 output_term: *ot,
@@ -524,7 +524,6 @@ impl Controller {
                 mirror: usize::MAX,
                 generated: false,
             });
-            let _ = i;
         }
         // Link or generate mirrors.
         let same = |a: &Rule, e: &Expr, ot: usize| {

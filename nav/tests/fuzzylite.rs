@@ -37,7 +37,10 @@ fn fuzzylite_agrees() {
     let mut n = 0;
     let mut worst = 0.0_f64;
     for (k, line) in lines.enumerate() {
-        let v: Vec<f64> = line.split(',').map(|s| s.parse().expect("number")).collect();
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|s| s.parse().expect("number"))
+            .collect();
         assert_eq!(v.len(), N_INPUTS + 1, "row {k}");
         let mut x = [None; N_INPUTS];
         for (i, xi) in x.iter_mut().enumerate() {
@@ -45,12 +48,23 @@ fn fuzzylite_agrees() {
         }
         let ours = c.evaluate(&x).yaw_rate_deg_s;
         let err = (ours - v[N_INPUTS]).abs() / (hi - lo);
-        assert!(err <= 1e-3, "row {k}: nav {ours} vs fuzzylite {} ({:.3e} of range)", v[N_INPUTS], err);
+        assert!(
+            err <= 1e-3,
+            "row {k}: nav {ours} vs fuzzylite {} ({:.3e} of range)",
+            v[N_INPUTS],
+            err
+        );
         worst = worst.max(err);
         n += 1;
     }
     assert!(n >= 300, "only {n} golden rows");
     // Same midpoint rule and resolution: only rounding should differ.
-    assert!(worst < 1e-9, "worst disagreement {worst:e} of the range: is the centroid resolution the same?");
-    println!("{n} rows, worst |nav - fuzzylite| = {:.3e} of the output range", worst);
+    assert!(
+        worst < 1e-9,
+        "worst disagreement {worst:e} of the range: is the centroid resolution the same?"
+    );
+    println!(
+        "{n} rows, worst |nav - fuzzylite| = {:.3e} of the output range",
+        worst
+    );
 }
