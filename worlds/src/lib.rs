@@ -101,8 +101,10 @@ pub struct HeightGrid {
     pub heights_m: Vec<f64>,
 }
 
-/// Snow texture parameters (TOML table `[texture]`; field names = keys).
-#[derive(Clone, Debug, PartialEq)]
+/// Snow texture parameters (TOML table `[texture]`; field names = keys;
+/// missing keys take the defaults, unknown keys are rejected).
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TextureParams {
     /// Direction the bands run along, degrees counter-clockwise from world +x.
     /// Default 90: bands run north-south, so a rover heading east sees them as
@@ -151,8 +153,10 @@ impl Default for TextureParams {
     }
 }
 
-/// Sky, clouds, horizon ridge and lighting (TOML table `[backdrop]`).
-#[derive(Clone, Debug, PartialEq)]
+/// Sky, clouds, horizon ridge and lighting (TOML table `[backdrop]`; field
+/// names = keys; missing keys take the defaults, unknown keys are rejected).
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BackdropParams {
     /// Sky radiance at the horizon, `[0, 1]` (default 0.92).
     pub sky_horizon_brightness: f64,
@@ -711,6 +715,13 @@ impl World {
     /// far snow plain below it.
     pub fn backdrop(&self, dir: DVec3) -> f64 {
         self.backdrop.radiance(dir)
+    }
+
+    /// Elevation of the distant ridge's top above the horizon, degrees, at
+    /// azimuth `azimuth_rad` (counter-clockwise from +x); 0 without a ridge.
+    /// Directions with elevation in `[0, ridge_top_deg)` see the ridge.
+    pub fn ridge_top_deg(&self, azimuth_rad: f64) -> f64 {
+        self.backdrop.ridge_top_deg(azimuth_rad)
     }
 
     /// Unit vector towards the sun, world frame.

@@ -41,16 +41,6 @@ fn fade(t: f64) -> f64 {
     t * t * t * (t * (t * 6.0 - 15.0) + 10.0)
 }
 
-/// 1D value noise in `[0, 1]` at `x` (lattice spacing 1).
-pub(crate) fn value1(seed: u64, x: f64) -> f64 {
-    let x0 = x.floor();
-    let i = x0 as i64;
-    let f = fade(x - x0);
-    let a = hash1(seed, i);
-    let b = hash1(seed, i.wrapping_add(1));
-    a + (b - a) * f
-}
-
 /// 1D value noise with an integer period (lattice wraps every `period` units).
 pub(crate) fn value1_periodic(seed: u64, x: f64, period: i64) -> f64 {
     let x0 = x.floor();
@@ -116,6 +106,6 @@ mod tests {
         assert!(differs);
         assert_eq!(value1_periodic(3, 0.25, 8), value1_periodic(3, 8.25, 8));
         assert!((0.0..=1.0).contains(&fbm2(5, 3.3, -2.1, 4)));
-        assert!((0.0..=1.0).contains(&value1(5, -3.3)));
+        assert!((0.0..=1.0).contains(&value1_periodic(5, -3.3, 8)));
     }
 }

@@ -180,7 +180,10 @@ impl World {
         let gy = self.ncy as f64;
         let top = &self.levels[self.levels.len() - 1];
         let [zmin, zmax] = top.min_max[0];
-        let (zmin, zmax) = (f64::from(zmin), f64::from(zmax));
+        // A small margin keeps rays that end exactly on the lowest or highest
+        // surface point inside the clipped interval despite rounding.
+        let margin = 1e-6 * (1.0 + f64::from(zmin).abs().max(f64::from(zmax).abs()));
+        let (zmin, zmax) = (f64::from(zmin) - margin, f64::from(zmax) + margin);
         // Clip to the world box.
         let mut t0: f64 = 0.0;
         let mut t1: f64 = max_t;

@@ -204,9 +204,14 @@ fn slope_on_a_tilted_base_grid() {
     assert!((w.height_m(10.5, 7.5).unwrap() - (1.05 - 0.375)).abs() < 1e-6);
 }
 
-#[test]
-fn raycast_agrees_with_parry_heightfield() {
-    let w = World::new(hilly_spec()).unwrap();
+/// Fraction of random rays (a third grazing) whose hit/miss and `t` agree
+/// with parry within `rel_tol`.
+fn parry_agreement(cell_m: f64, rel_tol: f64) -> f64 {
+    let w = World::new(WorldSpec {
+        cell_m,
+        ..hilly_spec()
+    })
+    .unwrap();
     let hf = parry_of(&w);
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     let n = 20_000;
@@ -236,7 +241,7 @@ fn raycast_agrees_with_parry_heightfield() {
         let theirs = hf.cast_local_ray(&ray, 200.0, true).map(f64::from);
         let ok = match (ours, theirs) {
             (None, None) => true,
-            (Some(a), Some(b)) => (a - b).abs() <= 1e-3 * b.max(1.0),
+            (Some(a), Some(b)) => (a - b).abs() <= rel_tol * b.max(1.0),
             _ => false,
         };
         if ours.is_some() {
@@ -247,7 +252,17 @@ fn raycast_agrees_with_parry_heightfield() {
         }
     }
     assert!(hits > n / 3, "too few hits to be a meaningful test: {hits}");
-    assert!(agree as f64 >= 0.999 * n as f64, "{agree} / {n} agree");
+    agree as f64 / n as f64
+}
+
+#[test]
+fn raycast_agrees_with_parry_heightfield() {
+    // Coarse cells make the diagonal choice matter (centimetres), fine cells
+    // are what the presets use.
+    for cell_m in [1.0, 0.25] {
+        let frac = parry_agreement(cell_m, 1e-4);
+        assert!(frac >= 0.999, "cell {cell_m}: only {frac} agree");
+    }
 }
 
 #[test]
