@@ -29,6 +29,7 @@ pub mod grid;
 pub mod hough;
 pub mod mask;
 pub mod overlay;
+pub mod perspective;
 pub mod slope;
 pub mod synth;
 

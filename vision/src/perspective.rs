@@ -1,0 +1,383 @@
+//! Image line angle to terrain slope with the camera's known geometry: the
+//! "perspective" estimator, which removes the paper's under-estimate.
+//!
+//! Inputs: a [`CameraModel`] (pinhole intrinsics in pixels and the rotation
+//! `world_from_camera`, camera frame x right, y down, z forward, world z up,
+//! built from the mount pitch and the MEASURED roll and pitch, yaw 0), the
+//! pixel `(u_px, v_px)` where the striation line was measured, and its image
+//! angle (radians, counter-clockwise from the image horizontal, positive
+//! rising to the right with v down; taken mod π). Output: the terrain slope α
+//! (radians) along the camera's horizontal right vector, positive when the
+//! terrain rises to the right, or `None` when the geometry is degenerate or
+//! |α| exceeds the search range.
+//!
+//! Derivation. Let `f_h`, `r_h` be the camera's forward and right vectors
+//! projected onto the horizontal plane and normalised (`r_h` is the vector
+//! along which ground truth measures slope), `z` world up. A striation on
+//! terrain of slope α along `r_h` runs along `d(α) = cos α · r_h + sin α · z`.
+//! In the camera frame `d_c(α) = cos α · a + sin α · b` with `a = Rᵀ r_h`,
+//! `b = Rᵀ z` (R = world_from_camera). The 3-D point seen at the pixel lies on
+//! the ray `P = λ (x, y, 1)`, `x = (u − c_x)/f_x`, `y = (v − c_y)/f_y`. Moving
+//! along the stripe, `P + t d_c` projects to `u(t) = f_x (λx + t d_x)/(λ + t d_z) + c_x`
+//! (likewise v), whose derivative at t = 0 is, up to the positive factor 1/λ,
+//!
+//! ```text
+//! du = f_x (d_x − x d_z),   dv = f_y (d_y − y d_z).
+//! ```
+//!
+//! This is the direction of the line through (u, v) and the vanishing point of
+//! `d` (and, when `d_z = 0`, the direction of d's projection), independent of
+//! the unknown depth λ. Both components are linear in (cos α, sin α):
+//! `du = A₁ cos α + B₁ sin α`, `dv = A₂ cos α + B₂ sin α` with
+//! `A₁ = f_x (a_x − x a_z)`, `B₁ = f_x (b_x − x b_z)`, `A₂ = f_y (a_y − y a_z)`,
+//! `B₂ = f_y (b_y − y b_z)`. The measured angle θ gives the image direction
+//! `m = (cos θ, −sin θ)` in (u, v); parallelism `du·m_v − dv·m_u = 0` reads
+//! `cos α (A₁ m_v − A₂ m_u) + sin α (B₁ m_v − B₂ m_u) = 0`, so
+//!
+//! ```text
+//! α = atan( −(A₁ m_v − A₂ m_u) / (B₁ m_v − B₂ m_u) ),
+//! ```
+//!
+//! the unique solution mod π (the map from stripe directions in the plane
+//! spanned by `r_h` and `z` to image directions at the pixel is projective,
+//! hence one-to-one, unless that plane contains the camera centre: then both
+//! coefficients vanish and the result is `None`). Closed form, no iteration.
+//! The paper's `angle − roll` is the special case of a camera looking
+//! horizontally at the image centre; lower in the image the camera looks down
+//! more steeply, the stripe is foreshortened and `angle − roll` under-estimates
+//! |α| (at the centre of a camera pitched down by p, `tan θ = cos p · tan α`).
+//!
+//! Does not: know the terrain or the rover's position (only intrinsics, mount
+//! and measured attitude, so ground truth cannot leak in), correct lens
+//! distortion, or check that the pixel's ray hits the ground.
+
+use glam::{DMat3, DVec3};
+
+/// Pinhole camera with a known attitude.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraModel {
+    /// Focal length along u, pixels.
+    pub fx_px: f64,
+    /// Focal length along v, pixels.
+    pub fy_px: f64,
+    /// Principal point u, pixels.
+    pub cx_px: f64,
+    /// Principal point v, pixels.
+    pub cy_px: f64,
+    /// Rotation from camera (x right, y down, z forward) to world (z up).
+    /// Yaw is irrelevant (use 0).
+    pub world_from_camera: DMat3,
+}
+
+impl CameraModel {
+    /// Camera on a rover: the camera looks along the body x axis, pitched
+    /// down by `mount_pitch_rad`; the body has REP 103 roll (positive = right
+    /// side down) and pitch (positive = nose down), yaw 0.
+    /// `world_from_camera = Ry(pitch)·Rx(roll)·Ry(mount_pitch)·C`, where `C`
+    /// maps camera (right, down, forward) to body (−y, −z, x) and `Rx`, `Ry`
+    /// are right-handed rotations about the body x (forward) and y (left) axes.
+    pub fn from_attitude(
+        fx_px: f64,
+        fy_px: f64,
+        cx_px: f64,
+        cy_px: f64,
+        mount_pitch_rad: f64,
+        roll_rad: f64,
+        pitch_rad: f64,
+    ) -> CameraModel {
+        let body_from_camera_axes = DMat3::from_cols(
+            DVec3::new(0.0, -1.0, 0.0),
+            DVec3::new(0.0, 0.0, -1.0),
+            DVec3::X,
+        );
+        let world_from_camera = DMat3::from_rotation_y(pitch_rad)
+            * DMat3::from_rotation_x(roll_rad)
+            * DMat3::from_rotation_y(mount_pitch_rad)
+            * body_from_camera_axes;
+        CameraModel {
+            fx_px,
+            fy_px,
+            cx_px,
+            cy_px,
+            world_from_camera,
+        }
+    }
+
+    /// Projects a camera-frame point to pixels; `None` behind the camera.
+    pub fn project_camera_point(&self, p_camera: DVec3) -> Option<(f64, f64)> {
+        (p_camera.z > 0.0).then(|| {
+            (
+                self.fx_px * p_camera.x / p_camera.z + self.cx_px,
+                self.fy_px * p_camera.y / p_camera.z + self.cy_px,
+            )
+        })
+    }
+
+    /// The camera's horizontal right vector `r_h` in world coordinates (the
+    /// camera right axis projected onto the horizontal plane, normalised);
+    /// `None` if the right axis is vertical.
+    pub fn horizontal_right(&self) -> Option<DVec3> {
+        let r = self.world_from_camera * DVec3::X;
+        DVec3::new(r.x, r.y, 0.0).try_normalize()
+    }
+}
+
+/// Parameters of [`perspective_slope_rad`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PerspectiveParams {
+    /// Slopes with |α| above this are rejected (`None`), radians.
+    pub max_abs_slope_rad: f64,
+    /// Relative size below which the equation's coefficients count as zero
+    /// (degenerate geometry: every slope gives the same image line).
+    pub degenerate_tol: f64,
+}
+
+impl Default for PerspectiveParams {
+    /// ±60° search range, degeneracy tolerance 1e-9.
+    fn default() -> Self {
+        PerspectiveParams {
+            max_abs_slope_rad: 60f64.to_radians(),
+            degenerate_tol: 1e-9,
+        }
+    }
+}
+
+/// Terrain slope (radians, + = rises to the right along the camera's
+/// horizontal right vector) from the image angle of a striation measured at
+/// pixel (u, v); see the module doc for the derivation.
+pub fn perspective_slope_rad(
+    cam: &CameraModel,
+    u_px: f64,
+    v_px: f64,
+    image_angle_rad: f64,
+    params: &PerspectiveParams,
+) -> Option<f64> {
+    let finite = [
+        u_px,
+        v_px,
+        image_angle_rad,
+        cam.fx_px,
+        cam.fy_px,
+        cam.cx_px,
+        cam.cy_px,
+    ]
+    .iter()
+    .all(|x| x.is_finite());
+    if !finite || cam.fx_px <= 0.0 || cam.fy_px <= 0.0 {
+        return None;
+    }
+    let r_h = cam.horizontal_right()?;
+    let camera_from_world = cam.world_from_camera.transpose();
+    let a = camera_from_world * r_h;
+    let b = camera_from_world * DVec3::Z;
+    let x = (u_px - cam.cx_px) / cam.fx_px;
+    let y = (v_px - cam.cy_px) / cam.fy_px;
+    let a1 = cam.fx_px * (a.x - x * a.z);
+    let b1 = cam.fx_px * (b.x - x * b.z);
+    let a2 = cam.fy_px * (a.y - y * a.z);
+    let b2 = cam.fy_px * (b.y - y * b.z);
+    let (mu, mv) = (image_angle_rad.cos(), -image_angle_rad.sin());
+    let p = a1 * mv - a2 * mu; // coefficient of cos α
+    let q = b1 * mv - b2 * mu; // coefficient of sin α
+    let scale = (a1.abs() + a2.abs() + b1.abs() + b2.abs()).max(f64::MIN_POSITIVE);
+    if p.abs().max(q.abs()) <= params.degenerate_tol * scale {
+        return None;
+    }
+    // Solve p cos α + q sin α = 0 for α in (-π/2, π/2].
+    let alpha = if q == 0.0 {
+        std::f64::consts::FRAC_PI_2
+    } else {
+        (-p / q).atan()
+    };
+    (alpha.abs() <= params.max_abs_slope_rad).then_some(alpha)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::slope::paper_slope_rad;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    const W: f64 = 640.0;
+    const H: f64 = 480.0;
+
+    fn wrap_half_pi(a: f64) -> f64 {
+        let mut s = (a + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2;
+        if s <= -FRAC_PI_2 {
+            s += PI;
+        }
+        s
+    }
+
+    /// Image angle of the stripe of slope `alpha` through the terrain point
+    /// seen at pixel (u, v) at depth `depth_m`, found by projecting two 3-D
+    /// points of the stripe with the pinhole (no use of the closed form).
+    fn synth_angle(cam: &CameraModel, u: f64, v: f64, depth_m: f64, alpha: f64) -> Option<f64> {
+        let r_h = cam.horizontal_right()?;
+        let d_world = alpha.cos() * r_h + alpha.sin() * DVec3::Z;
+        let camera_from_world = cam.world_from_camera.transpose();
+        let ray = DVec3::new(
+            (u - cam.cx_px) / cam.fx_px,
+            (v - cam.cy_px) / cam.fy_px,
+            1.0,
+        );
+        let p = ray * depth_m;
+        let d = camera_from_world * d_world;
+        let (u1, v1) = cam.project_camera_point(p - 0.3 * d)?;
+        let (u2, v2) = cam.project_camera_point(p + 0.3 * d)?;
+        Some(wrap_half_pi((-(v2 - v1)).atan2(u2 - u1)))
+    }
+
+    fn cams() -> Vec<CameraModel> {
+        let mut out = Vec::new();
+        for roll_deg in [-10.0, -5.0, 0.0, 3.0, 10.0] {
+            for pitch_deg in [-10.0, -4.0, 0.0, 6.0, 10.0] {
+                for (fx, fy) in [(500.0, 500.0), (420.0, 460.0)] {
+                    out.push(CameraModel::from_attitude(
+                        fx,
+                        fy,
+                        W / 2.0 + 3.5,
+                        H / 2.0 - 2.0,
+                        20f64.to_radians(),
+                        f64::to_radians(roll_deg),
+                        f64::to_radians(pitch_deg),
+                    ));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn recovers_the_synthesized_slope() {
+        let params = PerspectiveParams::default();
+        let mut n = 0;
+        for cam in cams() {
+            for alpha_deg in [-45.0, -30.0, -15.0, -4.0, 0.0, 2.0, 10.0, 25.0, 40.0, 55.0] {
+                let alpha = f64::to_radians(alpha_deg);
+                for &(u, v) in &[
+                    (40.0, 300.0),
+                    (320.0, 250.0),
+                    (600.0, 470.0),
+                    (100.0, 440.0),
+                    (500.0, 200.0),
+                    (320.0, 400.0),
+                ] {
+                    for depth in [3.0, 12.0, 40.0] {
+                        let theta = synth_angle(&cam, u, v, depth, alpha).expect("in front");
+                        let est =
+                            perspective_slope_rad(&cam, u, v, theta, &params).expect("solves");
+                        assert!(
+                            (est - alpha).abs() < 1e-6,
+                            "alpha {alpha_deg} at ({u},{v}) depth {depth}: got {}",
+                            est.to_degrees()
+                        );
+                        // The measured angle may come in either half-turn.
+                        let flipped =
+                            perspective_slope_rad(&cam, u, v, theta - PI, &params).expect("solves");
+                        assert!((flipped - alpha).abs() < 1e-6);
+                        n += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(n, 50 * 10 * 6 * 3);
+    }
+
+    #[test]
+    fn level_camera_at_the_centre_matches_the_paper_formula() {
+        // No pitch at all: at the principal point angle − roll is exact.
+        for roll_deg in [-8.0, 0.0, 6.0] {
+            let roll = f64::to_radians(roll_deg);
+            let cam = CameraModel::from_attitude(500.0, 500.0, W / 2.0, H / 2.0, 0.0, roll, 0.0);
+            let alpha = 12f64.to_radians();
+            let theta = synth_angle(&cam, W / 2.0, H / 2.0, 10.0, alpha).expect("front");
+            assert!(
+                (paper_slope_rad(theta, roll) - alpha).abs() < 1e-9,
+                "roll {roll_deg}"
+            );
+            let est =
+                perspective_slope_rad(&cam, W / 2.0, H / 2.0, theta, &PerspectiveParams::default());
+            assert!((est.expect("solves") - alpha).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn paper_formula_under_estimates_low_in_the_image() {
+        let params = PerspectiveParams::default();
+        for roll_deg in [0.0, 4.0] {
+            let roll = f64::to_radians(roll_deg);
+            let cam = CameraModel::from_attitude(
+                500.0,
+                500.0,
+                W / 2.0,
+                H / 2.0,
+                20f64.to_radians(),
+                roll,
+                0.0,
+            );
+            for alpha_deg in [-20.0, 10.0, 20.0] {
+                let alpha = f64::to_radians(alpha_deg);
+                let mut last_abs = f64::INFINITY;
+                for v in [250.0, 300.0, 350.0, 400.0, 450.0] {
+                    let theta = synth_angle(&cam, W / 2.0, v, 8.0, alpha).expect("front");
+                    let paper = paper_slope_rad(theta, roll);
+                    assert!(
+                        paper.abs() < alpha.abs() - 0.5f64.to_radians(),
+                        "v {v}: paper {} vs {alpha_deg}",
+                        paper.to_degrees()
+                    );
+                    assert!(
+                        paper.abs() < last_abs,
+                        "the under-estimate grows lower in the image"
+                    );
+                    last_abs = paper.abs();
+                    let est =
+                        perspective_slope_rad(&cam, W / 2.0, v, theta, &params).expect("solves");
+                    assert!((est - alpha).abs() < 1e-6);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_out_of_range_and_bad_input() {
+        let cam = CameraModel::from_attitude(
+            500.0,
+            500.0,
+            W / 2.0,
+            H / 2.0,
+            20f64.to_radians(),
+            0.0,
+            0.0,
+        );
+        let params = PerspectiveParams::default();
+        let theta = synth_angle(&cam, 320.0, 400.0, 6.0, 70f64.to_radians()).expect("front");
+        assert_eq!(
+            perspective_slope_rad(&cam, 320.0, 400.0, theta, &params),
+            None
+        );
+        let wide = PerspectiveParams {
+            max_abs_slope_rad: 80f64.to_radians(),
+            ..params
+        };
+        let est = perspective_slope_rad(&cam, 320.0, 400.0, theta, &wide).expect("in range");
+        assert!((est - 70f64.to_radians()).abs() < 1e-6);
+        assert_eq!(
+            perspective_slope_rad(&cam, f64::NAN, 400.0, 0.0, &params),
+            None
+        );
+        let bad = CameraModel { fx_px: 0.0, ..cam };
+        assert_eq!(
+            perspective_slope_rad(&bad, 320.0, 400.0, 0.0, &params),
+            None
+        );
+        // Rolled 90° (right side down): the right axis is vertical.
+        let vertical_right =
+            CameraModel::from_attitude(500.0, 500.0, 320.0, 240.0, 0.0, FRAC_PI_2, 0.0);
+        assert_eq!(
+            perspective_slope_rad(&vertical_right, 320.0, 240.0, 0.0, &params),
+            None
+        );
+    }
+}
