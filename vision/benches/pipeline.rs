@@ -1,1 +1,104 @@
-fn main(){}
+//! Benchmark: one 640×480 synthetic frame (`vision::bench_frame`) through the
+//! whole pipeline, single-threaded, per stage, and the same pipeline built
+//! from imageproc (gaussian_blur_f32 ×2, canny, hough::detect_lines per cell)
+//! as the peer measured in the same run. The OpenCV peer is
+//! `vision/bench/opencv_pipeline.py`; `vision/bench/compare.sh` runs both.
+//!
+//! Writes the frame as PNG to `$VISION_BENCH_FRAME` (default
+//! `<temp dir>/vision_bench_frame.png`) so the OpenCV script times the same
+//! pixels. `cargo bench -p vision --bench pipeline`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use image::GrayImage;
+use imageproc::hough::{detect_lines, LineDetectionOptions};
+use std::hint::black_box;
+use std::time::Duration;
+use vision::grid::CellLayout;
+use vision::{bandpass, canny, estimate, hough, mask, EstimatorParams, HoughMethod};
+
+/// The same pipeline from imageproc building blocks: DoG from two
+/// `gaussian_blur_f32`, rescaled to u8, imageproc's Canny, then
+/// `detect_lines` (1° bins) on each of the 8×8 cells, keeping the best line.
+fn imageproc_pipeline(img: &GrayImage, sigma_low: f32) -> Vec<Option<(f32, u32)>> {
+    let low = imageproc::filter::gaussian_blur_f32(img, sigma_low);
+    let high = imageproc::filter::gaussian_blur_f32(img, 2.0 * sigma_low);
+    let dog = GrayImage::from_fn(img.width(), img.height(), |x, y| {
+        let d = low.get_pixel(x, y).0[0] as f32 - high.get_pixel(x, y).0[0] as f32;
+        image::Luma([(128.0 + 4.0 * d).clamp(0.0, 255.0) as u8])
+    });
+    let edges = imageproc::edges::canny(&dog, 40.0, 100.0);
+    let (w, h) = (img.width(), img.height());
+    let mut out = Vec::with_capacity(64);
+    for r in 0..8 {
+        for c in 0..8 {
+            let (x0, y0) = (c * w / 8, r * h / 8);
+            let (x1, y1) = ((c + 1) * w / 8, (r + 1) * h / 8);
+            let cell = image::imageops::crop_imm(&edges, x0, y0, x1 - x0, y1 - y0).to_image();
+            let lines = detect_lines(&cell, LineDetectionOptions { vote_threshold: 20, suppression_radius: 8 });
+            out.push(lines.first().map(|l| (l.r, l.angle_in_degrees)));
+        }
+    }
+    out
+}
+
+fn write_frame(img: &GrayImage) {
+    let path = std::env::var_os("VISION_BENCH_FRAME")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("vision_bench_frame.png"));
+    if let Err(e) = img.save(&path) {
+        eprintln!("could not write {}: {e}", path.display());
+    } else {
+        eprintln!("bench frame written to {}", path.display());
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let img = vision::bench_frame();
+    write_frame(&img);
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let params = EstimatorParams::for_size(img.width(), img.height());
+    let mut acc_params = params.clone();
+    acc_params.hough.method = HoughMethod::Accumulator;
+
+    let mut g = c.benchmark_group("vision_640x480");
+    g.sample_size(30).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
+    g.bench_function("pipeline_fht", |b| b.iter(|| estimate(black_box(&img), &params)));
+    g.bench_function("pipeline_accumulator", |b| b.iter(|| estimate(black_box(&img), &acc_params)));
+
+    // Stages, each on the previous stage's output.
+    let hist = mask::histogram(&img);
+    let thr = mask::thresholds(&hist, &params.mask);
+    g.bench_function("stage_mask", |b| {
+        b.iter(|| {
+            let hist = mask::histogram(black_box(&img));
+            let t = mask::thresholds(&hist, &params.mask);
+            mask::region_mask(&img, t, &params.mask)
+        })
+    });
+    let region = mask::region_mask(&img, thr, &params.mask);
+    g.bench_function("stage_dog", |b| b.iter(|| bandpass::dog(black_box(img.as_raw()), w, h, &params.bandpass)));
+    let bp = bandpass::dog(img.as_raw(), w, h, &params.bandpass);
+    g.bench_function("stage_canny", |b| b.iter(|| canny::canny(black_box(&bp), w, h, Some(&region), &params.canny)));
+    let edges = canny::canny(&bp, w, h, Some(&region), &params.canny);
+    let layout = CellLayout::new(w, h, &params.grid);
+    let buckets = layout.bucket_edges(&edges);
+    for (name, p) in [("stage_hough_fht", &params), ("stage_hough_accumulator", &acc_params)] {
+        let mut finder = hough::LineFinder::new(&p.hough);
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut n = 0;
+                for (i, pts) in buckets.iter().enumerate() {
+                    n += usize::from(finder.find(black_box(pts), &layout.rect(i)).is_some());
+                }
+                n
+            })
+        });
+    }
+    g.bench_function("imageproc_pipeline", |b| {
+        b.iter(|| imageproc_pipeline(black_box(&img), params.bandpass.sigma_low_px as f32))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

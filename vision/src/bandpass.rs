@@ -110,19 +110,66 @@ pub fn gaussian_blur(src: &[f32], w: usize, h: usize, k: &[f32]) -> Vec<f32> {
 }
 
 /// The band-passed image `G(σ_low) * I - G(σ_high) * I`, row-major `f32`.
+///
+/// Both horizontal passes share the symmetric tap sums of one padded row; the
+/// vertical passes write the difference directly.
 pub fn dog(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f32> {
     if w == 0 || h == 0 || gray.len() != w * h {
         return vec![0.0; w * h];
     }
-    let src: Vec<f32> = gray.iter().map(|&p| p as f32).collect();
     let k_low = half_kernel(params.sigma_low_px, params.truncate_sigmas);
     let k_high = half_kernel(params.sigma_low_px * params.sigma_ratio, params.truncate_sigmas);
-    let mut low = gaussian_blur(&src, w, h, &k_low);
-    let high = gaussian_blur(&src, w, h, &k_high);
-    for (l, &hv) in low.iter_mut().zip(&high) {
-        *l -= hv;
+    let (rl, rh) = (k_low.len() - 1, k_high.len() - 1);
+    let r = rl.max(rh);
+    // Horizontal passes.
+    let mut tl = vec![0.0f32; w * h];
+    let mut th = vec![0.0f32; w * h];
+    let mut padded = vec![0.0f32; w + 2 * r];
+    let mut sum = vec![0.0f32; w];
+    for y in 0..h {
+        let row = &gray[y * w..(y + 1) * w];
+        padded[..r].fill(row[0] as f32);
+        for (p, &v) in padded[r..r + w].iter_mut().zip(row) {
+            *p = v as f32;
+        }
+        padded[r + w..].fill(row[w - 1] as f32);
+        let ol = &mut tl[y * w..(y + 1) * w];
+        let oh = &mut th[y * w..(y + 1) * w];
+        for ((a, b), &c) in ol.iter_mut().zip(oh.iter_mut()).zip(&padded[r..r + w]) {
+            *a = k_low[0] * c;
+            *b = k_high[0] * c;
+        }
+        for i in 1..=r {
+            let pa = &padded[r - i..r - i + w];
+            let pb = &padded[r + i..r + i + w];
+            for ((s, &a), &b) in sum.iter_mut().zip(pa).zip(pb) {
+                *s = a + b;
+            }
+            if i <= rl {
+                let k = k_low[i];
+                for (o, &s) in ol.iter_mut().zip(&sum) {
+                    *o += k * s;
+                }
+            }
+            if i <= rh {
+                let k = k_high[i];
+                for (o, &s) in oh.iter_mut().zip(&sum) {
+                    *o += k * s;
+                }
+            }
+        }
     }
-    low
+    // Vertical passes, difference written directly.
+    let mut out = vec![0.0f32; w * h];
+    let mut tmp = vec![0.0f32; w];
+    for (y, o) in out.chunks_exact_mut(w).enumerate() {
+        conv_col(&tl, w, h, y, &k_low, o);
+        conv_col(&th, w, h, y, &k_high, &mut tmp);
+        for (a, &b) in o.iter_mut().zip(&tmp) {
+            *a -= b;
+        }
+    }
+    out
 }
 
 /// The band-passed image for display: 128 + 127 · v / max|v|.

@@ -115,7 +115,6 @@ pub fn canny(src: &[f32], w: usize, h: usize, mask: Option<&[u8]>, params: &Cann
     if w < 3 || h < 3 || src.len() != w * h || mask.is_some_and(|m| m.len() != w * h) {
         return out;
     }
-    let in_mask = |i: usize| mask.is_none_or(|m| m[i] != 0);
     let (gx, gy) = sobel(src, w, h);
     let mut mag: Vec<f32> = gx.iter().zip(&gy).map(|(&a, &b)| (a * a + b * b).sqrt()).collect();
     // Zero the border so that neighbour look-ups below stay inside.
@@ -128,28 +127,34 @@ pub fn canny(src: &[f32], w: usize, h: usize, mask: Option<&[u8]>, params: &Cann
         mag[y * w + w - 1] = 0.0;
     }
 
-    // Adaptive high threshold: quantile of the masked magnitudes.
-    let (mut max_m, mut count) = (0.0f32, 0usize);
-    for (i, &m) in mag.iter().enumerate() {
-        if in_mask(i) {
-            max_m = max_m.max(m);
-            count += 1;
+    // Adaptive high threshold: quantile of the masked magnitudes, from a
+    // histogram over the top bits of the (non-negative) f32 magnitudes: a
+    // logarithmic scale with 32 bins per octave (3 % steps) and no range pass.
+    const SHIFT: u32 = 18;
+    let mut hist = vec![0u32; (u32::MAX >> SHIFT) as usize + 1];
+    let mut count = 0usize;
+    match mask {
+        Some(m) => {
+            for (&v, &k) in mag.iter().zip(m) {
+                if k != 0 {
+                    hist[(v.to_bits() >> SHIFT) as usize] += 1;
+                    count += 1;
+                }
+            }
+        }
+        None => {
+            for &v in &mag {
+                hist[(v.to_bits() >> SHIFT) as usize] += 1;
+            }
+            count = mag.len();
         }
     }
-    if count == 0 || !(max_m > 0.0) {
+    if count == 0 || hist[0] as usize == count {
         return out;
     }
-    const BINS: usize = 2048;
-    let mut hist = vec![0u32; BINS];
-    let to_bin = (BINS - 1) as f32 / max_m;
-    for (i, &m) in mag.iter().enumerate() {
-        if in_mask(i) {
-            hist[(m * to_bin) as usize] += 1;
-        }
-    }
-    let target = (params.high_quantile.clamp(0.0, 1.0) * count as f64).ceil() as u64;
+    let target = ((params.high_quantile.clamp(0.0, 1.0) * count as f64).ceil() as u64).max(1);
     let mut acc = 0u64;
-    let mut qbin = BINS - 1;
+    let mut qbin = hist.len() - 1;
     for (b, &c) in hist.iter().enumerate() {
         acc += c as u64;
         if acc >= target {
@@ -157,7 +162,9 @@ pub fn canny(src: &[f32], w: usize, h: usize, mask: Option<&[u8]>, params: &Cann
             break;
         }
     }
-    let high = (((qbin + 1) as f32 / to_bin) as f64).max(params.min_high_threshold) as f32;
+    // Upper edge of the quantile's bin.
+    let q = f32::from_bits(((qbin as u32) + 1) << SHIFT);
+    let high = (q as f64).max(params.min_high_threshold) as f32;
     let low = high * params.low_ratio.clamp(0.0, 1.0) as f32;
 
     // Non-maximum suppression; state 1 = weak, 2 = strong.
@@ -202,7 +209,7 @@ pub fn canny(src: &[f32], w: usize, h: usize, mask: Option<&[u8]>, params: &Cann
         }
     }
     for (i, &s) in state.iter().enumerate() {
-        if s == 2 && in_mask(i) {
+        if s == 2 && mask.is_none_or(|m| m[i] != 0) {
             out.points.push(EdgePoint { x: (i % w) as u32, y: (i / w) as u32, gx: gx[i], gy: gy[i] });
         }
     }

@@ -133,8 +133,7 @@ pub struct LineFinder {
     acc: Vec<u16>,
     cos_fx: Vec<i32>,
     sin_fx: Vec<i32>,
-    fht_a: Vec<u16>,
-    fht_b: Vec<u16>,
+    fht_bufs: FhtBuffers,
     quad: [Vec<(u32, u32)>; 4],
     local: Vec<Local>,
 }
@@ -164,8 +163,7 @@ impl LineFinder {
             acc: Vec::new(),
             cos_fx,
             sin_fx,
-            fht_a: Vec::new(),
-            fht_b: Vec::new(),
+            fht_bufs: FhtBuffers::default(),
             quad: Default::default(),
             local: Vec::new(),
         }
@@ -241,16 +239,11 @@ impl LineFinder {
             }
         }
         // Peak (first maximum).
-        let (mut best, mut best_i) = (0u16, 0usize);
-        for (i, &v) in self.acc.iter().enumerate() {
-            if v > best {
-                best = v;
-                best_i = i;
-            }
-        }
+        let best = self.acc.iter().copied().max().unwrap_or(0);
         if best == 0 {
             return None;
         }
+        let best_i = self.acc.iter().position(|&v| v == best).unwrap_or(0);
         let (k, r) = (best_i / n_rho, best_i % n_rho);
         let at = |kk: i64, rr: i64| -> f64 {
             // θ wraps with ρ negated.
@@ -302,14 +295,14 @@ impl LineFinder {
                 }
             }
         }
-        let mut best: Option<(u16, usize, f64, f64)> = None; // votes, quadrant, y0, s
+        let mut best: Option<(u32, usize, f64, f64)> = None; // votes, quadrant, y0, s
         for qi in 0..4 {
             if self.quad[qi].len() < 2 {
                 continue;
             }
             let (qw, qh) = if qi < 2 { (cw, ch) } else { (ch, cw) };
             let pts = std::mem::take(&mut self.quad[qi]);
-            let r = fht(&pts, qw, qh, n, &mut self.fht_a, &mut self.fht_b);
+            let r = fht(&pts, qw, qh, n, &mut self.fht_bufs);
             self.quad[qi] = pts;
             if let Some((v, y0, s)) = r {
                 if best.is_none_or(|b| v > b.0) {
@@ -454,21 +447,72 @@ fn clip(l: &Line, w: f64, h: f64) -> Option<(f64, f64)> {
     (t0 <= t1).then_some((t0, t1))
 }
 
+/// Vote counter of the FHT: `u8` when no line can hold more than 255 pixels
+/// (N ≤ 128; twice the SIMD lanes), else `u16`.
+trait Count: Copy + Default + Ord {
+    fn inc(self) -> Self;
+    fn add(self, o: Self) -> Self;
+    fn get(self) -> u32;
+}
+impl Count for u8 {
+    fn inc(self) -> Self {
+        self.wrapping_add(1)
+    }
+    fn add(self, o: Self) -> Self {
+        self.wrapping_add(o)
+    }
+    fn get(self) -> u32 {
+        self as u32
+    }
+}
+impl Count for u16 {
+    fn inc(self) -> Self {
+        self.wrapping_add(1)
+    }
+    fn add(self, o: Self) -> Self {
+        self.wrapping_add(o)
+    }
+    fn get(self) -> u32 {
+        self as u32
+    }
+}
+
+/// Scratch buffers of the FHT.
+#[derive(Debug, Default)]
+struct FhtBuffers {
+    a8: Vec<u8>,
+    b8: Vec<u8>,
+    a16: Vec<u16>,
+    b16: Vec<u16>,
+}
+
 /// Dyadic FHT of the binary image given by `pts` (x < qw, y < qh) padded to
 /// `n` columns. Returns the best line as (votes, y0, s) with sub-bin offsets:
 /// the digital line from pixel (0, y0) to pixel (n - 1, y0 + s).
-fn fht(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, a: &mut Vec<u16>, b: &mut Vec<u16>) -> Option<(u16, f64, f64)> {
+fn fht(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, bufs: &mut FhtBuffers) -> Option<(u32, f64, f64)> {
+    if n <= 128 {
+        fht_typed::<u8>(pts, qw, qh, n, &mut bufs.a8, &mut bufs.b8)
+    } else {
+        fht_typed::<u16>(pts, qw, qh, n, &mut bufs.a16, &mut bufs.b16)
+    }
+}
+
+fn fht_typed<T: Count>(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, a: &mut Vec<T>, b: &mut Vec<T>) -> Option<(u32, f64, f64)> {
     debug_assert!(n.is_power_of_two() && qw <= n);
-    // Rows: line start y0 in [-(n-1), qh), stored at index y0 + n - 1.
-    let hp = qh + n - 1;
+    // Rows: line start y0 in [-qw, qh), stored at index y0 + qw. A line
+    // starting higher rises less than qw over the qw content columns, so it
+    // misses the content; the recursion only reads rows at or below a line's
+    // start, so those rows are never needed.
+    let top = qw;
+    let hp = qh + top;
     a.clear();
-    a.resize(n * hp, 0);
+    a.resize(n * hp, T::default());
     b.clear();
-    b.resize(n * hp, 0);
-    // Level 0: strip width 1, column-major: a[x * hp + y + n - 1].
+    b.resize(n * hp, T::default());
+    // Level 0: strip width 1, column-major: a[x * hp + y + top].
     for &(x, y) in pts {
-        let i = x as usize * hp + y as usize + n - 1;
-        a[i] = a[i].wrapping_add(1);
+        let i = x as usize * hp + y as usize + top;
+        a[i] = a[i].inc();
     }
     // Columns at or beyond `filled` are all zero at the current level.
     let mut filled = qw;
@@ -480,7 +524,7 @@ fn fht(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, a: &mut Vec<u16>, b: 
             let base = j * w;
             if base >= filled {
                 // Both halves zero.
-                dst[base * hp..(base + w) * hp].fill(0);
+                dst[base * hp..(base + w) * hp].fill(T::default());
                 continue;
             }
             let right_zero = base + half >= filled;
@@ -492,7 +536,7 @@ fn fht(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, a: &mut Vec<u16>, b: 
                 if !right_zero {
                     let right = &src[(base + half + sa) * hp + sb..(base + half + sa + 1) * hp];
                     for (o, &r) in out.iter_mut().zip(right) {
-                        *o = o.wrapping_add(r);
+                        *o = o.add(r);
                     }
                 }
             }
@@ -502,28 +546,24 @@ fn fht(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, a: &mut Vec<u16>, b: 
         w *= 2;
     }
     // After the swaps `src` holds the final level: src[s * hp + y].
-    let (mut best, mut bi) = (0u16, 0usize);
-    for (i, &v) in src.iter().enumerate() {
-        if v > best {
-            best = v;
-            bi = i;
-        }
-    }
-    if best == 0 {
+    // Maximum first (vectorises), then its first position.
+    let best = src.iter().copied().max().unwrap_or_default();
+    if best.get() == 0 {
         return None;
     }
+    let bi = src.iter().position(|&v| v == best).unwrap_or(0);
     let (s, y) = (bi / hp, bi % hp);
     let at = |ss: i64, yy: i64| -> f64 {
         if ss < 0 || ss >= n as i64 || yy < 0 || yy >= hp as i64 {
             0.0
         } else {
-            src[ss as usize * hp + yy as usize] as f64
+            src[ss as usize * hp + yy as usize].get() as f64
         }
     };
-    let bv = best as f64;
+    let bv = best.get() as f64;
     let ds = parabolic(at(s as i64 - 1, y as i64), bv, at(s as i64 + 1, y as i64));
     let dy = parabolic(at(s as i64, y as i64 - 1), bv, at(s as i64, y as i64 + 1));
-    Some((best, y as f64 + dy - (n - 1) as f64, s as f64 + ds))
+    Some((best.get(), y as f64 + dy - top as f64, s as f64 + ds))
 }
 
 #[cfg(test)]

@@ -202,6 +202,9 @@ pub fn erode(m: &mut [u8], w: usize, h: usize, r: usize, at_border: bool) {
     if r == 0 || w == 0 || h == 0 {
         return;
     }
+    // Eroding by more than the image size is the same as by the image size.
+    // (Counters are u16: radii above 65534 on sides above 65534 saturate.)
+    let r = r.min(w.max(h)).min(u16::MAX as usize - 1);
     let border_run = if at_border { 0 } else { r + 1 };
     let need = r + 1;
     // Horizontal pass, row by row.
@@ -218,22 +221,27 @@ pub fn erode(m: &mut [u8], w: usize, h: usize, r: usize, at_border: bool) {
             row[x] = u8::from(run >= need && run_left[x] >= need);
         }
     }
-    // Vertical pass, with per-column run counters swept down then up.
-    let mut down = vec![0usize; w * h];
-    let mut run = vec![border_run; w];
+    // Vertical pass, with per-column run counters (capped at r + 1) swept
+    // down then up; branch-free so that it vectorises.
+    let cap = need as u16;
+    let border = border_run as u16;
+    let mut down = vec![0u16; w * h];
+    let mut run = vec![border; w];
     for y in 0..h {
         let row = &m[y * w..(y + 1) * w];
-        for x in 0..w {
-            run[x] = if row[x] != 0 { run[x] + 1 } else { 0 };
-            down[y * w + x] = run[x];
+        let d = &mut down[y * w..(y + 1) * w];
+        for ((r, &v), o) in run.iter_mut().zip(row).zip(d.iter_mut()) {
+            *r = (*r + 1).min(cap) * v as u16;
+            *o = *r;
         }
     }
-    run.fill(border_run);
+    run.fill(border);
     for y in (0..h).rev() {
         let row = &mut m[y * w..(y + 1) * w];
-        for x in 0..w {
-            run[x] = if row[x] != 0 { run[x] + 1 } else { 0 };
-            row[x] = u8::from(run[x] >= need && down[y * w + x] >= need);
+        let d = &down[y * w..(y + 1) * w];
+        for ((r, v), &dv) in run.iter_mut().zip(row.iter_mut()).zip(d) {
+            *r = (*r + 1).min(cap) * *v as u16;
+            *v = u8::from(*r >= cap && dv >= cap);
         }
     }
 }
