@@ -19,6 +19,25 @@
 //! centroid with fuzzylite's midpoint rule (resolution 1000 by default), and
 //! the output variable's explicit `default` when nothing fires.
 //!
+//! **Mirror convention** (how `rules/paper.fll` marks the mapping: by names).
+//! The mirror of a rule swaps columns (`s_r{R}_c{C}` → `s_r{R}_c{3−C}`),
+//! flips slope signs (input term `Positive<X>` ↔ `Negative<X>`, `Flat` fixed)
+//! and flips the turn (output term `<X>Left` ↔ `<X>Right`, `Straight` fixed).
+//! Loading checks that the sets really are mirror images (`Positive<X>(x)`
+//! equals `Negative<X>(−x)` bit for bit) and that the output range is
+//! symmetric, and rejects a rule that is its own mirror or whose mirror is
+//! already present (so the 14 rules are distinct). File rule `i` keeps index
+//! `i`; its mirror is `i + 7`. With symmetric midpoint sampling in the
+//! centroid (see [`engine`]) mirrored inputs give exactly the negated output.
+//!
+//! **The seven rules** (each turns left; the mirrors turn right): 1 hill on
+//! the right seen far/mid → Left; 2 near right half gently rising → Left;
+//! 3 steep rise close ahead on the right → HardLeft; 4 fall line: the near
+//! row rises to the right across the left half too (on a hillside) →
+//! HardLeft, downhill; 5 near edge: centre-left level or rising, right half
+//! falling away → HardLeft; 6 hilltop apex: middle level, right column falls
+//! away further out → Left; 7 near right half level → Straight.
+//!
 //! **Missing estimates.** A 4×4 block with no estimate in any of its cells is
 //! a missing input (`None`). A missing input has membership 0 in every term:
 //! it takes no part in inference — a rule that needs it (through AND) does
