@@ -684,6 +684,8 @@ impl Controller {
 
     /// Reduces a grid to the 12 inputs: 4×4 block averages of the available
     /// cells (`None` if a block has none), top block row dropped, row-major.
+    /// Mirroring the grid (columns reversed, values negated) mirrors the
+    /// inputs exactly.
     pub fn inputs_from_grid(&self, grid: &SlopeGrid) -> Result<[Option<f64>; N_INPUTS], NavError> {
         let SlopeGrid { rows, cols, .. } = *grid;
         if rows == 0
@@ -715,11 +717,24 @@ impl Controller {
             for bc in 0..4 {
                 let mut sum = 0.0;
                 let mut n = 0usize;
+                // Each block row is summed in mirror pairs (outermost first,
+                // then the middle cell of an odd width) so that the mirrored
+                // grid gives exactly the negated mirrored inputs.
                 for r in br * bh..(br + 1) * bh {
-                    for c in bc * bw..(bc + 1) * bw {
-                        if let Some(v) = grid.slopes_deg[r * cols + c] {
-                            sum += v;
-                            n += 1;
+                    let row = &grid.slopes_deg[r * cols + bc * bw..r * cols + (bc + 1) * bw];
+                    for k in 0..bw.div_ceil(2) {
+                        let (a, b) = (row[k], row[bw - 1 - k]);
+                        let pair = if k == bw - 1 - k { (a, None) } else { (a, b) };
+                        match pair {
+                            (Some(x), Some(y)) => {
+                                sum += x + y;
+                                n += 2;
+                            }
+                            (Some(x), None) | (None, Some(x)) => {
+                                sum += x;
+                                n += 1;
+                            }
+                            (None, None) => {}
                         }
                     }
                 }

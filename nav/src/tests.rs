@@ -459,6 +459,27 @@ proptest! {
     }
 
     #[test]
+    fn mirrored_grids_give_exactly_the_negated_output(
+        shape in prop::sample::select(vec![(8usize, 8usize), (4, 12), (8, 4), (12, 20)]),
+        cells in prop::collection::vec(slope(), 240),
+    ) {
+        let (rows, cols) = shape;
+        let c = Controller::paper();
+        let g = SlopeGrid { rows, cols, slopes_deg: cells[..rows * cols].to_vec() };
+        let mut m = g.clone();
+        for r in 0..rows {
+            for col in 0..cols {
+                m.slopes_deg[r * cols + col] = g.slopes_deg[r * cols + (cols - 1 - col)].map(|x| -x);
+            }
+        }
+        let xg = c.inputs_from_grid(&g).expect("grid");
+        let xm = c.inputs_from_grid(&m).expect("grid");
+        prop_assert_eq!(xm, Controller::mirror_inputs(&xg));
+        let (yg, ym) = (c.evaluate(&xg).yaw_rate_deg_s, c.evaluate(&xm).yaw_rate_deg_s);
+        prop_assert_eq!(ym, -yg);
+    }
+
+    #[test]
     fn complete_inputs_fire_a_rule_and_stay_in_range(x in prop::array::uniform12(complete_slope())) {
         let c = Controller::paper();
         let d = c.evaluate(&x);
