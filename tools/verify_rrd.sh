@@ -10,5 +10,6 @@ if [[ ! -x $venv/bin/rerun ]]; then
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet "rerun-sdk==0.36.3"
 fi
+"$venv/bin/rerun" analytics disable >/dev/null 2>&1 || true
 "$venv/bin/rerun" rrd verify "$rrd"
 "$venv/bin/python" "$(dirname "$0")/read_rrd.py" "$rrd"

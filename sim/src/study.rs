@@ -1,10 +1,245 @@
-//! The accuracy study (issue 6): error of both slope estimators against
-//! ground truth by slope magnitude, image row, heading relative to the
-//! striations, roll-sensor noise and pixel noise. Being written.
+//! The accuracy study (issue 6): how the paper's estimator (image angle minus
+//! roll) and the perspective estimator err against ground truth, and where
+//! each breaks.
+//!
+//! Input: a base scenario (the scripted traverse). The study runs it as is and
+//! under sweeps of one factor at a time: roll-sensor noise, pixel noise, and
+//! the striation direction relative to the rover's heading. From the
+//! estimates it tabulates error by slope magnitude, by image row (distance)
+//! and by each swept factor. Output, in `dir`: `study.md` (tables and
+//! findings) and PNG plots. Runs are independent and go in parallel; each is
+//! deterministic, so the study regenerates bit for bit.
 
+use std::fmt::Write as _;
 use std::path::Path;
 
-/// Runs the study from a base scenario into `dir`.
-pub fn run_study(_scenario: &Path, _dir: &Path) -> anyhow::Result<()> {
-    anyhow::bail!("sim study is not implemented yet")
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+
+use crate::config::Scenario;
+use crate::output;
+use crate::plot::{self, Rgb, Series, Style};
+use crate::run::{self, EstimateRow, RunResult};
+use crate::stats::{self, Accuracy};
+
+/// The two estimators, as (name, accessor) pairs.
+type Pick = fn(&EstimateRow) -> f64;
+const ESTIMATORS: [(&str, Pick); 2] = [
+    ("paper", |r| r.paper_slope_rad),
+    ("perspective", |r| r.perspective_slope_rad),
+];
+const COLORS: [Rgb; 2] = [Rgb(220, 40, 40), Rgb(30, 90, 220)];
+
+fn acc(rows: &[&EstimateRow], pick: Pick) -> Accuracy {
+    stats::accuracy(rows.iter().map(|r| (r.truth_rad.to_degrees(), pick(r).to_degrees())))
+}
+
+fn fmt(x: Option<f64>) -> String {
+    x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into())
+}
+
+/// One variant of the base scenario.
+struct Variant {
+    factor: &'static str,
+    value: f64,
+    scenario: Scenario,
+}
+
+fn run_variant(v: &Variant) -> Result<RunResult> {
+    let world = worlds::World::new(v.scenario.world.clone()).context("study world")?;
+    run::simulate(&v.scenario, &world, &mut run::NoObserver).with_context(|| format!("study run {}={}", v.factor, v.value))
+}
+
+/// Rows of a result that have ground truth.
+fn truthful(res: &RunResult) -> Vec<&EstimateRow> {
+    res.estimates.iter().filter(|r| r.truth_rad.is_finite()).collect()
+}
+
+/// Error std (and mean) per estimator for rows grouped by `key`.
+fn by_bins(rows: &[&EstimateRow], key: impl Fn(&EstimateRow) -> Option<f64>, edges: &[f64]) -> Vec<(f64, [Accuracy; 2])> {
+    let mut out = Vec::new();
+    for w in edges.windows(2) {
+        let sel: Vec<&EstimateRow> = rows
+            .iter()
+            .copied()
+            .filter(|r| key(r).is_some_and(|k| k >= w[0] && k < w[1]))
+            .collect();
+        if sel.len() < 5 {
+            continue;
+        }
+        out.push((0.5 * (w[0] + w[1]), [acc(&sel, ESTIMATORS[0].1), acc(&sel, ESTIMATORS[1].1)]));
+    }
+    out
+}
+
+fn table(md: &mut String, title: &str, unit: &str, rows: &[(f64, [Accuracy; 2])]) {
+    let _ = writeln!(md, "\n### {title}\n");
+    let _ = writeln!(md, "| {unit} | n | paper mean | paper std | paper fit | perspective mean | perspective std | perspective fit |");
+    let _ = writeln!(md, "| --- | --- | --- | --- | --- | --- | --- | --- |");
+    for (x, [p, q]) in rows {
+        let _ = writeln!(
+            md,
+            "| {x:.2} | {} | {} | {} | {} | {} | {} | {} |",
+            p.n,
+            fmt(p.error_mean_deg),
+            fmt(p.error_std_deg),
+            fmt(p.fit_slope),
+            fmt(q.error_mean_deg),
+            fmt(q.error_std_deg),
+            fmt(q.fit_slope)
+        );
+    }
+}
+
+fn plot_std(dir: &Path, file: &str, title: &str, x_label: &str, rows: &[(f64, [Accuracy; 2])]) -> Result<()> {
+    let series: Vec<Series> = (0..2)
+        .map(|i| Series {
+            label: format!("{} estimator", ESTIMATORS[i].0),
+            color: COLORS[i],
+            points: rows
+                .iter()
+                .filter_map(|(x, a)| a[i].error_std_deg.map(|s| [*x, s]))
+                .collect(),
+            style: Style::LinePoints,
+        })
+        .collect();
+    let png = plot::xy_png(&series, title, x_label, "error std (deg)", None, None, (800, 500)).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    output::write_atomic(&dir.join(file), &png)
+}
+
+/// Runs the whole study from `scenario` into `dir`.
+pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
+    let (base, _) = crate::cli::load(scenario)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut variants = vec![Variant {
+        factor: "base",
+        value: 0.0,
+        scenario: base.clone(),
+    }];
+    for s in [0.0, 0.5, 1.0, 2.0, 4.0] {
+        let mut sc = base.clone();
+        sc.sensor.roll_noise_std_deg = s;
+        sc.sensor.pitch_noise_std_deg = s;
+        variants.push(Variant {
+            factor: "attitude_noise_std_deg",
+            value: s,
+            scenario: sc,
+        });
+    }
+    for s in [0.0, 4.0, 8.0, 16.0, 32.0] {
+        let mut sc = base.clone();
+        sc.camera.pixel_noise_std = s;
+        variants.push(Variant {
+            factor: "pixel_noise_std",
+            value: s,
+            scenario: sc,
+        });
+    }
+    for d in [0.0, 10.0, 20.0, 30.0, 45.0, 60.0] {
+        let mut sc = base.clone();
+        sc.world.texture.stripe_direction_deg = base.world.texture.stripe_direction_deg + d;
+        variants.push(Variant {
+            factor: "stripe_rotation_deg",
+            value: d,
+            scenario: sc,
+        });
+    }
+    let results: Vec<RunResult> = variants.par_iter().map(run_variant).collect::<Result<_>>()?;
+
+    let mut md = String::new();
+    let _ = writeln!(md, "# Accuracy study: paper vs perspective estimator\n");
+    let _ = writeln!(
+        md,
+        "Regenerate with `cargo run --release -- study {}` (base scenario `{}`). \
+         Errors are estimate minus ground truth in degrees; `fit` is the least-squares \
+         slope of estimate on truth (1 = no systematic under-estimate).",
+        dir.display(),
+        scenario.display()
+    );
+    let base_rows = truthful(&results[0]);
+    let _ = writeln!(md, "\n## Base traverse\n");
+    let _ = writeln!(md, "| estimator | n | r | fit slope | error mean | error std | truth range |");
+    let _ = writeln!(md, "| --- | --- | --- | --- | --- | --- | --- |");
+    for (name, pick) in ESTIMATORS {
+        let a = acc(&base_rows, pick);
+        let _ = writeln!(
+            md,
+            "| {name} | {} | {} | {} | {} | {} | {} to {} |",
+            a.n,
+            fmt(a.correlation),
+            fmt(a.fit_slope),
+            fmt(a.error_mean_deg),
+            fmt(a.error_std_deg),
+            fmt(a.truth_min_deg),
+            fmt(a.truth_max_deg)
+        );
+    }
+    // Fig. 5 for both estimators on the base traverse.
+    for (name, pick) in ESTIMATORS {
+        let mut rows: Vec<EstimateRow> = base_rows.iter().map(|r| **r).collect();
+        for r in &mut rows {
+            r.slope_rad = pick(r);
+        }
+        if let Some(png) = output::scatter_png(&rows, &format!("{name} estimator vs ground truth"))? {
+            output::write_atomic(&dir.join(format!("scatter_{name}.png")), &png)?;
+        }
+    }
+
+    let mag = by_bins(&base_rows, |r| Some(r.truth_rad.to_degrees().abs()), &[0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 13.0, 16.0, 20.0, 25.0, 30.0]);
+    table(&mut md, "Error by slope magnitude |truth|", "|truth| deg", &mag);
+    plot_std(dir, "error_by_slope.png", "Error by slope magnitude", "|ground truth slope| (deg)", &mag)?;
+    let edges: Vec<f64> = (0..=base.vision.grid_rows).map(|r| r as f64 - 0.5).collect();
+    let rows_ = by_bins(&base_rows, |r| Some(r.row as f64), &edges);
+    table(&mut md, "Error by grid row (0 = top, far)", "row", &rows_);
+    plot_std(dir, "error_by_row.png", "Error by image row (0 = far)", "grid row", &rows_)?;
+    let range = by_bins(&base_rows, |r| Some(r.range_m), &[0.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 20.0, 40.0]);
+    table(&mut md, "Error by distance to the ground point", "range m", &range);
+
+    for factor in ["attitude_noise_std_deg", "pixel_noise_std", "stripe_rotation_deg"] {
+        let mut pts = Vec::new();
+        for (v, res) in variants.iter().zip(&results) {
+            if v.factor == factor {
+                let rows = truthful(res);
+                pts.push((v.value, [acc(&rows, ESTIMATORS[0].1), acc(&rows, ESTIMATORS[1].1)]));
+            }
+        }
+        table(&mut md, &format!("Sweep: {factor}"), factor, &pts);
+        plot_std(dir, &format!("sweep_{factor}.png"), &format!("Error std vs {factor}"), factor, &pts)?;
+    }
+    let _ = writeln!(md, "\n## Findings\n\n{}", findings(&mag, &variants, &results));
+    output::write_atomic(&dir.join("study.md"), md.as_bytes())?;
+    eprintln!("study written to {}", dir.join("study.md").display());
+    Ok(())
+}
+
+/// Plain-language findings computed from the numbers (where each breaks).
+fn findings(mag: &[(f64, [Accuracy; 2])], variants: &[Variant], results: &[RunResult]) -> String {
+    let mut s = String::new();
+    let worst = |i: usize| {
+        mag.iter()
+            .filter_map(|(x, a)| a[i].error_std_deg.map(|e| (*x, e)))
+            .fold((f64::NAN, 0.0), |acc, p| if p.1 > acc.1 { p } else { acc })
+    };
+    for (i, (name, _)) in ESTIMATORS.iter().enumerate() {
+        let (x, e) = worst(i);
+        let _ = writeln!(s, "- {name}: largest error spread {e:.2} deg in the |slope| bin around {x:.1} deg.");
+    }
+    for factor in ["attitude_noise_std_deg", "pixel_noise_std", "stripe_rotation_deg"] {
+        for (i, (name, pick)) in ESTIMATORS.iter().enumerate() {
+            let _ = i;
+            let first_bad = variants.iter().zip(results).filter(|(v, _)| v.factor == factor).find_map(|(v, r)| {
+                let a = acc(&truthful(r), *pick);
+                a.error_std_deg.filter(|e| *e > 3.0).map(|e| (v.value, e))
+            });
+            match first_bad {
+                Some((v, e)) => {
+                    let _ = writeln!(s, "- {name}: error std passes 3 deg at {factor} = {v} ({e:.2} deg).");
+                }
+                None => {
+                    let _ = writeln!(s, "- {name}: error std stays within 3 deg over the {factor} sweep.");
+                }
+            }
+        }
+    }
+    s
 }
