@@ -198,8 +198,7 @@ pub fn simulate(
         None
     };
     let mut waypoint = 0usize;
-    let mut t_s = 0.0;
-
+    let mut t_s;
     let mut i = 0usize;
     loop {
         t_s = i as f64 * sc.dt_s;

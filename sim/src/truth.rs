@@ -35,7 +35,7 @@ impl<'w> GroundTruth<'w> {
     /// Where the world ray `origin + t·dir` first hits the terrain (parry).
     pub fn hit(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<DVec3> {
         let ray = Ray::new(
-            crate::render::parry_point(origin),
+            crate::render::parry_point(self.world, origin),
             crate::render::parry_dir(dir),
         );
         let t = self.heightfield.cast_local_ray(&ray, max_t as f32, true)?;
