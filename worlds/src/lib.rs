@@ -291,6 +291,7 @@ pub struct World {
     ncy: usize,
     heights: Vec<f32>,
     levels: Vec<raycast::Level>,
+    meta: Vec<raycast::LevelMeta>,
     texture: texture::Texture,
     backdrop: backdrop::Backdrop,
     sun_dir: DVec3,
@@ -527,6 +528,7 @@ impl World {
             });
         }
         let levels = raycast::build_pyramid(&heights, nx, ny);
+        let meta = raycast::level_meta(&levels, ncx, ncy);
         let b = &spec.backdrop;
         let (az, el) = (
             b.sun_azimuth_deg.to_radians(),
@@ -536,7 +538,11 @@ impl World {
         let ambient = b.ambient;
         let far_ground =
             spec.texture.base_albedo * (ambient + (1.0 - ambient) * sun_dir.z.max(0.0));
-        let texture = texture::Texture::new(&spec.texture, spec.seed);
+        let texture = texture::Texture::new(
+            &spec.texture,
+            spec.seed,
+            [ncx as f64 * cell, ncy as f64 * cell],
+        );
         let backdrop = backdrop::Backdrop::new(&spec.backdrop, far_ground, spec.seed);
         Ok(World {
             size_m: [ncx as f64 * cell, ncy as f64 * cell],
@@ -547,6 +553,7 @@ impl World {
             ncy,
             heights,
             levels,
+            meta,
             texture,
             backdrop,
             sun_dir,
@@ -607,8 +614,8 @@ impl World {
         }
         let gx = x_m / self.cell_m;
         let gy = y_m / self.cell_m;
-        let cx = (gx.floor() as usize).min(self.ncx - 1);
-        let cy = (gy.floor() as usize).min(self.ncy - 1);
+        let cx = (gx as usize).min(self.ncx - 1);
+        let cy = (gy as usize).min(self.ncy - 1);
         let fx = gx - cx as f64;
         let fy = gy - cy as f64;
         let i = cy * self.nx + cx;
@@ -651,8 +658,8 @@ impl World {
         }
         let gx = x_m / self.cell_m;
         let gy = y_m / self.cell_m;
-        let cx = (gx.floor() as usize).min(self.ncx - 1);
-        let cy = (gy.floor() as usize).min(self.ncy - 1);
+        let cx = (gx as usize).min(self.ncx - 1);
+        let cy = (gy as usize).min(self.ncy - 1);
         let fx = gx - cx as f64;
         let fy = gy - cy as f64;
         let h = |ix: isize, iy: isize| -> f64 {

@@ -22,10 +22,44 @@ pub(crate) fn unit_from_hash(h: u64) -> f64 {
     (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
+/// Cheap 2D lattice hash (one multiply-xorshift round after combining).
 #[inline]
 fn hash2(seed: u64, ix: i64, iy: i64) -> f64 {
-    let h = mix64(seed ^ mix64((ix as u64).wrapping_mul(0x632B_E59B_D9B4_E019) ^ (iy as u64)));
+    let mut h = (ix as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (iy as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ seed;
+    h ^= h >> 29;
+    h = h.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h ^= h >> 32;
+    h = h.wrapping_mul(0x94D0_49BB_1331_11EB);
+    h ^= h >> 29;
     unit_from_hash(h)
+}
+
+/// `floor` without a libm call (valid for |x| < 2^63).
+#[inline]
+pub(crate) fn fast_floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
+/// `exp(-x)` for `x >= 0`, approximated by `(1 - x/16)^16` (0 beyond 16);
+/// smooth and monotone, within 0.02 of `exp(-x)`. Used only for filter
+/// attenuation factors.
+#[inline]
+pub(crate) fn exp_neg_approx(x: f64) -> f64 {
+    if x >= 16.0 {
+        return 0.0;
+    }
+    let mut y = 1.0 - x.max(0.0) * (1.0 / 16.0);
+    y *= y;
+    y *= y;
+    y *= y;
+    y * y
 }
 
 #[inline]
@@ -43,7 +77,7 @@ fn fade(t: f64) -> f64 {
 
 /// 1D value noise with an integer period (lattice wraps every `period` units).
 pub(crate) fn value1_periodic(seed: u64, x: f64, period: i64) -> f64 {
-    let x0 = x.floor();
+    let x0 = fast_floor(x);
     let i = (x0 as i64).rem_euclid(period.max(1));
     let f = fade(x - x0);
     let a = hash1(seed, i);
@@ -53,8 +87,8 @@ pub(crate) fn value1_periodic(seed: u64, x: f64, period: i64) -> f64 {
 
 /// 2D value noise in `[0, 1]` at `(x, y)` (lattice spacing 1).
 pub(crate) fn value2(seed: u64, x: f64, y: f64) -> f64 {
-    let x0 = x.floor();
-    let y0 = y.floor();
+    let x0 = fast_floor(x);
+    let y0 = fast_floor(y);
     let (i, j) = (x0 as i64, y0 as i64);
     let fx = fade(x - x0);
     let fy = fade(y - y0);
@@ -105,6 +139,13 @@ mod tests {
             (0..50).any(|k| value2(1, k as f64 * 0.37, 0.5) != value2(2, k as f64 * 0.37, 0.5));
         assert!(differs);
         assert_eq!(value1_periodic(3, 0.25, 8), value1_periodic(3, 8.25, 8));
+        for x in [-2.5, -2.0, -0.1, 0.0, 0.3, 7.0, 1e12] {
+            assert_eq!(fast_floor(x), f64::floor(x));
+        }
+        for k in 0..200 {
+            let x = k as f64 * 0.1;
+            assert!((exp_neg_approx(x) - (-x).exp()).abs() < 0.02);
+        }
         assert!((0.0..=1.0).contains(&fbm2(5, 3.3, -2.1, 4)));
         assert!((0.0..=1.0).contains(&value1_periodic(5, -3.3, 8)));
     }

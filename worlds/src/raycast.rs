@@ -8,14 +8,16 @@
 //!
 //! Algorithm: the stackless "maximum mipmap" traversal of Tevs, Ihrke and
 //! Seidel, "Maximum Mipmaps for Fast, Accurate, and Scalable Dynamic Height
-//! Field Rendering" (I3D 2008), with a branching factor of 4 per level and a
+//! Field Rendering" (I3D 2008), with a branching factor of 2 per level (a quadtree) and a
 //! min-height as well as a max-height per block. At level `k` a block covers
-//! `4^k × 4^k` cells. For the block under the current ray position the ray's
+//! `2^k × 2^k` cells. For the block under the current ray position the ray's
 //! lowest `z` over the block's extent (`min(z(t_enter), z(t_exit))`, the ray
 //! is a line) is compared with the block's max height: above → skip the
-//! whole block and go up one level; flat block (`min == max`, e.g. level
-//! snow between hills) → intersect the plane `z = h` directly, which is
-//! exact there; otherwise descend. At level 0 the cell's two triangles are
+//! whole block; flat block (`min == max`, e.g. level snow between hills) →
+//! intersect the plane `z = h` directly, which is exact there; otherwise
+//! descend. Within a level a 2D DDA steps from block to block; it climbs a
+//! level when it leaves the parent block (or the ray rises). Traversal
+//! starts at level 3 (8 × 8 cells), which saves descents for short rays. At level 0 the cell's two triangles are
 //! intersected exactly (ray/plane, then a barycentric test in the cell).
 //! The cell triangulation is parry3d's default `HeightField` one under the
 //! axis mapping of `sim::render`: each cell is split along its south-west →
@@ -28,7 +30,38 @@ use crate::World;
 use glam::DVec3;
 
 /// Blocks per level step (each block has `BRANCH × BRANCH` children).
-pub(crate) const BRANCH: usize = 4;
+pub(crate) const BRANCH: usize = 2;
+
+/// Pyramid level at which a traversal starts (blocks of 8 × 8 cells).
+const START_LEVEL: usize = 3;
+
+/// Block geometry of one level (level 0 = cells), in grid units.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LevelMeta {
+    pub(crate) size: f64,
+    pub(crate) inv_size: f64,
+    pub(crate) nbx: isize,
+    pub(crate) nby: isize,
+}
+
+/// Geometry of levels `0..=levels.len()` for `ncx × ncy` cells.
+pub(crate) fn level_meta(levels: &[Level], ncx: usize, ncy: usize) -> Vec<LevelMeta> {
+    let mut meta = vec![LevelMeta {
+        size: 1.0,
+        inv_size: 1.0,
+        nbx: ncx as isize,
+        nby: ncy as isize,
+    }];
+    for l in levels {
+        meta.push(LevelMeta {
+            size: l.block_cells,
+            inv_size: 1.0 / l.block_cells,
+            nbx: l.nbx as isize,
+            nby: l.nby as isize,
+        });
+    }
+    meta
+}
 
 /// One pyramid level: `min`/`max` vertex height over each block.
 #[derive(Clone, Debug)]
@@ -209,96 +242,131 @@ impl World {
         }
         let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
         let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
-        let top_level = self.levels.len(); // level index k: 0 = cells, k >= 1 = levels[k-1]
-        let mut level = top_level;
+        let top_level = self.levels.len(); // level k: 0 = cells, k >= 1 = levels[k - 1]
+                                           // Starting low saves the descents for the many short camera rays;
+                                           // long rays climb one level per skipped block, so this is cheap for
+                                           // them too. Any start level gives the same (exact) result.
+        let mut level = START_LEVEL.min(top_level);
         let mut t = t0;
-        let ncx = self.ncx as isize;
-        let ncy = self.ncy as isize;
-        loop {
-            let (size, nbx, nby) = if level == 0 {
-                (1.0, ncx, ncy)
-            } else {
-                let l = &self.levels[level - 1];
-                (l.block_cells, l.nbx as isize, l.nby as isize)
-            };
-            let px = o.x + d.x * t;
-            let py = o.y + d.y * t;
-            let inv_size = 1.0 / size;
-            let mut bx = ((px * inv_size).floor() as isize).clamp(0, nbx - 1);
-            let mut by = ((py * inv_size).floor() as isize).clamp(0, nby - 1);
-            // Exit parameters; step over a boundary we are sitting on.
+        let (pos_x, pos_y) = (d.x > 0.0, d.y > 0.0);
+        let (zero_x, zero_y) = (d.x == 0.0, d.y == 0.0);
+        let (step_x, step_y): (isize, isize) =
+            (if pos_x { 1 } else { -1 }, if pos_y { 1 } else { -1 });
+        let rising = d.z > 0.0;
+        let b = BRANCH as isize;
+        'locate: loop {
+            let m = self.meta[level];
+            // Exit parameter of block column `bx` / row `by` at this level.
             let exit_x = |bx: isize| -> f64 {
-                if d.x > 0.0 {
-                    ((bx + 1) as f64 * size - o.x) * inv_dx
-                } else if d.x < 0.0 {
-                    (bx as f64 * size - o.x) * inv_dx
-                } else {
+                if zero_x {
                     f64::INFINITY
+                } else {
+                    ((bx + isize::from(pos_x)) as f64 * m.size - o.x) * inv_dx
                 }
             };
             let exit_y = |by: isize| -> f64 {
-                if d.y > 0.0 {
-                    ((by + 1) as f64 * size - o.y) * inv_dy
-                } else if d.y < 0.0 {
-                    (by as f64 * size - o.y) * inv_dy
-                } else {
+                if zero_y {
                     f64::INFINITY
+                } else {
+                    ((by + isize::from(pos_y)) as f64 * m.size - o.y) * inv_dy
                 }
             };
+            let px = o.x + d.x * t;
+            let py = o.y + d.y * t;
+            // `as` truncates toward zero (and saturates); negatives clamp to 0 anyway.
+            let mut bx = ((px * m.inv_size) as isize).clamp(0, m.nbx - 1);
+            let mut by = ((py * m.inv_size) as isize).clamp(0, m.nby - 1);
+            // Step over a boundary we are sitting on.
             let mut tx = exit_x(bx);
             if tx <= t {
-                bx += if d.x > 0.0 { 1 } else { -1 };
-                if bx < 0 || bx >= nbx {
+                bx += step_x;
+                if bx < 0 || bx >= m.nbx {
                     return None;
                 }
                 tx = exit_x(bx);
             }
             let mut ty = exit_y(by);
             if ty <= t {
-                by += if d.y > 0.0 { 1 } else { -1 };
-                if by < 0 || by >= nby {
+                by += step_y;
+                if by < 0 || by >= m.nby {
                     return None;
                 }
                 ty = exit_y(by);
             }
-            let t_exit = tx.min(ty).min(t1);
-            if level == 0 {
-                if let Some((th, a, b)) = self.cell_hit(bx as usize, by as usize, o, d, max_t) {
-                    return Some(GridHit {
-                        t: th,
-                        grad: [a * inv_cell, b * inv_cell],
-                    });
-                }
+            let min_max: &[[f32; 2]] = if level == 0 {
+                &[]
             } else {
-                let [lo, hi] =
-                    self.levels[level - 1].min_max[by as usize * nbx as usize + bx as usize];
-                let (lo, hi) = (f64::from(lo), f64::from(hi));
-                let z_lo = (o.z + d.z * t).min(o.z + d.z * t_exit);
-                if z_lo <= hi {
-                    if lo == hi {
-                        // Flat block: the surface is the plane z = hi here.
-                        if d.z != 0.0 {
-                            let tp = (hi - o.z) / d.z;
-                            let tol = 1e-9 * (1.0 + t_exit.abs());
-                            if tp >= t - tol && tp <= t_exit + tol && tp >= 0.0 && tp <= max_t {
-                                return Some(GridHit {
-                                    t: tp,
-                                    grad: [0.0, 0.0],
-                                });
+                &self.levels[level - 1].min_max
+            };
+            // Walk along this level (a 2D DDA) until we must descend or climb.
+            loop {
+                let mut t_exit = if tx < ty { tx } else { ty };
+                if t_exit > t1 {
+                    t_exit = t1;
+                }
+                if level == 0 {
+                    if let Some((th, a, bb)) = self.cell_hit(bx as usize, by as usize, o, d, max_t)
+                    {
+                        return Some(GridHit {
+                            t: th,
+                            grad: [a * inv_cell, bb * inv_cell],
+                        });
+                    }
+                } else {
+                    let [lo, hi] = min_max[by as usize * m.nbx as usize + bx as usize];
+                    let (lo, hi) = (f64::from(lo), f64::from(hi));
+                    let z_a = o.z + d.z * t;
+                    let z_b = o.z + d.z * t_exit;
+                    let z_lo = if z_a < z_b { z_a } else { z_b };
+                    if z_lo <= hi {
+                        if lo == hi {
+                            // Flat block: the surface is the plane z = hi here.
+                            if d.z != 0.0 {
+                                let tp = (hi - o.z) / d.z;
+                                let tol = 1e-9 * (1.0 + t_exit.abs());
+                                if tp >= t - tol && tp <= t_exit + tol && tp >= 0.0 && tp <= max_t {
+                                    return Some(GridHit {
+                                        t: tp,
+                                        grad: [0.0, 0.0],
+                                    });
+                                }
                             }
+                        } else {
+                            level -= 1;
+                            continue 'locate;
                         }
-                    } else {
-                        level -= 1;
-                        continue;
                     }
                 }
-            }
-            if t_exit >= t1 {
-                return None;
-            }
-            t = t_exit;
-            if level < top_level {
-                level += 1;
+                if t_exit >= t1 {
+                    return None;
+                }
+                t = t_exit;
+                let (obx, oby) = (bx, by);
+                if tx <= t_exit {
+                    bx += step_x;
+                    if bx < 0 || bx >= m.nbx {
+                        return None;
+                    }
+                    tx = exit_x(bx);
+                }
+                if ty <= t_exit {
+                    by += step_y;
+                    if by < 0 || by >= m.nby {
+                        return None;
+                    }
+                    ty = exit_y(by);
+                }
+                // Climb when leaving the parent block (or when the ray rises):
+                // a descending ray that was not above the parent's max over
+                // the parent's remaining extent still is not.
+                if level < top_level
+                    && (rising
+                        || bx.div_euclid(b) != obx.div_euclid(b)
+                        || by.div_euclid(b) != oby.div_euclid(b))
+                {
+                    level += 1;
+                    continue 'locate;
+                }
             }
         }
     }

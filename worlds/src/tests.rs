@@ -235,7 +235,13 @@ fn parry_agreement(cell_m: f64, rel_tol: f64) -> f64 {
             rng.random_range(-89.0..10.0)
         };
         let el = el_deg.to_radians();
-        let d = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+        // Half the directions are not unit vectors (t is then in units of `d`).
+        let scale = if k % 2 == 0 {
+            1.0
+        } else {
+            rng.random_range(0.3..3.0)
+        };
+        let d = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()) * scale;
         let ours = w.raycast(o, d, 200.0).map(|h| h.t);
         let ray = Ray::new(to_parry(&w, o, true), to_parry(&w, d, false));
         let theirs = hf.cast_local_ray(&ray, 200.0, true).map(f64::from);

@@ -26,7 +26,7 @@
 //! Deliberately not done: no 2D sastrugi shapes, no colour, no lighting (the
 //! renderer shades), no texture images.
 
-use crate::noise::{mix64, unit_from_hash, value2};
+use crate::noise::{exp_neg_approx, fast_floor, mix64, unit_from_hash, value2};
 use crate::TextureParams;
 use glam::DVec2;
 
@@ -51,6 +51,10 @@ pub(crate) struct Texture {
     bin_m: f64,
     period_m: f64,
     grain_seed: u64,
+    /// Meander offset tabulated along `p·a` (linear interpolation).
+    meander_t0: f64,
+    meander_inv_step: f64,
+    meander: Vec<f64>,
 }
 
 #[inline]
@@ -59,8 +63,19 @@ fn smoothstep01(x: f64) -> f64 {
     x * x * (3.0 - 2.0 * x)
 }
 
+/// Lateral meander offset (metres) at along-band coordinate `t` (metres).
+fn meander_exact(params: &TextureParams, phase1: f64, phase2: f64, t: f64) -> f64 {
+    let lambda = params.meander_wavelength_m;
+    let amp = params.meander_amplitude_m;
+    let tau = std::f64::consts::TAU;
+    amp * (tau * t / lambda + phase1).sin()
+        + 0.25 * amp * (tau * t / (0.47 * lambda) + phase2).sin()
+}
+
 impl Texture {
-    pub(crate) fn new(params: &TextureParams, seed: u64) -> Texture {
+    /// `extent_m` is the world's size: the meander is tabulated over the
+    /// range of `p·a` it spans (and computed directly outside it).
+    pub(crate) fn new(params: &TextureParams, seed: u64, extent_m: [f64; 2]) -> Texture {
         let dir = params.stripe_direction_deg.to_radians();
         let along = DVec2::new(dir.cos(), dir.sin());
         let across = DVec2::new(-along.y, along.x);
@@ -97,7 +112,23 @@ impl Texture {
             }
             bins.push(band as u32);
         }
+        let corners = [
+            0.0,
+            along.x * extent_m[0],
+            along.y * extent_m[1],
+            along.x * extent_m[0] + along.y * extent_m[1],
+        ];
+        let t_lo = corners.iter().cloned().fold(f64::INFINITY, f64::min) - 2.0;
+        let t_hi = corners.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + 2.0;
+        let step = (params.meander_wavelength_m / 200.0).max((t_hi - t_lo) / 65536.0);
+        let n = ((t_hi - t_lo) / step).ceil() as usize + 2;
+        let meander = (0..n)
+            .map(|k| meander_exact(params, phase1, phase2, t_lo + k as f64 * step))
+            .collect();
         Texture {
+            meander_t0: t_lo,
+            meander_inv_step: 1.0 / step,
+            meander,
             params: params.clone(),
             along,
             across,
@@ -121,18 +152,22 @@ impl Texture {
     #[inline]
     fn band_coordinate(&self, p: DVec2) -> f64 {
         let t = p.dot(self.along);
-        let lambda = self.params.meander_wavelength_m;
-        let amp = self.params.meander_amplitude_m;
-        let tau = std::f64::consts::TAU;
-        p.dot(self.across)
-            + amp * (tau * t / lambda + self.phase1).sin()
-            + 0.25 * amp * (tau * t / (0.47 * lambda) + self.phase2).sin()
+        let x = (t - self.meander_t0) * self.meander_inv_step;
+        let offset = if x >= 0.0 && x < (self.meander.len() - 1) as f64 {
+            let k = x as usize;
+            let f = x - k as f64;
+            self.meander[k] + (self.meander[k + 1] - self.meander[k]) * f
+        } else {
+            meander_exact(&self.params, self.phase1, self.phase2, t)
+        };
+        p.dot(self.across) + offset
     }
 
     /// Albedo with separate footprints across the bands and for the grain (metres).
     pub(crate) fn albedo(&self, p: DVec2, footprint_across_m: f64, footprint_grain_m: f64) -> f64 {
         let prm = &self.params;
-        let s = self.band_coordinate(p).rem_euclid(self.period_m);
+        let s0 = self.band_coordinate(p);
+        let s = (s0 - fast_floor(s0 / self.period_m) * self.period_m).clamp(0.0, self.period_m);
         let bin = ((s / self.bin_m) as usize).min(self.bins.len() - 1);
         let mut i = self.bins[bin] as usize;
         while i + 1 < HALF_BANDS && self.edges[i + 1] <= s {
@@ -144,7 +179,7 @@ impl Texture {
         let sigma = 0.5 * footprint_across_m.max(0.0);
         let atten = |width: f64| {
             let period = 2.0 * width;
-            (-2.0 * std::f64::consts::PI.powi(2) * sigma * sigma / (period * period)).exp()
+            exp_neg_approx(2.0 * std::f64::consts::PI.powi(2) * sigma * sigma / (period * period))
         };
         let wrap = |k: isize| (k.rem_euclid(HALF_BANDS as isize)) as usize;
         let own = self.deviation[i] * atten(w);
@@ -171,8 +206,9 @@ impl Texture {
         if prm.grain_amplitude > 0.0 {
             let g_sigma = 0.5 * footprint_grain_m.max(0.0);
             let period = 2.0 * prm.grain_scale_m;
-            let g_att =
-                (-2.0 * std::f64::consts::PI.powi(2) * g_sigma * g_sigma / (period * period)).exp();
+            let g_att = exp_neg_approx(
+                2.0 * std::f64::consts::PI.powi(2) * g_sigma * g_sigma / (period * period),
+            );
             if g_att > 1e-4 {
                 let inv = 1.0 / prm.grain_scale_m;
                 let g = value2(self.grain_seed, p.x * inv, p.y * inv) - 0.5;
