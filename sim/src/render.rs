@@ -1,0 +1,663 @@
+//! Ray-cast software renderer: rover camera frame of a [`worlds::World`].
+//!
+//! Inputs: a world, a posed [`Camera`], [`RenderParams`], a noise seed.
+//! Outputs: a [`Frame`] with an 8-bit gray image (for vision) and the hit
+//! distance per pixel (metres along the unit pixel ray; `f32::INFINITY` for
+//! sky, far ground beyond the world edge, and the hood); or an RGB picture.
+//!
+//! One ray per pixel through the pixel centre, cast exactly against the
+//! triangulated heightfield with [`worlds::World::raycast`] (hierarchical
+//! min/max pyramid, Tevs et al., I3D 2008). Shading is Lambert:
+//! `albedo · (ambient + (1 − ambient) · max(0, n·sun))` with the world's
+//! smooth shading normal; the albedo is pre-filtered for the pixel footprint
+//! obtained from ray differentials (Igehy, "Tracing Ray Differentials",
+//! SIGGRAPH 1999). Misses show [`worlds::World::backdrop`]. Gray level =
+//! `round(255 · gain · radiance + noise)`, clamped to `[0, 255]`. Rows run in
+//! parallel (rayon, one task per row); each row's noise comes from its own
+//! ChaCha8 stream (seed `rng_seed`, stream = row index), so the output is
+//! bit-identical whatever the thread count.
+//!
+//! [`render_parry`] is the benchmark and test peer: the same rays, threads
+//! and shading, but each ray cast against a parry3d `HeightField` built by
+//! [`parry_heightfield`]. Axis mapping world ↔ parry (parry is Y-up and its
+//! heightfield is centred on its origin): `parry = (x − size_x/2, z,
+//! size_y/2 − y)`, a proper rotation plus a shift; see [`parry_point`].
+//!
+//! Deliberately not done: no anti-aliasing by supersampling, no shadows,
+//! no inter-reflection, no lens effects.
+
+use crate::camera::Camera;
+use glam::{DVec2, DVec3};
+use image::{GrayImage, RgbImage};
+use parry3d::query::{Ray, RayCast};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+
+/// Renderer settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderParams {
+    /// Radiance-to-gray gain: gray = 255 · gain · radiance (default 1).
+    pub gain: f64,
+    /// Standard deviation of additive Gaussian pixel noise, gray levels (default 0).
+    pub pixel_noise_std: f64,
+    /// Draw the rover hood over the bottom of the frame (default false).
+    pub hood: bool,
+    /// Hood height as a fraction of the image height (default 0.06).
+    pub hood_height_frac: f64,
+    /// Width of the hood's top edge as a fraction of the image width; the
+    /// bottom edge spans the full width (default 0.7).
+    pub hood_top_width_frac: f64,
+    /// Hood radiance, `[0, 1]` (default 0.08: dark paint).
+    pub hood_brightness: f64,
+    /// Longest ray, metres (default 10 km).
+    pub max_distance_m: f64,
+}
+
+impl Default for RenderParams {
+    fn default() -> Self {
+        RenderParams {
+            gain: 1.0,
+            pixel_noise_std: 0.0,
+            hood: false,
+            hood_height_frac: 0.06,
+            hood_top_width_frac: 0.7,
+            hood_brightness: 0.08,
+            max_distance_m: 1e4,
+        }
+    }
+}
+
+impl RenderParams {
+    /// Defaults with the camera's noise and hood settings.
+    pub fn from_camera(camera: &crate::camera::CameraParams) -> RenderParams {
+        RenderParams {
+            pixel_noise_std: camera.pixel_noise_std,
+            hood: camera.hood,
+            ..RenderParams::default()
+        }
+    }
+}
+
+/// A rendered frame.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// 8-bit gray image.
+    pub gray: GrayImage,
+    /// Ray length per pixel (row-major), metres; `f32::INFINITY` = miss or hood.
+    pub depth_m: Vec<f32>,
+}
+
+/// What a pixel shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Terrain,
+    Sky,
+    Ridge,
+    FarGround,
+    Hood,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    radiance: f64,
+    depth_m: f32,
+    kind: Kind,
+}
+
+/// Whether pixel centre `(u, v)` lies on the hood trapezoid.
+#[inline]
+fn on_hood(params: &RenderParams, w: f64, h: f64, u: f64, v: f64) -> bool {
+    if !params.hood {
+        return false;
+    }
+    let hood_h = params.hood_height_frac.clamp(0.0, 1.0) * h;
+    let v_top = h - hood_h;
+    if v < v_top || hood_h <= 0.0 {
+        return false;
+    }
+    let f = (v - v_top) / hood_h; // 0 at the top edge, 1 at the bottom
+    let top = params.hood_top_width_frac.clamp(0.0, 1.0);
+    let half = 0.5 * w * (top + (1.0 - top) * f);
+    (u - 0.5 * w).abs() <= half
+}
+
+/// Classifies and shades a pixel whose ray missed the terrain.
+fn miss(world: &worlds::World, dir: DVec3) -> Sample {
+    let kind = if dir.z < 0.0 {
+        Kind::FarGround
+    } else {
+        let el_deg = (dir.z / dir.length()).asin().to_degrees();
+        if el_deg < world.ridge_top_deg(dir.y.atan2(dir.x)) {
+            Kind::Ridge
+        } else {
+            Kind::Sky
+        }
+    };
+    Sample {
+        radiance: world.backdrop(dir),
+        depth_m: f32::INFINITY,
+        kind,
+    }
+}
+
+/// Shades a terrain hit; `d` is the un-normalised pixel ray (camera z = 1),
+/// `s` its parameter at the hit, `facet_n` the hit triangle's normal, and
+/// `dd_du`, `dd_dv` the ray direction's derivatives per pixel.
+#[inline]
+fn shade_hit(
+    world: &worlds::World,
+    o: DVec3,
+    d: DVec3,
+    s: f64,
+    facet_n: DVec3,
+    dd_du: DVec3,
+    dd_dv: DVec3,
+) -> Sample {
+    let p = o + d * s;
+    let dn = d.dot(facet_n);
+    // Ray differentials: dp/du = s (dD/du − (dD/du·n)/(D·n) D).
+    let (dp_du, dp_dv) = if dn.abs() > 1e-12 {
+        let a = (dd_du - d * (dd_du.dot(facet_n) / dn)) * s;
+        let b = (dd_dv - d * (dd_dv.dot(facet_n) / dn)) * s;
+        (DVec2::new(a.x, a.y), DVec2::new(b.x, b.y))
+    } else {
+        let big = DVec2::splat(1e3);
+        (big, big)
+    };
+    let albedo = world.albedo_aniso(p.x, p.y, dp_du, dp_dv);
+    // Level facets (most of the snow between hills) shade with +z directly;
+    // at a hill's rim the raised cosine is C1, so the error there is tiny.
+    let n = if facet_n == DVec3::Z {
+        DVec3::Z
+    } else {
+        world.smooth_normal(p.x, p.y).unwrap_or(facet_n)
+    };
+    let amb = world.ambient();
+    let radiance = albedo * (amb + (1.0 - amb) * n.dot(world.sun_dir()).max(0.0));
+    Sample {
+        radiance,
+        depth_m: (s * d.length()) as f32,
+        kind: Kind::Terrain,
+    }
+}
+
+/// Renders every pixel with `cast(origin, unnormalised dir, max_s) ->
+/// Option<(s, facet normal)>`, rows in parallel, into `out` via `store`.
+fn render_rows<C, T, S>(
+    world: &worlds::World,
+    camera: &Camera,
+    params: &RenderParams,
+    cast: C,
+    out: &mut [T],
+    store: S,
+) where
+    C: Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync,
+    T: Send,
+    S: Fn(usize, &mut [T], &[Sample]) + Sync,
+{
+    let k = camera.intrinsics;
+    let (w, h) = (k.width_px as usize, k.height_px as usize);
+    if w == 0 || h == 0 {
+        return;
+    }
+    let per_row = out.len() / h;
+    let rot = camera.world_from_camera.matrix3;
+    let o = camera.world_from_camera.translation;
+    let dd_du = rot.x_axis / k.fx_px;
+    let dd_dv = rot.y_axis / k.fy_px;
+    out.par_chunks_mut(per_row)
+        .enumerate()
+        .for_each(|(row, chunk)| {
+            let v = row as f64 + 0.5;
+            let mut samples = Vec::with_capacity(w);
+            for col in 0..w {
+                let u = col as f64 + 0.5;
+                if on_hood(params, w as f64, h as f64, u, v) {
+                    samples.push(Sample {
+                        radiance: params.hood_brightness,
+                        depth_m: f32::INFINITY,
+                        kind: Kind::Hood,
+                    });
+                    continue;
+                }
+                let d = rot * camera.dir_in_camera(u, v);
+                let max_s = params.max_distance_m / d.length();
+                let sample = match cast(o, d, max_s) {
+                    Some((s, n)) => shade_hit(world, o, d, s, n, dd_du, dd_dv),
+                    None => miss(world, d),
+                };
+                samples.push(sample);
+            }
+            store(row, chunk, &samples);
+        });
+}
+
+/// Our cast: the world's hierarchical ray cast.
+fn world_cast(
+    world: &worlds::World,
+) -> impl Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync + '_ {
+    move |o, d, max_s| world.raycast(o, d, max_s).map(|hit| (hit.t, hit.normal))
+}
+
+fn to_gray(
+    world_frame: (&mut [u8], &mut [f32]),
+    samples: &[Sample],
+    gain: f64,
+    noise: Option<(f64, &mut ChaCha8Rng)>,
+) {
+    let (gray, depth) = world_frame;
+    match noise {
+        Some((std, rng)) => {
+            for ((g, dep), s) in gray.iter_mut().zip(depth.iter_mut()).zip(samples) {
+                let n: f64 = StandardNormal.sample(rng);
+                *g = (255.0 * gain * s.radiance + std * n)
+                    .round()
+                    .clamp(0.0, 255.0) as u8;
+                *dep = s.depth_m;
+            }
+        }
+        None => {
+            for ((g, dep), s) in gray.iter_mut().zip(depth.iter_mut()).zip(samples) {
+                *g = (255.0 * gain * s.radiance).round().clamp(0.0, 255.0) as u8;
+                *dep = s.depth_m;
+            }
+        }
+    }
+}
+
+/// Row `row`'s pixel-noise stream.
+fn row_rng(rng_seed: u64, row: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(rng_seed);
+    rng.set_stream(row as u64);
+    rng
+}
+
+fn render_with<C>(
+    world: &worlds::World,
+    camera: &Camera,
+    params: &RenderParams,
+    cast: C,
+    rng_seed: Option<u64>,
+) -> Frame
+where
+    C: Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync,
+{
+    let k = camera.intrinsics;
+    let (w, h) = (k.width_px as usize, k.height_px as usize);
+    // One interleaved buffer so a row's gray and depth live in one chunk.
+    let mut buf: Vec<(u8, f32)> = vec![(0, f32::INFINITY); w * h];
+    let std = params.pixel_noise_std;
+    render_rows(
+        world,
+        camera,
+        params,
+        cast,
+        &mut buf,
+        |row, chunk, samples| {
+            let mut gray = vec![0u8; samples.len()];
+            let mut depth = vec![0f32; samples.len()];
+            let mut rng = row_rng(rng_seed.unwrap_or(0), row);
+            let noise = if std > 0.0 && rng_seed.is_some() {
+                Some((std, &mut rng))
+            } else {
+                None
+            };
+            to_gray((&mut gray, &mut depth), samples, params.gain, noise);
+            for (c, (g, d)) in chunk.iter_mut().zip(gray.into_iter().zip(depth)) {
+                *c = (g, d);
+            }
+        },
+    );
+    let (gray, depth_m): (Vec<u8>, Vec<f32>) = buf.into_iter().unzip();
+    let gray = GrayImage::from_raw(k.width_px, k.height_px, gray)
+        .unwrap_or_else(|| GrayImage::new(k.width_px, k.height_px));
+    Frame { gray, depth_m }
+}
+
+/// Renders the camera frame of `world` (gray + depth). Pixel noise (if
+/// `params.pixel_noise_std > 0`) comes from ChaCha8 seeded with `rng_seed`,
+/// stream = row index.
+pub fn render(
+    world: &worlds::World,
+    camera: &Camera,
+    params: &RenderParams,
+    rng_seed: u64,
+) -> Frame {
+    render_with(world, camera, params, world_cast(world), Some(rng_seed))
+}
+
+/// Renders a colour picture (no noise): bluish sky, white snow, grey-brown
+/// ridge, dark hood.
+pub fn render_rgb(world: &worlds::World, camera: &Camera, params: &RenderParams) -> RgbImage {
+    let k = camera.intrinsics;
+    let (w, h) = (k.width_px as usize, k.height_px as usize);
+    let mut buf = vec![[0u8; 3]; w * h];
+    let gain = params.gain;
+    render_rows(
+        world,
+        camera,
+        params,
+        world_cast(world),
+        &mut buf,
+        |_, chunk, samples| {
+            for (c, s) in chunk.iter_mut().zip(samples) {
+                let r = 255.0 * gain * s.radiance;
+                let tint = match s.kind {
+                    Kind::Terrain | Kind::FarGround => [0.97, 0.99, 1.04],
+                    Kind::Sky => [0.72, 0.84, 1.08],
+                    Kind::Ridge => [1.1, 1.0, 0.9],
+                    Kind::Hood => [1.3, 0.9, 0.6],
+                };
+                *c = tint.map(|t| (r * t).round().clamp(0.0, 255.0) as u8);
+            }
+        },
+    );
+    let raw: Vec<u8> = buf.into_iter().flatten().collect();
+    RgbImage::from_raw(k.width_px, k.height_px, raw)
+        .unwrap_or_else(|| RgbImage::new(k.width_px, k.height_px))
+}
+
+/// The benchmark peer: one parry `HeightField` ray per pixel, same rays,
+/// threads and shading as [`render`] (no pixel noise).
+pub fn render_parry(
+    world: &worlds::World,
+    heightfield: &parry3d::shape::HeightField,
+    camera: &Camera,
+    params: &RenderParams,
+) -> Frame {
+    let cast = |o: DVec3, d: DVec3, max_s: f64| {
+        let ray = Ray::new(parry_point(world, o), parry_dir(d));
+        heightfield
+            .cast_local_ray_and_get_normal(&ray, max_s as f32, true)
+            .map(|hit| {
+                let n = world_dir_from_parry(hit.normal);
+                let n = if n.z < 0.0 { -n } else { n };
+                (f64::from(hit.time_of_impact), n)
+            })
+    };
+    render_with(world, camera, params, cast, None)
+}
+
+/// A parry3d `HeightField` with exactly the world's vertex heights and
+/// triangulation. Rows (parry `Z`) run north → south, columns (parry `X`)
+/// west → east; scale = `(size_x, 1, size_y)`.
+pub fn parry_heightfield(world: &worlds::World) -> parry3d::shape::HeightField {
+    let (nx, ny) = world.vertex_counts();
+    let h = world.vertex_heights_f32();
+    let heights = parry3d::utils::Array2::from_fn(ny, nx, |i, j| h[(ny - 1 - i) * nx + j]);
+    let [sx, sy] = world.size_m();
+    parry3d::shape::HeightField::new(
+        heights,
+        parry3d::math::Vector::new(sx as f32, 1.0, sy as f32),
+    )
+}
+
+/// World point → the local frame of [`parry_heightfield`]:
+/// `(x − size_x/2, z, size_y/2 − y)`.
+pub fn parry_point(world: &worlds::World, p: DVec3) -> parry3d::math::Vector {
+    let [sx, sy] = world.size_m();
+    parry3d::math::Vector::new((p.x - 0.5 * sx) as f32, p.z as f32, (0.5 * sy - p.y) as f32)
+}
+
+/// World direction → parry heightfield frame: `(x, z, −y)`.
+pub fn parry_dir(d: DVec3) -> parry3d::math::Vector {
+    parry3d::math::Vector::new(d.x as f32, d.z as f32, -d.y as f32)
+}
+
+/// Parry heightfield-frame point → world point (inverse of [`parry_point`]).
+pub fn world_point_from_parry(world: &worlds::World, p: parry3d::math::Vector) -> DVec3 {
+    let [sx, sy] = world.size_m();
+    DVec3::new(
+        f64::from(p.x) + 0.5 * sx,
+        0.5 * sy - f64::from(p.z),
+        f64::from(p.y),
+    )
+}
+
+/// Parry heightfield-frame direction → world direction (inverse of [`parry_dir`]).
+pub fn world_dir_from_parry(d: parry3d::math::Vector) -> DVec3 {
+    DVec3::new(f64::from(d.x), -f64::from(d.z), f64::from(d.y))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraParams;
+
+    /// The course preset, read with a minimal TOML reader (the real loader
+    /// lives in `sim::config`).
+    fn course_world() -> worlds::World {
+        let text = include_str!("../../worlds/presets/course.toml");
+        let table: toml::Table = toml::from_str(text).expect("course.toml parses");
+        let pair = |v: &toml::Value| -> [f64; 2] {
+            let a = v.as_array().expect("array");
+            [
+                a[0].as_float().expect("float"),
+                a[1].as_float().expect("float"),
+            ]
+        };
+        let hills = table["hills"]
+            .as_array()
+            .expect("hills")
+            .iter()
+            .map(|h| worlds::Hill {
+                center_m: pair(&h["center_m"]),
+                semi_axes_m: pair(&h["semi_axes_m"]),
+                height_m: h["height_m"].as_float().expect("height"),
+                rotation_rad: h["rotation_deg"].as_float().expect("rotation").to_radians(),
+            })
+            .collect();
+        let spec = worlds::WorldSpec {
+            size_m: pair(&table["size_m"]),
+            cell_m: table["cell_m"].as_float().expect("cell"),
+            hills,
+            texture: table["texture"].clone().try_into().expect("texture"),
+            backdrop: table["backdrop"].clone().try_into().expect("backdrop"),
+            ..worlds::WorldSpec::default()
+        };
+        worlds::World::new(spec).expect("valid course")
+    }
+
+    fn posed(
+        world: &worlds::World,
+        params: &CameraParams,
+        x: f64,
+        y: f64,
+        heading_deg: f64,
+    ) -> Camera {
+        let z = world.height_m(x, y).expect("inside");
+        let n = world.normal(x, y).expect("inside");
+        // Attitude from the facet normal, for a realistic tilted camera.
+        let h = heading_deg.to_radians();
+        let fwd = DVec2::new(h.cos(), h.sin());
+        let left = DVec2::new(-fwd.y, fwd.x);
+        let g = DVec2::new(-n.x / n.z, -n.y / n.z);
+        let pitch = -(g.dot(fwd)).atan();
+        let roll = (g.dot(left)).atan();
+        Camera::from_rover_pose(params, DVec3::new(x, y, z), h, roll, pitch)
+    }
+
+    #[test]
+    fn depth_agrees_with_parry_on_the_course() {
+        let world = course_world();
+        let hf = parry_heightfield(&world);
+        let cam_params = CameraParams {
+            width_px: 160,
+            height_px: 120,
+            ..CameraParams::default()
+        };
+        let params = RenderParams::default();
+        let mut total = 0usize;
+        let mut agree = 0usize;
+        let mut hits = 0usize;
+        // Poses avoid cell boundaries: parry 0.31's heightfield walk loses rays
+        // whose origin lies exactly on a grid line (f32 rounding in its DDA).
+        for (x, y, hd) in [
+            (6.1, 30.05, 0.0),
+            (62.03, 46.02, 0.0),
+            (68.07, 13.02, -90.0),
+            (40.06, 30.03, 30.0),
+            (90.04, 20.09, 160.0),
+        ] {
+            let cam = posed(&world, &cam_params, x, y, hd);
+            let ours = render(&world, &cam, &params, 0);
+            let theirs = render_parry(&world, &hf, &cam, &params);
+            for (a, b) in ours.depth_m.iter().zip(&theirs.depth_m) {
+                total += 1;
+                if a.is_finite() {
+                    hits += 1;
+                }
+                let ok = if a.is_finite() && b.is_finite() {
+                    (a - b).abs() <= 1e-3 * b.max(1.0)
+                } else {
+                    a.is_finite() == b.is_finite()
+                };
+                agree += usize::from(ok);
+            }
+        }
+        assert!(hits > total / 2, "{hits} hits of {total}");
+        assert!(agree as f64 >= 0.999 * total as f64, "{agree} / {total}");
+    }
+
+    #[test]
+    fn bit_identical_whatever_the_thread_count() {
+        let world = course_world();
+        let cam = posed(&world, &CameraParams::default(), 40.0, 30.0, 10.0);
+        let params = RenderParams {
+            pixel_noise_std: 3.0,
+            hood: true,
+            ..RenderParams::default()
+        };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            pool.install(|| render(&world, &cam, &params, 1234))
+        };
+        let (a, b) = (run(1), run(2));
+        assert_eq!(a.gray.as_raw(), b.gray.as_raw());
+        let bits = |f: &Frame| f.depth_m.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a), bits(&b));
+        // A different seed changes the noise, not the depth.
+        let c = render(&world, &cam, &params, 1235);
+        assert_ne!(a.gray.as_raw(), c.gray.as_raw());
+        assert_eq!(bits(&a), bits(&c));
+    }
+
+    #[test]
+    fn flat_world_horizon_where_the_pinhole_model_says() {
+        let world = worlds::World::new(worlds::WorldSpec {
+            size_m: [4000.0, 4000.0],
+            cell_m: 2.0,
+            backdrop: worlds::BackdropParams {
+                ridge_height_deg: 0.0,
+                ..worlds::BackdropParams::default()
+            },
+            ..worlds::WorldSpec::default()
+        })
+        .expect("world");
+        let cp = CameraParams::default();
+        let cam = Camera::from_rover_pose(&cp, DVec3::new(2000.0, 2000.0, 0.0), 0.3, 0.0, 0.0);
+        let frame = render(&world, &cam, &RenderParams::default(), 0);
+        let k = cam.intrinsics;
+        let pitch = cp.pitch_down_deg.to_radians();
+        let v_horizon = k.cy_px - k.fy_px * pitch.tan();
+        let w = k.width_px as usize;
+        for col in [0usize, 320, 639] {
+            let first_hit = (0..k.height_px as usize)
+                .find(|&r| frame.depth_m[r * w + col].is_finite())
+                .expect("ground visible");
+            // Rays just below the horizon reach beyond the 2 km world edge:
+            // allow the rows whose ground point is further than 2 km.
+            let slack = k.fy_px * (1.2f64 / 2000.0).atan() * 1.5 + 1.0;
+            assert!(
+                (first_hit as f64 + 0.5 - v_horizon).abs() <= slack,
+                "col {col}: {first_hit} vs {v_horizon}"
+            );
+            // Depth follows h / sin(depression) below the horizon.
+            for row in [300usize, 400, 479] {
+                let (_, d) = cam.ray_through_px(col as f64 + 0.5, row as f64 + 0.5);
+                let expect = 1.2 / (-d.z);
+                let got = f64::from(frame.depth_m[row * w + col]);
+                assert!((got - expect).abs() < 1e-4 * expect, "{got} vs {expect}");
+            }
+        }
+        // Sky above the horizon is brighter than the snow below.
+        let sky = frame.gray.get_pixel(320, 5).0[0];
+        let snow = frame.gray.get_pixel(320, 470).0[0];
+        assert!(sky > snow, "{sky} {snow}");
+    }
+
+    #[test]
+    fn hood_noise_and_rgb() {
+        let world = course_world();
+        let cp = CameraParams {
+            hood: true,
+            ..CameraParams::default()
+        };
+        let cam = posed(&world, &cp, 6.0, 30.0, 0.0);
+        let params = RenderParams::from_camera(&cp);
+        let f = render(&world, &cam, &params, 0);
+        let w = 640usize;
+        // Bottom centre is hood (dark, no depth); bottom corners are terrain.
+        assert!(f.depth_m[479 * w + 320].is_infinite());
+        assert!(f.gray.get_pixel(320, 479).0[0] < 40);
+        assert!(f.depth_m[455 * w + 320].is_infinite());
+        assert!(f.depth_m[440 * w + 320].is_finite());
+        assert!(f.depth_m[455 * w + 2].is_finite());
+        // Noise: zero mean, requested spread.
+        let noisy = render(
+            &world,
+            &cam,
+            &RenderParams {
+                pixel_noise_std: 4.0,
+                ..params.clone()
+            },
+            7,
+        );
+        let diffs: Vec<f64> = noisy
+            .gray
+            .as_raw()
+            .iter()
+            .zip(f.gray.as_raw())
+            .map(|(&a, &b)| f64::from(a) - f64::from(b))
+            .collect();
+        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+        let sd =
+            (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / diffs.len() as f64).sqrt();
+        assert!(mean.abs() < 0.1 && (sd - 4.0).abs() < 0.3, "{mean} {sd}");
+        // RGB: sky bluish, snow near-neutral.
+        let rgb = render_rgb(&world, &cam, &params);
+        let sky = rgb.get_pixel(320, 2).0;
+        assert!(sky[2] > sky[0], "{sky:?}");
+        let snow = rgb.get_pixel(100, 400).0;
+        assert!(
+            (i32::from(snow[2]) - i32::from(snow[0])).abs() < 30,
+            "{snow:?}"
+        );
+    }
+
+    #[test]
+    fn parry_axis_mapping_round_trips() {
+        let world = course_world();
+        let p = DVec3::new(12.5, 40.25, 1.5);
+        let back = world_point_from_parry(&world, parry_point(&world, p));
+        assert!((back - p).length() < 1e-4);
+        let d = DVec3::new(0.3, -0.4, -0.2);
+        assert!((world_dir_from_parry(parry_dir(d)) - d).length() < 1e-6);
+        // A vertical ray hits parry's heightfield at the world's height.
+        let hf = parry_heightfield(&world);
+        let (x, y) = (27.3, 24.1);
+        let ray = Ray::new(
+            parry_point(&world, DVec3::new(x, y, 10.0)),
+            parry_dir(-DVec3::Z),
+        );
+        let t = hf.cast_local_ray(&ray, 100.0, true).expect("hit");
+        let h = world.height_m(x, y).expect("inside");
+        assert!((10.0 - f64::from(t) - h).abs() < 1e-4, "{t} {h}");
+        assert!(h > 1.0);
+    }
+}
