@@ -34,7 +34,13 @@ fn imageproc_pipeline(img: &GrayImage, sigma_low: f32) -> Vec<Option<(f32, u32)>
             let (x0, y0) = (c * w / 8, r * h / 8);
             let (x1, y1) = ((c + 1) * w / 8, (r + 1) * h / 8);
             let cell = image::imageops::crop_imm(&edges, x0, y0, x1 - x0, y1 - y0).to_image();
-            let lines = detect_lines(&cell, LineDetectionOptions { vote_threshold: 20, suppression_radius: 8 });
+            let lines = detect_lines(
+                &cell,
+                LineDetectionOptions {
+                    vote_threshold: 20,
+                    suppression_radius: 8,
+                },
+            );
             out.push(lines.first().map(|l| (l.r, l.angle_in_degrees)));
         }
     }
@@ -61,9 +67,15 @@ fn bench(c: &mut Criterion) {
     acc_params.hough.method = HoughMethod::Accumulator;
 
     let mut g = c.benchmark_group("vision_640x480");
-    g.sample_size(30).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
-    g.bench_function("pipeline_fht", |b| b.iter(|| estimate(black_box(&img), &params)));
-    g.bench_function("pipeline_accumulator", |b| b.iter(|| estimate(black_box(&img), &acc_params)));
+    g.sample_size(30)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4));
+    g.bench_function("pipeline_fht", |b| {
+        b.iter(|| estimate(black_box(&img), &params))
+    });
+    g.bench_function("pipeline_accumulator", |b| {
+        b.iter(|| estimate(black_box(&img), &acc_params))
+    });
 
     // Stages, each on the previous stage's output.
     let hist = mask::histogram(&img);
@@ -76,13 +88,20 @@ fn bench(c: &mut Criterion) {
         })
     });
     let region = mask::region_mask(&img, thr, &params.mask);
-    g.bench_function("stage_dog", |b| b.iter(|| bandpass::dog(black_box(img.as_raw()), w, h, &params.bandpass)));
+    g.bench_function("stage_dog", |b| {
+        b.iter(|| bandpass::dog(black_box(img.as_raw()), w, h, &params.bandpass))
+    });
     let bp = bandpass::dog(img.as_raw(), w, h, &params.bandpass);
-    g.bench_function("stage_canny", |b| b.iter(|| canny::canny(black_box(&bp), w, h, Some(&region), &params.canny)));
+    g.bench_function("stage_canny", |b| {
+        b.iter(|| canny::canny(black_box(&bp), w, h, Some(&region), &params.canny))
+    });
     let edges = canny::canny(&bp, w, h, Some(&region), &params.canny);
     let layout = CellLayout::new(w, h, &params.grid);
     let buckets = layout.bucket_edges(&edges);
-    for (name, p) in [("stage_hough_fht", &params), ("stage_hough_accumulator", &acc_params)] {
+    for (name, p) in [
+        ("stage_hough_fht", &params),
+        ("stage_hough_accumulator", &acc_params),
+    ] {
         let mut finder = hough::LineFinder::new(&p.hough);
         g.bench_function(name, |b| {
             b.iter(|| {

@@ -14,24 +14,37 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let files: Vec<String> = args.collect();
     let mut inputs: Vec<(String, image::DynamicImage)> = Vec::new();
     if files.is_empty() {
-        inputs.push(("synth".into(), image::DynamicImage::ImageLuma8(vision::bench_frame())));
+        inputs.push((
+            "synth".into(),
+            image::DynamicImage::ImageLuma8(vision::bench_frame()),
+        ));
     }
     for f in files {
-        let name = PathBuf::from(&f).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = PathBuf::from(&f)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         inputs.push((name, image::open(&f)?));
     }
     for (name, img) in inputs {
         let gray = vision::to_gray(&img);
         let params = vision::EstimatorParams::for_size(gray.width(), gray.height());
         let (est, st) = vision::estimate_with_stages(&gray, &params);
-        vision::draw_histogram(&st.histogram, est.mask_thresholds, 512, 200).save(out.join(format!("{name}_hist.png")))?;
+        vision::draw_histogram(&st.histogram, est.mask_thresholds, 512, 200)
+            .save(out.join(format!("{name}_hist.png")))?;
         st.mask.save(out.join(format!("{name}_mask.png")))?;
         st.bandpass.save(out.join(format!("{name}_bandpass.png")))?;
         st.edges.save(out.join(format!("{name}_edges.png")))?;
         let mut rgb = img.to_rgb8();
         vision::draw_overlay(&mut rgb, &est, None, &params);
         rgb.save(out.join(format!("{name}_overlay.png")))?;
-        println!("{name}: {}x{} thresholds {:?}, {} cells", est.width, est.height, est.mask_thresholds, est.cells.len());
+        println!(
+            "{name}: {}x{} thresholds {:?}, {} cells",
+            est.width,
+            est.height,
+            est.mask_thresholds,
+            est.cells.len()
+        );
         for c in &est.cells {
             println!(
                 "  r{} c{} angle {:7.2} deg conf {:.2} inliers {:4} at ({:.1}, {:.1})",

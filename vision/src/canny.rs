@@ -36,7 +36,11 @@ impl CannyParams {
     /// band-passed image shrink accordingly.
     pub fn for_size(width: u32, _height: u32) -> Self {
         let scale = 640.0 / (width.max(1) as f64);
-        Self { high_quantile: 0.8, low_ratio: 0.4, min_high_threshold: (4.0 * scale).min(4.0) }
+        Self {
+            high_quantile: 0.8,
+            low_ratio: 0.4,
+            min_high_threshold: (4.0 * scale).min(4.0),
+        }
     }
 }
 
@@ -110,13 +114,27 @@ fn sobel(src: &[f32], w: usize, h: usize) -> (Vec<f32>, Vec<f32>) {
 }
 
 /// Runs Canny; see the module doc. `mask`, if given, must have `w * h` bytes.
-pub fn canny(src: &[f32], w: usize, h: usize, mask: Option<&[u8]>, params: &CannyParams) -> EdgeMap {
-    let mut out = EdgeMap { width: w, height: h, points: Vec::new() };
+pub fn canny(
+    src: &[f32],
+    w: usize,
+    h: usize,
+    mask: Option<&[u8]>,
+    params: &CannyParams,
+) -> EdgeMap {
+    let mut out = EdgeMap {
+        width: w,
+        height: h,
+        points: Vec::new(),
+    };
     if w < 3 || h < 3 || src.len() != w * h || mask.is_some_and(|m| m.len() != w * h) {
         return out;
     }
     let (gx, gy) = sobel(src, w, h);
-    let mut mag: Vec<f32> = gx.iter().zip(&gy).map(|(&a, &b)| (a * a + b * b).sqrt()).collect();
+    let mut mag: Vec<f32> = gx
+        .iter()
+        .zip(&gy)
+        .map(|(&a, &b)| (a * a + b * b).sqrt())
+        .collect();
     // Zero the border so that neighbour look-ups below stay inside.
     for x in 0..w {
         mag[x] = 0.0;
@@ -201,7 +219,16 @@ pub fn canny(src: &[f32], w: usize, h: usize, mask: Option<&[u8]>, params: &Cann
     }
     // Hysteresis.
     while let Some(i) = stack.pop() {
-        for j in [i - w - 1, i - w, i - w + 1, i - 1, i + 1, i + w - 1, i + w, i + w + 1] {
+        for j in [
+            i - w - 1,
+            i - w,
+            i - w + 1,
+            i - 1,
+            i + 1,
+            i + w - 1,
+            i + w,
+            i + w + 1,
+        ] {
             if state[j] == 1 {
                 state[j] = 2;
                 stack.push(j);
@@ -210,7 +237,12 @@ pub fn canny(src: &[f32], w: usize, h: usize, mask: Option<&[u8]>, params: &Cann
     }
     for (i, &s) in state.iter().enumerate() {
         if s == 2 && mask.is_none_or(|m| m[i] != 0) {
-            out.points.push(EdgePoint { x: (i % w) as u32, y: (i / w) as u32, gx: gx[i], gy: gy[i] });
+            out.points.push(EdgePoint {
+                x: (i % w) as u32,
+                y: (i / w) as u32,
+                gx: gx[i],
+                gy: gy[i],
+            });
         }
     }
     out
@@ -223,7 +255,9 @@ mod tests {
     #[test]
     fn step_edge_gives_one_thin_vertical_line() {
         let (w, h) = (40, 30);
-        let src: Vec<f32> = (0..w * h).map(|i| if i % w < 20 { 0.0 } else { 50.0 }).collect();
+        let src: Vec<f32> = (0..w * h)
+            .map(|i| if i % w < 20 { 0.0 } else { 50.0 })
+            .collect();
         // Smooth it a little so the edge has a profile.
         let k = crate::bandpass::half_kernel(1.5, 3.0);
         let src = crate::bandpass::gaussian_blur(&src, w, h, &k);
@@ -240,11 +274,19 @@ mod tests {
     #[test]
     fn mask_drops_edges_and_flat_gives_none() {
         let (w, h) = (40, 30);
-        let src: Vec<f32> = (0..w * h).map(|i| if i % w < 20 { 0.0 } else { 50.0 }).collect();
+        let src: Vec<f32> = (0..w * h)
+            .map(|i| if i % w < 20 { 0.0 } else { 50.0 })
+            .collect();
         let mask = vec![0u8; w * h];
-        assert!(canny(&src, w, h, Some(&mask), &CannyParams::default()).points.is_empty());
+        assert!(canny(&src, w, h, Some(&mask), &CannyParams::default())
+            .points
+            .is_empty());
         let flat = vec![3.0f32; w * h];
-        assert!(canny(&flat, w, h, None, &CannyParams::default()).points.is_empty());
-        assert!(canny(&[], 0, 0, None, &CannyParams::default()).points.is_empty());
+        assert!(canny(&flat, w, h, None, &CannyParams::default())
+            .points
+            .is_empty());
+        assert!(canny(&[], 0, 0, None, &CannyParams::default())
+            .points
+            .is_empty());
     }
 }

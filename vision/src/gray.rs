@@ -25,7 +25,13 @@ mod tests {
         let g = to_gray(&DynamicImage::ImageRgb8(rgb));
         assert_eq!(g.dimensions(), (3, 2));
         assert!(g.pixels().all(|p| p.0[0] == 90));
-        let white_red = image::RgbImage::from_fn(2, 1, |x, _| if x == 0 { image::Rgb([255, 255, 255]) } else { image::Rgb([255, 0, 0]) });
+        let white_red = image::RgbImage::from_fn(2, 1, |x, _| {
+            if x == 0 {
+                image::Rgb([255, 255, 255])
+            } else {
+                image::Rgb([255, 0, 0])
+            }
+        });
         let g = to_gray(&DynamicImage::ImageRgb8(white_red));
         assert!(g.get_pixel(0, 0).0[0] > g.get_pixel(1, 0).0[0]);
     }

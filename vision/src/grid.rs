@@ -73,7 +73,12 @@ impl CellLayout {
     /// Rectangle of cell `idx` (row-major).
     pub fn rect(&self, idx: usize) -> CellRect {
         let (r, c) = (idx / self.cols(), idx % self.cols());
-        CellRect { x0: self.xs[c], x1: self.xs[c + 1], y0: self.ys[r], y1: self.ys[r + 1] }
+        CellRect {
+            x0: self.xs[c],
+            x1: self.xs[c + 1],
+            y0: self.ys[r],
+            y1: self.ys[r + 1],
+        }
     }
     /// The edge pixels of each cell, row-major cells, each list in row-major
     /// pixel order.

@@ -15,7 +15,7 @@
 //!   "A fast discrete approximation algorithm for the Radon transform", SIAM
 //!   J. Comput. 27(1), 1998; also D. Nikolaev et al., "Hough transform:
 //!   underestimated tool in the computer vision field", ECMS 2008), the
-//!   integer-shift transform the paper cites as [10]. In each of four
+//!   integer-shift transform the paper cites as \[10\]. In each of four
 //!   quadrants of line direction (two mostly-horizontal, two mostly-vertical,
 //!   by flips and a transpose) it sums the binary edge image along every
 //!   dyadic digital line from column 0 to column N-1 (N a power of two,
@@ -156,8 +156,12 @@ impl LineFinder {
     pub fn new(params: &HoughParams) -> Self {
         let n_theta = n_theta(params.theta_step_rad);
         let scale = (1u32 << FX_SHIFT) as f64;
-        let cos_fx = (0..n_theta).map(|k| ((k as f64 * PI / n_theta as f64).cos() * scale).round() as i32).collect();
-        let sin_fx = (0..n_theta).map(|k| ((k as f64 * PI / n_theta as f64).sin() * scale).round() as i32).collect();
+        let cos_fx = (0..n_theta)
+            .map(|k| ((k as f64 * PI / n_theta as f64).cos() * scale).round() as i32)
+            .collect();
+        let sin_fx = (0..n_theta)
+            .map(|k| ((k as f64 * PI / n_theta as f64).sin() * scale).round() as i32)
+            .collect();
         Self {
             params: params.clone(),
             acc: Vec::new(),
@@ -183,12 +187,24 @@ impl LineFinder {
                 continue;
             }
             let (gx, gy) = (p.gx as f64, p.gy as f64);
-            if !(gx * gx + gy * gy > 0.0) {
+            if (gx * gx + gy * gy).is_nan() || gx * gx + gy * gy <= 0.0 {
                 continue;
             }
-            let theta = gy.atan2(gx).rem_euclid(PI);
-            let theta = if theta >= PI { 0.0 } else { theta };
-            self.local.push(Local { x: (x - rect.x0) as i32, y: (y - rect.y0) as i32, gx, gy, theta });
+            // Gradient direction modulo π, in [0, π) (no fmod: it is slow).
+            let mut theta = gy.atan2(gx);
+            if theta < 0.0 {
+                theta += PI;
+            }
+            if theta >= PI {
+                theta -= PI;
+            }
+            self.local.push(Local {
+                x: (x - rect.x0) as i32,
+                y: (y - rect.y0) as i32,
+                gx,
+                gy,
+                theta,
+            });
         }
         if self.local.len() < self.params.min_edge_pixels.max(2) {
             return None;
@@ -213,7 +229,7 @@ impl LineFinder {
         let win = (self.params.vote_window_rad / dtheta).ceil().max(0.0) as i64;
         let win = win.min(n_t as i64 / 2);
         // ρ in half pixels, fixed point: (2x + 1 - cw) cos + (2y + 1 - ch) sin.
-        let offset = ((2 * r_max + 1) as i64) << FX_SHIFT;
+        let offset = (2 * r_max + 1) << FX_SHIFT;
         let shift = FX_SHIFT + 1;
         for p in &self.local {
             let x2 = (2 * p.x + 1 - cw as i32) as i64;
@@ -266,7 +282,12 @@ impl LineFinder {
         let theta = (k as f64 + dk) * dtheta;
         let rho = r as f64 + dr - r_max as f64;
         let (c, s) = (theta.cos(), theta.sin());
-        Some(Line { px: cw as f64 * 0.5 + rho * c, py: ch as f64 * 0.5 + rho * s, dx: -s, dy: c })
+        Some(Line {
+            px: cw as f64 * 0.5 + rho * c,
+            py: ch as f64 * 0.5 + rho * s,
+            dx: -s,
+            dy: c,
+        })
     }
 
     /// Dyadic Fast Hough Transform over the four direction quadrants.
@@ -280,7 +301,10 @@ impl LineFinder {
         let margin = self.params.vote_window_rad.to_degrees().clamp(0.0, 45.0);
         let ranges = [(0.0, 45.0), (135.0, 180.0), (45.0, 90.0), (90.0, 135.0)];
         for p in &self.local {
-            let beta = (p.theta.to_degrees() + 90.0).rem_euclid(180.0);
+            let mut beta = p.theta.to_degrees() + 90.0;
+            if beta >= 180.0 {
+                beta -= 180.0;
+            }
             for (qi, &(a, b)) in ranges.iter().enumerate() {
                 let inside = circ_dist(beta, (a + b) * 0.5) <= (b - a) * 0.5 + margin;
                 if inside {
@@ -323,7 +347,12 @@ impl LineFinder {
             _ => (cwf - qy0, qx0, -qdy, qdx),
         };
         let norm = (dx * dx + dy * dy).sqrt();
-        Some(Line { px, py, dx: dx / norm, dy: dy / norm })
+        Some(Line {
+            px,
+            py,
+            dx: dx / norm,
+            dy: dy / norm,
+        })
     }
 
     /// Least-squares refit on the inliers, angle, centre and confidence.
@@ -390,14 +419,19 @@ impl LineFinder {
 }
 
 fn n_theta(step_rad: f64) -> usize {
-    let step = if step_rad.is_finite() && step_rad > 1e-4 { step_rad } else { 0.5f64.to_radians() };
+    let step = if step_rad.is_finite() && step_rad > 1e-4 {
+        step_rad
+    } else {
+        0.5f64.to_radians()
+    };
     ((PI / step).ceil() as usize).clamp(4, 36_000)
 }
 
 /// Distance between two angles in degrees modulo 180.
 fn circ_dist(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(180.0);
-    d.min(180.0 - d)
+    // Both in [0, 180]: |a - b| ≤ 180.
+    let d = (a - b).abs();
+    d.min(180.0 - d).max(0.0)
 }
 
 /// Offset of the vertex of the parabola through (-1, a), (0, b), (1, c), in
@@ -414,7 +448,9 @@ fn parabolic(a: f64, b: f64, c: f64) -> f64 {
 /// Total-least-squares line through points.
 fn tls_fit(pts: &[(f64, f64)]) -> Option<Line> {
     let n = pts.len() as f64;
-    let (mx, my) = pts.iter().fold((0.0, 0.0), |(a, b), &(x, y)| (a + x, b + y));
+    let (mx, my) = pts
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x, b + y));
     let (mx, my) = (mx / n, my / n);
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for &(x, y) in pts {
@@ -427,7 +463,12 @@ fn tls_fit(pts: &[(f64, f64)]) -> Option<Line> {
         return None;
     }
     let phi = 0.5 * (2.0 * sxy).atan2(sxx - syy);
-    Some(Line { px: mx, py: my, dx: phi.cos(), dy: phi.sin() })
+    Some(Line {
+        px: mx,
+        py: my,
+        dx: phi.cos(),
+        dy: phi.sin(),
+    })
 }
 
 /// Parameter range of the line inside [0, w] × [0, h] (Liang-Barsky).
@@ -489,7 +530,13 @@ struct FhtBuffers {
 /// Dyadic FHT of the binary image given by `pts` (x < qw, y < qh) padded to
 /// `n` columns. Returns the best line as (votes, y0, s) with sub-bin offsets:
 /// the digital line from pixel (0, y0) to pixel (n - 1, y0 + s).
-fn fht(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, bufs: &mut FhtBuffers) -> Option<(u32, f64, f64)> {
+fn fht(
+    pts: &[(u32, u32)],
+    qw: usize,
+    qh: usize,
+    n: usize,
+    bufs: &mut FhtBuffers,
+) -> Option<(u32, f64, f64)> {
     if n <= 128 {
         fht_typed::<u8>(pts, qw, qh, n, &mut bufs.a8, &mut bufs.b8)
     } else {
@@ -497,7 +544,14 @@ fn fht(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, bufs: &mut FhtBuffers
     }
 }
 
-fn fht_typed<T: Count>(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, a: &mut Vec<T>, b: &mut Vec<T>) -> Option<(u32, f64, f64)> {
+fn fht_typed<T: Count>(
+    pts: &[(u32, u32)],
+    qw: usize,
+    qh: usize,
+    n: usize,
+    a: &mut Vec<T>,
+    b: &mut Vec<T>,
+) -> Option<(u32, f64, f64)> {
     debug_assert!(n.is_power_of_two() && qw <= n);
     // Rows: line start y0 in [-qw, qh), stored at index y0 + qw. A line
     // starting higher rises less than qw over the qw content columns, so it
@@ -505,10 +559,15 @@ fn fht_typed<T: Count>(pts: &[(u32, u32)], qw: usize, qh: usize, n: usize, a: &m
     // start, so those rows are never needed.
     let top = qw;
     let hp = qh + top;
-    a.clear();
-    a.resize(n * hp, T::default());
-    b.clear();
-    b.resize(n * hp, T::default());
+    // Only the first qw columns of level 0 are ever read, and every level
+    // writes all of `dst`, so `b` needs no clearing.
+    for v in [&mut *a, &mut *b] {
+        if v.len() < n * hp {
+            v.resize(n * hp, T::default());
+        }
+    }
+    let (a, b) = (&mut a[..n * hp], &mut b[..n * hp]);
+    a[..qw * hp].fill(T::default());
     // Level 0: strip width 1, column-major: a[x * hp + y + top].
     for &(x, y) in pts {
         let i = x as usize * hp + y as usize + top;
@@ -592,7 +651,9 @@ mod tests {
         }
         let mut st = 99u64;
         for _ in 0..noise {
-            st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let x = ((st >> 33) % w as u64) as u32;
             let y = ((st >> 13) % h as u64) as u32;
             pts.push(EdgePoint { x, y, gx, gy });
@@ -603,20 +664,39 @@ mod tests {
     #[test]
     fn both_methods_recover_angles_across_the_circle() {
         let (w, h) = (80, 60);
-        let rect = CellRect { x0: 0, y0: 0, x1: w, y1: h };
+        let rect = CellRect {
+            x0: 0,
+            y0: 0,
+            x1: w,
+            y1: h,
+        };
         for method in [HoughMethod::Fast, HoughMethod::Accumulator] {
-            let mut f = LineFinder::new(&HoughParams { method, ..Default::default() });
+            let mut f = LineFinder::new(&HoughParams {
+                method,
+                ..Default::default()
+            });
             let mut a = -89.0;
             while a <= 90.0 {
                 let pts = cell_points(a, w, h, 30);
-                let fit = f.find(&pts, &rect).unwrap_or_else(|| panic!("{method:?} {a}: no line"));
+                let fit = f
+                    .find(&pts, &rect)
+                    .unwrap_or_else(|| panic!("{method:?} {a}: no line"));
                 let mut err = (fit.angle_rad.to_degrees() - a).abs();
                 err = err.min(180.0 - err);
-                assert!(err < 0.3, "{method:?} angle {a}: got {}", fit.angle_rad.to_degrees());
-                assert!(fit.confidence > 0.8, "{method:?} {a}: conf {}", fit.confidence);
+                assert!(
+                    err < 0.3,
+                    "{method:?} angle {a}: got {}",
+                    fit.angle_rad.to_degrees()
+                );
+                assert!(
+                    fit.confidence > 0.8,
+                    "{method:?} {a}: conf {}",
+                    fit.confidence
+                );
                 // The centre lies on the true line near the cell centre.
                 let (nx, ny) = (a.to_radians().sin(), a.to_radians().cos());
-                let d = (fit.u_px - (w as f64 / 2.0 + 0.3)) * nx + (fit.v_px - (h as f64 / 2.0 - 0.2)) * ny;
+                let d = (fit.u_px - (w as f64 / 2.0 + 0.3)) * nx
+                    + (fit.v_px - (h as f64 / 2.0 - 0.2)) * ny;
                 assert!(d.abs() < 1.0, "{method:?} {a}: centre off line by {d}");
                 a += 7.3;
             }
@@ -625,17 +705,32 @@ mod tests {
 
     #[test]
     fn noise_alone_has_low_confidence_and_few_points_none() {
-        let rect = CellRect { x0: 0, y0: 0, x1: 80, y1: 60 };
+        let rect = CellRect {
+            x0: 0,
+            y0: 0,
+            x1: 80,
+            y1: 60,
+        };
         let mut st = 7u64;
         let pts: Vec<EdgePoint> = (0..150)
             .map(|_| {
-                st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                st = st
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let a = ((st >> 40) % 360) as f32 * 0.01745;
-                EdgePoint { x: ((st >> 33) % 80) as u32, y: ((st >> 13) % 60) as u32, gx: a.cos(), gy: a.sin() }
+                EdgePoint {
+                    x: ((st >> 33) % 80) as u32,
+                    y: ((st >> 13) % 60) as u32,
+                    gx: a.cos(),
+                    gy: a.sin(),
+                }
             })
             .collect();
         for method in [HoughMethod::Fast, HoughMethod::Accumulator] {
-            let mut f = LineFinder::new(&HoughParams { method, ..Default::default() });
+            let mut f = LineFinder::new(&HoughParams {
+                method,
+                ..Default::default()
+            });
             if let Some(fit) = f.find(&pts, &rect) {
                 assert!(fit.confidence < 0.3, "{method:?}: {fit:?}");
             }
@@ -646,10 +741,28 @@ mod tests {
     #[test]
     fn angle_convention_rising_right_is_positive() {
         // Pixels with v decreasing as u increases: rising to the right.
-        let rect = CellRect { x0: 100, y0: 200, x1: 180, y1: 260 };
-        let pts: Vec<EdgePoint> = (0..50).map(|i| EdgePoint { x: 110 + i, y: 250 - i / 2, gx: 0.45, gy: 0.9 }).collect();
-        let fit = LineFinder::new(&HoughParams::default()).find(&pts, &rect).expect("line");
-        assert!((fit.angle_rad - 0.5f64.atan()).abs() < 0.02, "{}", fit.angle_rad);
+        let rect = CellRect {
+            x0: 100,
+            y0: 200,
+            x1: 180,
+            y1: 260,
+        };
+        let pts: Vec<EdgePoint> = (0..50)
+            .map(|i| EdgePoint {
+                x: 110 + i,
+                y: 250 - i / 2,
+                gx: 0.45,
+                gy: 0.9,
+            })
+            .collect();
+        let fit = LineFinder::new(&HoughParams::default())
+            .find(&pts, &rect)
+            .expect("line");
+        assert!(
+            (fit.angle_rad - 0.5f64.atan()).abs() < 0.02,
+            "{}",
+            fit.angle_rad
+        );
         assert!(fit.u_px > 100.0 && fit.u_px < 180.0 && fit.v_px > 200.0 && fit.v_px < 260.0);
     }
 }

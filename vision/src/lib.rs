@@ -150,7 +150,11 @@ pub fn estimate_with_stages(gray: &GrayImage, params: &EstimatorParams) -> (Fram
     (est, stages)
 }
 
-fn run(gray: &GrayImage, params: &EstimatorParams, want_stages: bool) -> (FrameEstimate, Option<Stages>) {
+fn run(
+    gray: &GrayImage,
+    params: &EstimatorParams,
+    want_stages: bool,
+) -> (FrameEstimate, Option<Stages>) {
     let (w, h) = gray.dimensions();
     let (wu, hu) = (w as usize, h as usize);
     let histogram = mask::histogram(gray);
@@ -177,7 +181,12 @@ fn run(gray: &GrayImage, params: &EstimatorParams, want_stages: bool) -> (FrameE
             }
         }
     }
-    let est = FrameEstimate { width: w, height: h, mask_thresholds: thresholds, cells };
+    let est = FrameEstimate {
+        width: w,
+        height: h,
+        mask_thresholds: thresholds,
+        cells,
+    };
     let stages = want_stages.then(|| Stages {
         histogram,
         mask: mask::mask_image(&region, w, h),
@@ -197,8 +206,18 @@ mod tests {
 
     #[test]
     fn degenerate_images_do_not_panic() {
-        for (w, h) in [(0, 0), (1, 1), (1, 4000), (4000, 1), (3, 2), (7, 9), (8, 8), (17, 5)] {
-            let img = GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13) % 256) as u8]));
+        for (w, h) in [
+            (0, 0),
+            (1, 1),
+            (1, 4000),
+            (4000, 1),
+            (3, 2),
+            (7, 9),
+            (8, 8),
+            (17, 5),
+        ] {
+            let img =
+                GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13) % 256) as u8]));
             let (est, stages) = estimate_with_stages(&img, &params_for(&img));
             assert_eq!((est.width, est.height), (w, h));
             assert_eq!(stages.mask.dimensions(), (w, h));
@@ -227,15 +246,29 @@ mod tests {
 
     #[test]
     fn single_slanted_frame_is_estimated() {
-        let s = synth::striated(&synth::SynthParams { angle_deg: [20.0, 20.0], ..Default::default() });
+        let s = synth::striated(&synth::SynthParams {
+            angle_deg: [20.0, 20.0],
+            ..Default::default()
+        });
         let est = estimate(&s.image, &params_for(&s.image));
         assert!(est.cells.len() > 30, "only {} cells", est.cells.len());
-        let mut errs: Vec<f64> = est.cells.iter().map(|c| (c.angle_rad.to_degrees() - 20.0).abs()).collect();
+        let mut errs: Vec<f64> = est
+            .cells
+            .iter()
+            .map(|c| (c.angle_rad.to_degrees() - 20.0).abs())
+            .collect();
         errs.sort_by(f64::total_cmp);
-        assert!(errs[errs.len() / 2] < 0.5, "median error {}", errs[errs.len() / 2]);
+        assert!(
+            errs[errs.len() / 2] < 0.5,
+            "median error {}",
+            errs[errs.len() / 2]
+        );
         for c in &est.cells {
             assert!((0.0..=1.0).contains(&c.confidence));
-            assert!(c.angle_rad > -std::f64::consts::FRAC_PI_2 && c.angle_rad <= std::f64::consts::FRAC_PI_2);
+            assert!(
+                c.angle_rad > -std::f64::consts::FRAC_PI_2
+                    && c.angle_rad <= std::f64::consts::FRAC_PI_2
+            );
         }
     }
 

@@ -1,5 +1,5 @@
 //! Stage 2: region-of-interest mask by adaptive histogram thresholds
-//! (paper Sec. IV-A, after its ref. [4]).
+//! (paper Sec. IV-A, after its ref. \[4\]).
 //!
 //! Input: 8-bit grayscale image. Output: the 256-bin histogram, the inclusive
 //! gray range `[lo, hi]` of the largest histogram peak, and a binary mask
@@ -91,7 +91,9 @@ fn smooth(hist: &[u32; 256], sigma: f64) -> [f64; 256] {
         return out;
     }
     let r = (3.0 * sigma).ceil() as i64;
-    let k: Vec<f64> = (-r..=r).map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp()).collect();
+    let k: Vec<f64> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
     for (i, o) in out.iter_mut().enumerate() {
         let (mut s, mut ws) = (0.0, 0.0);
         for (j, &kj) in (-r..=r).zip(&k) {
@@ -119,10 +121,13 @@ pub fn thresholds(hist: &[u32; 256], params: &MaskParams) -> [u8; 2] {
     // Modes in order of height; with `largest_by_mass`, keep looking until one
     // holds more than half of the pixels or none is left.
     for _ in 0..16 {
-        let Some(peak) = (0..256).filter(|&i| !used[i]).fold(None, |b: Option<usize>, i| match b {
-            Some(j) if s[j] >= s[i] => Some(j),
-            _ => Some(i),
-        }) else {
+        let Some(peak) = (0..256)
+            .filter(|&i| !used[i])
+            .fold(None, |b: Option<usize>, i| match b {
+                Some(j) if s[j] >= s[i] => Some(j),
+                _ => Some(i),
+            })
+        else {
             break;
         };
         let [lo, hi] = mode_bounds(&s, &used, peak, params);
@@ -160,7 +165,10 @@ fn mode_bounds(s: &[f64; 256], used: &[bool; 256], peak: usize, params: &MaskPar
             break;
         }
         if is_min(i) {
-            let outer = (0..i).rev().take_while(|&j| !used[j]).fold(0.0f64, |m, j| m.max(s[j]));
+            let outer = (0..i)
+                .rev()
+                .take_while(|&j| !used[j])
+                .fold(0.0f64, |m, j| m.max(s[j]));
             if s[i] <= ratio * outer.min(s[peak]) || outer <= s[i] && s[i] == 0.0 {
                 lo = i;
                 break;
@@ -176,7 +184,9 @@ fn mode_bounds(s: &[f64; 256], used: &[bool; 256], peak: usize, params: &MaskPar
             break;
         }
         if is_min(i) {
-            let outer = (i + 1..256).take_while(|&j| !used[j]).fold(0.0f64, |m, j| m.max(s[j]));
+            let outer = (i + 1..256)
+                .take_while(|&j| !used[j])
+                .fold(0.0f64, |m, j| m.max(s[j]));
             if s[i] <= ratio * outer.min(s[peak]) || outer <= s[i] && s[i] == 0.0 {
                 hi = i;
                 break;
@@ -190,8 +200,18 @@ fn mode_bounds(s: &[f64; 256], used: &[bool; 256], peak: usize, params: &MaskPar
 /// row-major, 1 inside the mask.
 pub fn region_mask(gray: &GrayImage, thresholds: [u8; 2], params: &MaskParams) -> Vec<u8> {
     let [lo, hi] = thresholds;
-    let mut m: Vec<u8> = gray.as_raw().iter().map(|&p| u8::from(p >= lo && p <= hi)).collect();
-    erode(&mut m, gray.width() as usize, gray.height() as usize, params.erosion_radius_px, params.erode_at_border);
+    let mut m: Vec<u8> = gray
+        .as_raw()
+        .iter()
+        .map(|&p| u8::from(p >= lo && p <= hi))
+        .collect();
+    erode(
+        &mut m,
+        gray.width() as usize,
+        gray.height() as usize,
+        params.erosion_radius_px,
+        params.erode_at_border,
+    );
     m
 }
 
@@ -265,7 +285,11 @@ mod tests {
                     for dx in -(r as i64)..=r as i64 {
                         let (xx, yy) = (x + dx, y + dy);
                         let inside = xx >= 0 && yy >= 0 && xx < w as i64 && yy < h as i64;
-                        let v = if inside { m[(yy as usize) * w + xx as usize] != 0 } else { !at_border };
+                        let v = if inside {
+                            m[(yy as usize) * w + xx as usize] != 0
+                        } else {
+                            !at_border
+                        };
                         ok &= v;
                     }
                 }
@@ -281,15 +305,21 @@ mod tests {
         let mut state = 12345u64;
         let m: Vec<u8> = (0..w * h)
             .map(|_| {
-                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                u8::from((state >> 33) % 7 != 0)
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                u8::from(!(state >> 33).is_multiple_of(7))
             })
             .collect();
         for r in 0..4 {
             for at_border in [false, true] {
                 let mut fast = m.clone();
                 erode(&mut fast, w, h, r, at_border);
-                assert_eq!(fast, brute_erode(&m, w, h, r, at_border), "r={r} border={at_border}");
+                assert_eq!(
+                    fast,
+                    brute_erode(&m, w, h, r, at_border),
+                    "r={r} border={at_border}"
+                );
             }
         }
     }

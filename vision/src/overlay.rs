@@ -42,8 +42,8 @@ fn blend(img: &mut RgbImage, x: i64, y: i64, c: [u8; 3], alpha: f64) {
         return;
     }
     let p = img.get_pixel_mut(x as u32, y as u32);
-    for i in 0..3 {
-        p.0[i] = (p.0[i] as f64 * (1.0 - alpha) + c[i] as f64 * alpha).round() as u8;
+    for (ch, &ci) in p.0.iter_mut().zip(&c) {
+        *ch = (*ch as f64 * (1.0 - alpha) + ci as f64 * alpha).round() as u8;
     }
 }
 
@@ -51,7 +51,12 @@ fn blend(img: &mut RgbImage, x: i64, y: i64, c: [u8; 3], alpha: f64) {
 /// (u_px, v_px) at its angle, clipped to the cell, coloured by
 /// `slopes_deg[i]` (index-aligned with `est.cells`) or by the image angle if
 /// `slopes_deg` is `None` or too short.
-pub fn draw_overlay(rgb: &mut RgbImage, est: &FrameEstimate, slopes_deg: Option<&[f64]>, params: &EstimatorParams) {
+pub fn draw_overlay(
+    rgb: &mut RgbImage,
+    est: &FrameEstimate,
+    slopes_deg: Option<&[f64]>,
+    params: &EstimatorParams,
+) {
     let layout = CellLayout::new(est.width as usize, est.height as usize, &params.grid);
     // Faint grid on the cell boundaries.
     for idx in 0..layout.rows() * layout.cols() {
@@ -69,7 +74,9 @@ pub fn draw_overlay(rgb: &mut RgbImage, est: &FrameEstimate, slopes_deg: Option<
             continue;
         }
         let r = layout.rect(c.row * layout.cols() + c.col);
-        let slope = slopes_deg.and_then(|s| s.get(i).copied()).unwrap_or(c.angle_rad.to_degrees());
+        let slope = slopes_deg
+            .and_then(|s| s.get(i).copied())
+            .unwrap_or(c.angle_rad.to_degrees());
         let colour = slope_color(slope);
         let (dx, dy) = (c.angle_rad.cos(), -c.angle_rad.sin());
         let reach = (r.width() + r.height()) as f64;
@@ -155,13 +162,27 @@ mod tests {
             width: 80,
             height: 80,
             mask_thresholds: [0, 255],
-            cells: vec![CellEstimate { row: 3, col: 4, angle_rad: 0.3, confidence: 1.0, u_px: 45.0, v_px: 35.0, inliers: 10 }],
+            cells: vec![CellEstimate {
+                row: 3,
+                col: 4,
+                angle_rad: 0.3,
+                confidence: 1.0,
+                u_px: 45.0,
+                v_px: 35.0,
+                inliers: 10,
+            }],
         };
         let mut img = RgbImage::new(80, 80);
         draw_overlay(&mut img, &est, Some(&[-40.0]), &EstimatorParams::default());
-        let blue: Vec<(u32, u32)> = img.enumerate_pixels().filter(|p| p.2 .0 == [0, 0, 255]).map(|p| (p.0, p.1)).collect();
+        let blue: Vec<(u32, u32)> = img
+            .enumerate_pixels()
+            .filter(|p| p.2 .0 == [0, 0, 255])
+            .map(|p| (p.0, p.1))
+            .collect();
         assert!(blue.len() >= 8);
-        assert!(blue.iter().all(|&(x, y)| (40..50).contains(&x) && (30..40).contains(&y)));
+        assert!(blue
+            .iter()
+            .all(|&(x, y)| (40..50).contains(&x) && (30..40).contains(&y)));
         // Out-of-range cells and mismatched image sizes do not panic.
         let mut small = RgbImage::new(3, 3);
         draw_overlay(&mut small, &est, None, &EstimatorParams::default());

@@ -110,7 +110,9 @@ pub struct CellTruth {
 impl CellTruth {
     /// The angle of the snow region covering at least `min_frac` of the cell.
     pub fn dominant_angle(&self, img: &SynthImage, min_frac: f64) -> Option<f64> {
-        (0..2).find(|&r| self.snow_frac[r] >= min_frac).map(|r| img.angle_rad[r])
+        (0..2)
+            .find(|&r| self.snow_frac[r] >= min_frac)
+            .map(|r| img.angle_rad[r])
     }
 }
 
@@ -208,7 +210,9 @@ impl Profile {
             sign = -sign;
         }
         // Soften edges: Gaussian of σ = 1 px (4 samples).
-        let k: Vec<f64> = (-12i64..=12).map(|j| (-((j * j) as f64) / 32.0).exp()).collect();
+        let k: Vec<f64> = (-12i64..=12)
+            .map(|j| (-((j * j) as f64) / 32.0).exp())
+            .collect();
         let ks: f64 = k.iter().sum();
         let s = (0..n)
             .map(|i| {
@@ -220,7 +224,10 @@ impl Profile {
                 acc / ks
             })
             .collect();
-        Self { half_len: len / 2.0, s }
+        Self {
+            half_len: len / 2.0,
+            s,
+        }
     }
     fn at(&self, t: f64) -> f64 {
         let f = ((t + self.half_len) / 0.25).max(0.0);
@@ -233,13 +240,16 @@ impl Profile {
 /// Renders a synthetic frame.
 pub fn striated(p: &SynthParams) -> SynthImage {
     let (w, h) = (p.width as usize, p.height as usize);
-    let mut rng = Rng(p.seed ^ 0x5EED_0F_5A0A);
+    let mut rng = Rng(p.seed ^ 0x005E_ED0F_5A0A);
     let diag = ((w * w + h * h) as f64).sqrt() + 4.0;
     let scale = w.max(1) as f64 / 640.0;
-    let profiles = [Profile::new(&mut rng, diag, p.period_px), Profile::new(&mut rng, diag, p.period_px)];
+    let profiles = [
+        Profile::new(&mut rng, diag, p.period_px),
+        Profile::new(&mut rng, diag, p.period_px),
+    ];
     let amp_noise = ValueNoise::new(&mut rng, w, h, 60.0 * scale);
     let blotch = ValueNoise::new(&mut rng, w, h, 6.0 * scale);
-    let horizon_phase = rng.range(0.0, 6.28);
+    let horizon_phase = rng.range(0.0, std::f64::consts::TAU);
     let rocks: Vec<(f64, f64, f64, f64, f64)> = (0..p.rocks)
         .map(|_| {
             let cx = rng.range(0.1, 0.9) * w as f64;
@@ -259,12 +269,19 @@ pub fn striated(p: &SynthParams) -> SynthImage {
     for y in 0..h {
         for x in 0..w {
             let (u, v) = (x as f64 + 0.5, y as f64 + 0.5);
-            let horizon = h as f64 * (p.sky_frac + 0.02 * (u / w as f64 * 9.0 + horizon_phase).sin());
+            let horizon =
+                h as f64 * (p.sky_frac + 0.02 * (u / w as f64 * 9.0 + horizon_phase).sin());
             let (label, value) = if v < horizon {
                 let t = v / horizon.max(1.0);
                 (Label::Sky, 238.0 - 22.0 * t + 1.5 * rng.normal())
-            } else if let Some(r) = rocks.iter().find(|r| ((u - r.0) / r.2).powi(2) + ((v - r.1) / r.3).powi(2) <= 1.0) {
-                (Label::Rock, r.4 + 10.0 * blotch.at(u, v) + 8.0 * rng.normal())
+            } else if let Some(r) = rocks
+                .iter()
+                .find(|r| ((u - r.0) / r.2).powi(2) + ((v - r.1) / r.3).powi(2) <= 1.0)
+            {
+                (
+                    Label::Rock,
+                    r.4 + 10.0 * blotch.at(u, v) + 8.0 * rng.normal(),
+                )
             } else {
                 let region = match p.split_frac {
                     Some(f) => usize::from(u > w as f64 * (f + 0.1 * (v / h as f64 - 0.5))),
@@ -273,24 +290,42 @@ pub fn striated(p: &SynthParams) -> SynthImage {
                 let (nx, ny) = normals[region];
                 let t = (u - cx) * nx + (v - cy) * ny;
                 let amp = p.contrast * (0.75 + 0.25 * amp_noise.at(u, v));
-                let light = 1.0 + p.lighting_gradient * ((u / w as f64 - 0.5) + 0.5 * (v / h as f64 - 0.5));
+                let light =
+                    1.0 + p.lighting_gradient * ((u / w as f64 - 0.5) + 0.5 * (v / h as f64 - 0.5));
                 let s = (p.snow_level + amp * profiles[region].at(t)) * light
                     + p.blotch_amplitude * blotch.at(u, v)
                     + p.grain_sigma * rng.normal();
-                (if region == 0 { Label::Snow0 } else { Label::Snow1 }, s)
+                (
+                    if region == 0 {
+                        Label::Snow0
+                    } else {
+                        Label::Snow1
+                    },
+                    s,
+                )
             };
             data[y * w + x] = value.round().clamp(0.0, 255.0) as u8;
             labels[y * w + x] = label;
         }
     }
-    let image = GrayImage::from_raw(p.width, p.height, data).unwrap_or_else(|| GrayImage::new(p.width, p.height));
-    SynthImage { image, labels, angle_rad }
+    let image = GrayImage::from_raw(p.width, p.height, data)
+        .unwrap_or_else(|| GrayImage::new(p.width, p.height));
+    SynthImage {
+        image,
+        labels,
+        angle_rad,
+    }
 }
 
 /// The deterministic 640×480 benchmark frame: two regions (15° and -10°),
 /// sky band, two rocks, seed 1.
 pub fn bench_frame() -> GrayImage {
-    striated(&SynthParams { angle_deg: [15.0, -10.0], split_frac: Some(0.55), ..Default::default() }).image
+    striated(&SynthParams {
+        angle_deg: [15.0, -10.0],
+        split_frac: Some(0.55),
+        ..Default::default()
+    })
+    .image
 }
 
 #[cfg(test)]
@@ -299,7 +334,11 @@ mod tests {
 
     #[test]
     fn deterministic_and_labelled() {
-        let p = SynthParams { width: 160, height: 120, ..Default::default() };
+        let p = SynthParams {
+            width: 160,
+            height: 120,
+            ..Default::default()
+        };
         let a = striated(&p);
         let b = striated(&p);
         assert_eq!(a.image, b.image);
@@ -307,7 +346,11 @@ mod tests {
         assert!(a.labels.iter().filter(|&&l| l == Label::Snow0).count() > 160 * 120 / 2);
         let c = striated(&SynthParams { seed: 2, ..p });
         assert_ne!(a.image, c.image);
-        let tiny = striated(&SynthParams { width: 1, height: 1, ..Default::default() });
+        let tiny = striated(&SynthParams {
+            width: 1,
+            height: 1,
+            ..Default::default()
+        });
         assert_eq!(tiny.image.dimensions(), (1, 1));
     }
 }

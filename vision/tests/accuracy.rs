@@ -11,7 +11,10 @@ use vision::{estimate, EstimatorParams, HoughMethod};
 struct Lcg(u64);
 impl Lcg {
     fn f(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
     fn range(&mut self, a: f64, b: f64) -> f64 {
@@ -28,7 +31,11 @@ fn scenes(n: usize, width: u32, height: u32) -> Vec<SynthParams> {
         .map(|i| {
             let a0 = r.range(-40.0, 40.0);
             let two = i % 2 == 1;
-            let a1 = if two { a0 + r.range(15.0, 40.0) * if r.f() < 0.5 { -1.0 } else { 1.0 } } else { a0 };
+            let a1 = if two {
+                a0 + r.range(15.0, 40.0) * if r.f() < 0.5 { -1.0 } else { 1.0 }
+            } else {
+                a0
+            };
             SynthParams {
                 width,
                 height,
@@ -72,7 +79,10 @@ fn evaluate(scenes: &[SynthParams], method: HoughMethod) -> Stats {
         for idx in 0..layout.rows() * layout.cols() {
             let rect = layout.rect(idx);
             let truth = img.cell_truth(&rect);
-            let found = est.cells.iter().find(|c| c.row * layout.cols() + c.col == idx);
+            let found = est
+                .cells
+                .iter()
+                .find(|c| c.row * layout.cols() + c.col == idx);
             if let Some(a) = truth.dominant_angle(&img, 0.9) {
                 snow += 1;
                 if let Some(c) = found {
@@ -88,7 +98,11 @@ fn evaluate(scenes: &[SynthParams], method: HoughMethod) -> Stats {
         }
     }
     errs.sort_by(f64::total_cmp);
-    let q = |f: f64| errs.get(((errs.len() as f64 - 1.0) * f).round() as usize).copied().unwrap_or(f64::NAN);
+    let q = |f: f64| {
+        errs.get(((errs.len() as f64 - 1.0) * f).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
     Stats {
         median_err_deg: q(0.5),
         p90_err_deg: q(0.9),
@@ -102,11 +116,30 @@ fn evaluate(scenes: &[SynthParams], method: HoughMethod) -> Stats {
 
 fn check(s: &Stats) {
     println!("{s:?}");
-    assert!(s.n_err > 100 && s.n_sky_cells > 20, "too few cells to judge: {s:?}");
-    assert!(s.median_err_deg <= 0.5, "median error {:.3} deg", s.median_err_deg);
-    assert!(s.p90_err_deg <= 2.0, "90th percentile error {:.3} deg", s.p90_err_deg);
-    assert!(s.snow_coverage >= 0.8, "snow coverage {:.3}", s.snow_coverage);
-    assert!(s.sky_estimated <= 0.02, "sky cells estimated {:.3}", s.sky_estimated);
+    assert!(
+        s.n_err > 100 && s.n_sky_cells > 20,
+        "too few cells to judge: {s:?}"
+    );
+    assert!(
+        s.median_err_deg <= 0.5,
+        "median error {:.3} deg",
+        s.median_err_deg
+    );
+    assert!(
+        s.p90_err_deg <= 2.0,
+        "90th percentile error {:.3} deg",
+        s.p90_err_deg
+    );
+    assert!(
+        s.snow_coverage >= 0.8,
+        "snow coverage {:.3}",
+        s.snow_coverage
+    );
+    assert!(
+        s.sky_estimated <= 0.02,
+        "sky cells estimated {:.3}",
+        s.sky_estimated
+    );
 }
 
 #[test]
@@ -124,3 +157,10 @@ fn fast_hough_320x240() {
     check(&evaluate(&scenes(16, 320, 240), HoughMethod::Fast));
 }
 
+#[test]
+#[ignore = "slow in debug builds; run with --release -- --ignored"]
+fn large_frames_both_methods() {
+    for method in [HoughMethod::Fast, HoughMethod::Accumulator] {
+        check(&evaluate(&scenes(4, 2000, 1500), method));
+    }
+}

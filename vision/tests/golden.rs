@@ -11,7 +11,9 @@ use vision::synth::{striated, SynthParams};
 use vision::{draw_histogram, draw_overlay, estimate_with_stages, EstimatorParams, HoughMethod};
 
 fn golden_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests").join("golden")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join("golden")
 }
 
 fn check(name: &str, actual: DynamicImage) {
@@ -21,8 +23,12 @@ fn check(name: &str, actual: DynamicImage) {
         actual.save(&path).expect("write golden image");
         return;
     }
-    let expected = image::open(&path)
-        .unwrap_or_else(|e| panic!("{}: {e}; run with UPDATE_GOLDEN=1 to create it", path.display()));
+    let expected = image::open(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e}; run with UPDATE_GOLDEN=1 to create it",
+            path.display()
+        )
+    });
     let (a, e) = (actual.to_rgb8(), expected.to_rgb8());
     let differing = if a.dimensions() == e.dimensions() {
         a.pixels().zip(e.pixels()).filter(|(p, q)| p != q).count()
@@ -32,7 +38,11 @@ fn check(name: &str, actual: DynamicImage) {
     if differing != 0 {
         let out = std::env::temp_dir().join(format!("vision_golden_actual_{name}.png"));
         let _ = actual.save(&out);
-        panic!("{name}: {differing} pixels differ from {}; actual written to {}", path.display(), out.display());
+        panic!(
+            "{name}: {differing} pixels differ from {}; actual written to {}",
+            path.display(),
+            out.display()
+        );
     }
 }
 
@@ -56,8 +66,14 @@ fn golden_stages() {
     check("input", DynamicImage::ImageLuma8(img.clone()));
     let params = EstimatorParams::for_size(img.width(), img.height());
     let (est, st) = estimate_with_stages(&img, &params);
-    assert!(!est.cells.is_empty(), "the golden frame should have estimates");
-    check("histogram", DynamicImage::ImageRgb8(draw_histogram(&st.histogram, est.mask_thresholds, 256, 100)));
+    assert!(
+        !est.cells.is_empty(),
+        "the golden frame should have estimates"
+    );
+    check(
+        "histogram",
+        DynamicImage::ImageRgb8(draw_histogram(&st.histogram, est.mask_thresholds, 256, 100)),
+    );
     check("mask", DynamicImage::ImageLuma8(st.mask));
     check("bandpass", DynamicImage::ImageLuma8(st.bandpass));
     check("edges", DynamicImage::ImageLuma8(st.edges));
