@@ -53,8 +53,9 @@ fn frame() -> GrayImage {
         seed: 7,
         angle_deg: [20.0, -15.0],
         split_frac: Some(0.5),
-        period_px: 10.0,
+        period_px: 8.0,
         rocks: 1,
+        grain_sigma: 3.0,
         ..Default::default()
     })
     .image
