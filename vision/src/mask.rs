@@ -53,15 +53,17 @@ pub struct MaskParams {
 }
 
 impl MaskParams {
-    /// Defaults for a `width` × `height` image: erosion radius width/160
-    /// (4 px at 640), at least 1.
+    /// Defaults for a `width` × `height` image: erosion radius 1.5 % of the
+    /// width (10 px at 640), at least 1: about 3 σ_low of the default
+    /// band-pass, so that the band-pass side lobes of an excluded object's
+    /// outline (sky, rocks) fall outside the mask.
     pub fn for_size(width: u32, _height: u32) -> Self {
         Self {
             smooth_sigma_bins: 2.0,
             min_separation_bins: 8,
             max_valley_ratio: 0.3,
             largest_by_mass: true,
-            erosion_radius_px: ((width as f64 / 160.0).round() as usize).max(1),
+            erosion_radius_px: ((width as f64 * 0.015).round() as usize).max(1),
             erode_at_border: false,
         }
     }

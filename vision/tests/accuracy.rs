@@ -65,17 +65,34 @@ struct Stats {
     n_snow_cells: usize,
     sky_estimated: f64,
     n_sky_cells: usize,
+    /// Fraction of all estimates (any cell) more than 3° off the angle of
+    /// every snow region covering at least 10 % of the cell.
+    false_frac: f64,
+    n_estimates: usize,
 }
 
 fn evaluate(scenes: &[SynthParams], method: HoughMethod) -> Stats {
     let mut errs = Vec::new();
     let (mut snow, mut snow_hit, mut sky, mut sky_hit) = (0usize, 0usize, 0usize, 0usize);
+    let (mut n_est, mut n_false) = (0usize, 0usize);
     for sp in scenes {
         let img = striated(sp);
         let mut params = EstimatorParams::for_size(sp.width, sp.height);
         params.hough.method = method;
         let est = estimate(&img.image, &params);
         let layout = CellLayout::new(sp.width as usize, sp.height as usize, &params.grid);
+        for c in &est.cells {
+            let truth = img.cell_truth(&layout.rect(c.row * layout.cols() + c.col));
+            // Off if no snow region covering 10 % of the cell has this angle.
+            let off = (0..2).filter(|&r| truth.snow_frac[r] >= 0.1).all(|r| {
+                let d = (c.angle_rad - img.angle_rad[r])
+                    .to_degrees()
+                    .rem_euclid(180.0);
+                d.min(180.0 - d) > 3.0
+            });
+            n_est += 1;
+            n_false += usize::from(off);
+        }
         for idx in 0..layout.rows() * layout.cols() {
             let rect = layout.rect(idx);
             let truth = img.cell_truth(&rect);
@@ -111,6 +128,8 @@ fn evaluate(scenes: &[SynthParams], method: HoughMethod) -> Stats {
         n_snow_cells: snow,
         sky_estimated: sky_hit as f64 / sky.max(1) as f64,
         n_sky_cells: sky,
+        false_frac: n_false as f64 / n_est.max(1) as f64,
+        n_estimates: n_est,
     }
 }
 
@@ -140,6 +159,7 @@ fn check(s: &Stats) {
         "sky cells estimated {:.3}",
         s.sky_estimated
     );
+    assert!(s.false_frac <= 0.05, "false estimates {:.3}", s.false_frac);
 }
 
 #[test]
