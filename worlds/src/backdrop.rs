@@ -61,7 +61,7 @@ impl Backdrop {
     pub(crate) fn radiance(&self, dir: DVec3) -> f64 {
         let p = &self.params;
         let len = dir.length();
-        if !(len > 0.0) || !len.is_finite() {
+        if len.is_nan() || len <= 0.0 || !len.is_finite() {
             return p.sky_horizon_brightness;
         }
         let d = dir / len;

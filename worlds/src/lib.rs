@@ -473,7 +473,7 @@ impl World {
         let ncx = cell_count(0, spec.size_m[0], spec.cell_m)?;
         let ncy = cell_count(1, spec.size_m[1], spec.cell_m)?;
         let (nx, ny) = (ncx + 1, ncy + 1);
-        let vertices = nx.checked_mul(ny).unwrap_or(usize::MAX);
+        let vertices = nx.saturating_mul(ny);
         if vertices > MAX_VERTICES {
             return Err(WorldError::TooLarge {
                 vertices,

@@ -186,7 +186,7 @@ impl World {
             }
             let fx = lx + d.x * t;
             let fy = ly + d.y * t;
-            if fx < -EPS || fx > 1.0 + EPS || fy < -EPS || fy > 1.0 + EPS {
+            if !(-EPS..=1.0 + EPS).contains(&fx) || !(-EPS..=1.0 + EPS).contains(&fy) {
                 continue;
             }
             let inside = if upper {
@@ -237,7 +237,7 @@ impl World {
                 t1 = t1.min(tb);
             }
         }
-        if !(t0 <= t1) {
+        if t0.is_nan() || t1.is_nan() || t0 > t1 {
             return None;
         }
         let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
