@@ -217,55 +217,80 @@ pub fn region_mask(gray: &GrayImage, thresholds: [u8; 2], params: &MaskParams) -
     m
 }
 
-/// Binary erosion with a (2r+1)² square, separable, O(1) per pixel: a pixel
-/// survives a 1-D pass if the runs of ones reaching it from both sides are
-/// longer than `r`.
+/// Binary erosion with a (2r+1)² square, separable: each 1-D pass is a
+/// sliding-window AND of length 2r+1 built by doubling (windows of 1, 2, 4,
+/// ... combined by the binary digits of 2r+1), O(log r) whole-row vector
+/// operations per pixel. Mask values must be 0 or 1.
 pub fn erode(m: &mut [u8], w: usize, h: usize, r: usize, at_border: bool) {
-    if r == 0 || w == 0 || h == 0 {
+    if r == 0 || w == 0 || h == 0 || m.len() != w * h {
         return;
     }
     // Eroding by more than the image size is the same as by the image size.
-    // (Counters are u16: radii above 65534 on sides above 65534 saturate.)
-    let r = r.min(w.max(h)).min(u16::MAX as usize - 1);
-    let border_run = if at_border { 0 } else { r + 1 };
-    let need = r + 1;
-    // Horizontal pass, row by row.
-    let mut run_left = vec![0usize; w];
+    let r = r.min(w.max(h));
+    let pad = u8::from(!at_border);
+    // Horizontal pass, row by row, on a padded copy of the row.
+    let mut line = vec![pad; w + 2 * r];
+    let mut scratch = Vec::new();
+    let mut acc = Vec::new();
     for row in m.chunks_exact_mut(w) {
-        let mut run = border_run;
-        for (x, &v) in row.iter().enumerate() {
-            run = if v != 0 { run + 1 } else { 0 };
-            run_left[x] = run;
+        line[r..r + w].copy_from_slice(row);
+        window_and(&line, 1, 2 * r + 1, &mut scratch, &mut acc);
+        row.copy_from_slice(&acc[..w]);
+    }
+    // Vertical pass: the same on rows as elements (stride w).
+    let mut img = vec![pad; (h + 2 * r) * w];
+    img[r * w..(r + h) * w].copy_from_slice(m);
+    window_and(&img, w, 2 * r + 1, &mut scratch, &mut acc);
+    m.copy_from_slice(&acc[..w * h]);
+}
+
+/// `out[i] = AND of src[i + k·stride] for k in 0..win`, for every element
+/// index `i < src.len() - (win - 1)·stride`; `acc` receives that many
+/// elements. `pw` is scratch.
+fn window_and(src: &[u8], stride: usize, win: usize, pw: &mut Vec<u8>, acc: &mut Vec<u8>) {
+    let n = src.len();
+    let out_len = n.saturating_sub((win - 1) * stride);
+    acc.clear();
+    if out_len == 0 {
+        return;
+    }
+    // Invariants: pw[i] = AND of `plen` elements from i (pw.len() valid
+    // entries); acc[i] = AND of `alen` elements from i.
+    pw.clear();
+    pw.extend_from_slice(src);
+    let mut next = Vec::with_capacity(n);
+    let (mut plen, mut alen) = (1usize, 0usize);
+    let mut rem = win;
+    while rem > 0 {
+        if rem & 1 == 1 {
+            if alen == 0 {
+                acc.extend_from_slice(pw);
+            } else {
+                let off = alen * stride;
+                let valid = acc.len().min(pw.len().saturating_sub(off));
+                acc.truncate(valid);
+                for (x, &y) in acc.iter_mut().zip(&pw[off..off + valid]) {
+                    *x &= y;
+                }
+            }
+            alen += plen;
         }
-        let mut run = border_run;
-        for x in (0..w).rev() {
-            run = if row[x] != 0 { run + 1 } else { 0 };
-            row[x] = u8::from(run >= need && run_left[x] >= need);
+        rem >>= 1;
+        if rem > 0 {
+            let off = plen * stride;
+            let valid = pw.len().saturating_sub(off);
+            next.clear();
+            next.extend(
+                pw[..valid]
+                    .iter()
+                    .zip(&pw[off..off + valid])
+                    .map(|(&a, &b)| a & b),
+            );
+            std::mem::swap(pw, &mut next);
+            plen *= 2;
         }
     }
-    // Vertical pass, with per-column run counters (capped at r + 1) swept
-    // down then up; branch-free so that it vectorises.
-    let cap = need as u16;
-    let border = border_run as u16;
-    let mut down = vec![0u16; w * h];
-    let mut run = vec![border; w];
-    for y in 0..h {
-        let row = &m[y * w..(y + 1) * w];
-        let d = &mut down[y * w..(y + 1) * w];
-        for ((r, &v), o) in run.iter_mut().zip(row).zip(d.iter_mut()) {
-            *r = (*r + 1).min(cap) * v as u16;
-            *o = *r;
-        }
-    }
-    run.fill(border);
-    for y in (0..h).rev() {
-        let row = &mut m[y * w..(y + 1) * w];
-        let d = &down[y * w..(y + 1) * w];
-        for ((r, v), &dv) in run.iter_mut().zip(row.iter_mut()).zip(d) {
-            *r = (*r + 1).min(cap) * *v as u16;
-            *v = u8::from(*r >= cap && dv >= cap);
-        }
-    }
+    acc.truncate(out_len);
 }
 
 /// The mask as a displayable image, 255 inside.
@@ -313,7 +338,7 @@ mod tests {
                 u8::from(!(state >> 33).is_multiple_of(7))
             })
             .collect();
-        for r in 0..4 {
+        for r in [0, 1, 2, 3, 5, 12, 30] {
             for at_border in [false, true] {
                 let mut fast = m.clone();
                 erode(&mut fast, w, h, r, at_border);
