@@ -189,6 +189,8 @@ pub fn canny(
     const TAN_22_5: f32 = 0.414_213_57;
     let mut state = vec![0u8; w * h];
     let mut stack = Vec::new();
+    // Every NMS survivor, in raster order: the only pixels that can be edges.
+    let mut candidates = Vec::new();
     for y in 1..h - 1 {
         for x in 1..w - 1 {
             let i = y * w + x;
@@ -208,6 +210,7 @@ pub fn canny(
                 (mag[i - w + 1], mag[i + w - 1])
             };
             if m > n1 && m >= n2 {
+                candidates.push(i);
                 if m >= high {
                     state[i] = 2;
                     stack.push(i);
@@ -235,8 +238,8 @@ pub fn canny(
             }
         }
     }
-    for (i, &s) in state.iter().enumerate() {
-        if s == 2 && mask.is_none_or(|m| m[i] != 0) {
+    for i in candidates {
+        if state[i] == 2 && mask.is_none_or(|m| m[i] != 0) {
             out.points.push(EdgePoint {
                 x: (i % w) as u32,
                 y: (i / w) as u32,
