@@ -16,7 +16,8 @@
 //! whole block; flat block (`min == max`, e.g. level snow between hills) →
 //! intersect the plane `z = h` directly, which is exact there; otherwise
 //! descend. Within a level a 2D DDA steps from block to block; it climbs a
-//! level when it leaves the parent block (or the ray rises). Traversal
+//! level when it leaves the parent block after skipping a few blocks in a
+//! row (or at once when the ray rises). Traversal
 //! starts at level 3 (8 × 8 cells), which saves descents for short rays. At level 0 the cell's two triangles are
 //! intersected exactly (ray/plane, then a barycentric test in the cell).
 //! The cell triangulation is parry3d's default `HeightField` one under the
@@ -34,6 +35,9 @@ pub(crate) const BRANCH: usize = 2;
 
 /// Pyramid level at which a traversal starts (blocks of 8 × 8 cells).
 const START_LEVEL: usize = 3;
+
+/// Consecutive skipped blocks needed before a descending ray may climb.
+const CLIMB_AFTER: u32 = 4;
 
 /// Block geometry of one level (level 0 = cells), in grid units.
 #[derive(Clone, Copy, Debug)]
@@ -298,6 +302,9 @@ impl World {
             } else {
                 &self.levels[level - 1].min_max
             };
+            // Blocks skipped in a row at this level: climbing right after a
+            // descent mostly ping-pongs straight back down near the surface.
+            let mut skipped = 0u32;
             // Walk along this level (a 2D DDA) until we must descend or climb.
             loop {
                 let mut t_exit = if tx < ty { tx } else { ty };
@@ -359,10 +366,12 @@ impl World {
                 // Climb when leaving the parent block (or when the ray rises):
                 // a descending ray that was not above the parent's max over
                 // the parent's remaining extent still is not.
+                skipped += 1;
                 if level < top_level
                     && (rising
-                        || bx.div_euclid(b) != obx.div_euclid(b)
-                        || by.div_euclid(b) != oby.div_euclid(b))
+                        || (skipped >= CLIMB_AFTER
+                            && (bx.div_euclid(b) != obx.div_euclid(b)
+                                || by.div_euclid(b) != oby.div_euclid(b))))
                 {
                     level += 1;
                     continue 'locate;
