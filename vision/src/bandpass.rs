@@ -62,7 +62,8 @@ pub fn half_kernel(sigma: f64, truncate_sigmas: f64) -> Vec<f32> {
     if sigma.is_nan() || sigma <= 0.0 || !sigma.is_finite() {
         return vec![1.0];
     }
-    let r = ((truncate_sigmas.max(1.0) * sigma).ceil() as usize).max(1);
+    // Capped so that absurd parameters cannot exhaust memory.
+    let r = ((truncate_sigmas.max(1.0) * sigma).ceil().min(1e6) as usize).max(1);
     let k: Vec<f64> = (0..=r)
         .map(|i| (-((i * i) as f64) / (2.0 * sigma * sigma)).exp())
         .collect();
@@ -136,10 +137,22 @@ pub fn dog(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f32>
     if w == 0 || h == 0 || gray.len() != w * h {
         return vec![0.0; w * h];
     }
+    // A Gaussian much wider than the image is a constant there: cap σ.
+    let cap = 2.0 * w.max(h) as f64;
     let (sl, sh) = (
-        params.sigma_low_px,
-        params.sigma_low_px * params.sigma_ratio,
+        params.sigma_low_px.min(cap),
+        (params.sigma_low_px * params.sigma_ratio).min(cap),
     );
+    let capped = BandPassParams {
+        sigma_low_px: sl,
+        sigma_ratio: if sl > 0.0 {
+            sh / sl
+        } else {
+            params.sigma_ratio
+        },
+        ..params.clone()
+    };
+    let params = &capped;
     // Only where the image is large against the kernel (else borders dominate).
     if params.decimate && sl.is_finite() && sh.is_finite() && (w.min(h) as f64) >= 6.0 * sh {
         let mut f = 1usize;

@@ -65,7 +65,8 @@ pub struct HoughParams {
     /// Minimum FHT size N (a power of two, rounded up); the slope resolution
     /// near the axes is atan(1/(N-1)): 0.45° for 128.
     pub fht_min_size: usize,
-    /// Cells needing a larger FHT than this use the accumulator (memory bound).
+    /// Cells needing a larger FHT than this (or than 8192) use the
+    /// accumulator (memory bound).
     pub fht_max_size: usize,
     /// Half-width of the voting window about each pixel's gradient direction,
     /// radians; also the gradient-consistency tolerance of the inliers.
@@ -150,6 +151,8 @@ struct Local {
 }
 
 const FX_SHIFT: u32 = 12;
+/// Largest FHT size whatever the parameters (memory is N × (N + cell height)).
+const FHT_HARD_MAX: usize = 1 << 13;
 
 impl LineFinder {
     /// A finder with `params`.
@@ -209,9 +212,13 @@ impl LineFinder {
         if self.local.len() < self.params.min_edge_pixels.max(2) {
             return None;
         }
-        let fht_n = (cw.max(ch).max(self.params.fht_min_size.max(2))).next_power_of_two();
-        let line = match self.params.method {
-            HoughMethod::Fast if fht_n <= self.params.fht_max_size => self.fht_line(cw, ch, fht_n),
+        let fht_n = cw
+            .max(ch)
+            .max(self.params.fht_min_size.max(2))
+            .checked_next_power_of_two();
+        let fht_n = fht_n.filter(|&n| n <= self.params.fht_max_size.min(FHT_HARD_MAX));
+        let line = match (self.params.method, fht_n) {
+            (HoughMethod::Fast, Some(n)) => self.fht_line(cw, ch, n),
             _ => self.accumulator_line(cw, ch),
         }?;
         self.refine(line, rect)

@@ -226,6 +226,40 @@ mod tests {
     }
 
     #[test]
+    fn absurd_parameters_do_not_panic() {
+        let img = synth::striated(&synth::SynthParams {
+            width: 96,
+            height: 64,
+            ..Default::default()
+        })
+        .image;
+        let mut p = params_for(&img);
+        p.bandpass.sigma_low_px = 1e12;
+        p.hough.fht_min_size = usize::MAX / 2;
+        p.hough.fht_max_size = usize::MAX;
+        p.hough.theta_step_rad = 0.0;
+        p.grid = GridParams {
+            rows: 0,
+            cols: 1000,
+        };
+        let _ = estimate_with_stages(&img, &p);
+        let mut p = params_for(&img);
+        p.bandpass.sigma_low_px = f64::NAN;
+        p.canny.high_quantile = f64::NAN;
+        p.canny.low_ratio = f64::NAN;
+        p.hough.vote_window_rad = f64::NAN;
+        p.hough.inlier_dist_px = f64::NAN;
+        p.min_confidence = f64::NAN;
+        let _ = estimate_with_stages(&img, &p);
+        let mut p = params_for(&img);
+        p.hough.method = HoughMethod::Accumulator;
+        p.hough.theta_step_rad = -1.0;
+        p.mask.smooth_sigma_bins = 1e9;
+        p.mask.min_separation_bins = usize::MAX;
+        let _ = estimate_with_stages(&img, &p);
+    }
+
+    #[test]
     fn uniform_image_has_no_cells() {
         for g in [0u8, 77, 255] {
             let img = GrayImage::from_pixel(320, 240, image::Luma([g]));

@@ -92,7 +92,7 @@ fn smooth(hist: &[u32; 256], sigma: f64) -> [f64; 256] {
         }
         return out;
     }
-    let r = (3.0 * sigma).ceil() as i64;
+    let r = (3.0 * sigma).ceil().min(255.0) as i64;
     let k: Vec<f64> = (-r..=r)
         .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
         .collect();
@@ -150,7 +150,7 @@ pub fn thresholds(hist: &[u32; 256], params: &MaskParams) -> [u8; 2] {
 /// Bounds of the mode around `peak`: the first qualifying minimum on each
 /// side, not crossing bins already assigned to another mode.
 fn mode_bounds(s: &[f64; 256], used: &[bool; 256], peak: usize, params: &MaskParams) -> [usize; 2] {
-    let sep = params.min_separation_bins as i64;
+    let sep = params.min_separation_bins.min(255) as i64;
     let ratio = params.max_valley_ratio;
     let is_min = |i: usize| {
         let lo = (i as i64 - sep).max(0) as usize;
