@@ -18,6 +18,17 @@
 //! striated test frames with known angles, [`slope`] converts image angles to
 //! terrain slopes.
 //!
+//! ```
+//! let frame = vision::bench_frame(); // or vision::to_gray(&decoded_image)
+//! let params = vision::EstimatorParams::for_size(frame.width(), frame.height());
+//! let est = vision::estimate(&frame, &params);
+//! for c in &est.cells {
+//!     let slope_rad = vision::paper_slope_rad(c.angle_rad, 0.0 /* measured roll */);
+//!     assert!(c.confidence >= params.min_confidence && slope_rad.abs() <= std::f64::consts::FRAC_PI_2);
+//! }
+//! assert!(est.cells.len() > 40);
+//! ```
+//!
 //! Deliberately not here: file IO (the caller decodes and writes images),
 //! knowledge of the world or camera pose beyond the measured roll, threads
 //! (the pipeline is single-threaded and deterministic).
@@ -257,6 +268,26 @@ mod tests {
         p.mask.smooth_sigma_bins = 1e9;
         p.mask.min_separation_bins = usize::MAX;
         let _ = estimate_with_stages(&img, &p);
+    }
+
+    #[test]
+    #[ignore = "slow in debug builds; cargo test --release -p vision -- --ignored"]
+    fn large_frame_is_estimated() {
+        // Sinusoidal stripes plus hashed grain (a clean sinusoid has a
+        // two-peaked histogram that the mask would split).
+        let img = GrayImage::from_fn(4000, 3000, |x, y| {
+            let t = (x as f64 * 0.3 + y as f64) / 120.0;
+            let hash = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+            let grain = ((hash.wrapping_mul(0x1656_67B1_9E37_79F9) >> 40) % 25) as f64 - 12.0;
+            image::Luma([(140.0 + 25.0 * (t * std::f64::consts::TAU).sin() + grain) as u8])
+        });
+        let est = estimate(&img, &params_for(&img));
+        assert!(est.cells.len() > 50, "{} cells", est.cells.len());
+        let want = 0.3f64.atan(); // v = -0.3 u + c rises to the right
+        for c in &est.cells {
+            assert!((c.angle_rad - want).abs() < 0.5f64.to_radians(), "{c:?}");
+        }
     }
 
     #[test]

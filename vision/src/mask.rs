@@ -23,6 +23,11 @@
 //! snow mode while holding fewer pixels; the paper's assumption is that snow
 //! fills most of the image).
 //!
+//! Limitation: a nearly noise-free texture of strong contrast (a clean
+//! sinusoid) has a two-peaked histogram whose valley is deep enough to split
+//! the snow into its light and dark bands; `max_valley_ratio = 0` only splits
+//! at empty histogram bins.
+//!
 //! Does not: separate regions of the same gray range (grey clouds pass, as the
 //! paper notes), or look at texture.
 
@@ -61,7 +66,7 @@ impl MaskParams {
         Self {
             smooth_sigma_bins: 2.0,
             min_separation_bins: 8,
-            max_valley_ratio: 0.3,
+            max_valley_ratio: 0.2,
             largest_by_mass: true,
             erosion_radius_px: ((width as f64 * 0.015).round() as usize).max(1),
             erode_at_border: false,
