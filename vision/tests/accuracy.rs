@@ -133,8 +133,8 @@ fn evaluate(scenes: &[SynthParams], method: HoughMethod) -> Stats {
     }
 }
 
-fn check(s: &Stats) {
-    println!("{s:?}");
+fn check(label: &str, s: &Stats) {
+    println!("{label}: {s:?}");
     assert!(
         s.n_err > 100 && s.n_sky_cells > 20,
         "too few cells to judge: {s:?}"
@@ -164,23 +164,35 @@ fn check(s: &Stats) {
 
 #[test]
 fn fast_hough_640x480() {
-    check(&evaluate(&scenes(16, 640, 480), HoughMethod::Fast));
+    check(
+        "fht 640x480",
+        &evaluate(&scenes(16, 640, 480), HoughMethod::Fast),
+    );
 }
 
 #[test]
 fn accumulator_640x480() {
-    check(&evaluate(&scenes(16, 640, 480), HoughMethod::Accumulator));
+    check(
+        "accumulator 640x480",
+        &evaluate(&scenes(16, 640, 480), HoughMethod::Accumulator),
+    );
 }
 
 #[test]
 fn fast_hough_320x240() {
-    check(&evaluate(&scenes(16, 320, 240), HoughMethod::Fast));
+    check(
+        "fht 320x240",
+        &evaluate(&scenes(16, 320, 240), HoughMethod::Fast),
+    );
 }
 
 #[test]
 #[ignore = "slow in debug builds; run with --release -- --ignored"]
 fn large_frames_both_methods() {
     for method in [HoughMethod::Fast, HoughMethod::Accumulator] {
-        check(&evaluate(&scenes(4, 2000, 1500), method));
+        check(
+            &format!("{method:?} 2000x1500"),
+            &evaluate(&scenes(4, 2000, 1500), method),
+        );
     }
 }
