@@ -252,19 +252,25 @@ fn to_gray(
         Some((std, rng)) => {
             for ((g, dep), s) in gray.iter_mut().zip(depth.iter_mut()).zip(samples) {
                 let n: f64 = StandardNormal.sample(rng);
-                *g = (255.0 * gain * s.radiance + std * n)
-                    .round()
-                    .clamp(0.0, 255.0) as u8;
+                *g = gray_level(255.0 * gain * s.radiance + std * n);
                 *dep = s.depth_m;
             }
         }
         None => {
             for ((g, dep), s) in gray.iter_mut().zip(depth.iter_mut()).zip(samples) {
-                *g = (255.0 * gain * s.radiance).round().clamp(0.0, 255.0) as u8;
+                *g = gray_level(255.0 * gain * s.radiance);
                 *dep = s.depth_m;
             }
         }
     }
+}
+
+/// Rounds (half up) and clamps to a gray level; `floor(x + ½)` equals
+/// `round` for the non-negative values that survive the clamp and avoids
+/// a libm call.
+#[inline]
+fn gray_level(x: f64) -> u8 {
+    (x.clamp(0.0, 255.0) + 0.5) as u8
 }
 
 /// Row `row`'s pixel-noise stream.
@@ -350,7 +356,7 @@ pub fn render_rgb(world: &worlds::World, camera: &Camera, params: &RenderParams)
                     Kind::Ridge => [1.1, 1.0, 0.9],
                     Kind::Hood => [1.3, 0.9, 0.6],
                 };
-                *c = tint.map(|t| (r * t).round().clamp(0.0, 255.0) as u8);
+                *c = tint.map(|t| gray_level(r * t));
             }
         },
     );

@@ -14,7 +14,7 @@
 //! `[period_min/2, period_max/2]` and a random contrast factor. Edges between
 //! half-bands are smoothstep ramps whose half-width is
 //! `min(w_left, w_right) / (2·sharpness)`. Grain is 2D value noise of size
-//! `grain_scale_m`.
+//! `grain_scale_m` (a seeded periodic 256 × 256 lattice, smoothstep-interpolated).
 //!
 //! Pre-filtering (anti-aliasing): a box/Gaussian filter of standard deviation
 //! `σ` attenuates a sinusoid of period `P` by `exp(-2π²σ²/P²)`; each band's
@@ -26,13 +26,17 @@
 //! Deliberately not done: no 2D sastrugi shapes, no colour, no lighting (the
 //! renderer shades), no texture images.
 
-use crate::noise::{exp_neg_approx, fast_floor, mix64, unit_from_hash, value2};
+use crate::noise::{exp_neg_approx, fast_floor, mix64, unit_from_hash};
 use crate::TextureParams;
 use glam::DVec2;
 
 /// Number of half-bands in the periodic band table (even, so light/dark
 /// alternation is consistent across the wrap).
 const HALF_BANDS: usize = 4096;
+
+/// Edge of the periodic grain lattice tile (period `GRAIN_TILE · grain_scale_m`,
+/// 7.7 m at the default 3 cm grain: far larger than any grain feature).
+const GRAIN_TILE: usize = 256;
 
 /// Precomputed band table for one world.
 #[derive(Clone, Debug)]
@@ -50,7 +54,8 @@ pub(crate) struct Texture {
     bins: Vec<u32>,
     bin_m: f64,
     period_m: f64,
-    grain_seed: u64,
+    /// Grain lattice values minus ½, periodic `GRAIN_TILE × GRAIN_TILE`.
+    grain: Vec<f32>,
     /// Meander offset tabulated along `p·a` (linear interpolation).
     meander_t0: f64,
     meander_inv_step: f64,
@@ -139,8 +144,32 @@ impl Texture {
             bins,
             bin_m,
             period_m,
-            grain_seed: mix64(seed ^ 0x6A41_0000_0000_0002),
+            grain: {
+                let gs = mix64(seed ^ 0x6A41_0000_0000_0002);
+                (0..GRAIN_TILE * GRAIN_TILE)
+                    .map(|k| (unit_from_hash(mix64(gs ^ k as u64)) - 0.5) as f32)
+                    .collect()
+            },
         }
+    }
+
+    /// Value noise (smoothstep-interpolated lattice), in `[-½, ½]`, at
+    /// lattice coordinates `(x, y)`.
+    #[inline]
+    fn grain_at(&self, x: f64, y: f64) -> f64 {
+        let x0 = fast_floor(x);
+        let y0 = fast_floor(y);
+        let fx = x - x0;
+        let fy = y - y0;
+        let fx = fx * fx * (3.0 - 2.0 * fx);
+        let fy = fy * fy * (3.0 - 2.0 * fy);
+        let m = GRAIN_TILE as i64 - 1;
+        let (i0, j0) = ((x0 as i64) & m, (y0 as i64) & m);
+        let (i1, j1) = ((i0 + 1) & m, (j0 + 1) & m);
+        let g = |i: i64, j: i64| f64::from(self.grain[(j * GRAIN_TILE as i64 + i) as usize]);
+        let a = g(i0, j0) + (g(i1, j0) - g(i0, j0)) * fx;
+        let b = g(i0, j1) + (g(i1, j1) - g(i0, j1)) * fx;
+        a + (b - a) * fy
     }
 
     /// The unit vector across the bands (the direction `s` increases).
@@ -211,7 +240,7 @@ impl Texture {
             );
             if g_att > 1e-4 {
                 let inv = 1.0 / prm.grain_scale_m;
-                let g = value2(self.grain_seed, p.x * inv, p.y * inv) - 0.5;
+                let g = self.grain_at(p.x * inv, p.y * inv);
                 albedo += 2.0 * prm.grain_amplitude * g * g_att;
             }
         }
