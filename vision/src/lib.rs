@@ -130,6 +130,13 @@ pub struct FrameEstimate {
     pub cells: Vec<CellEstimate>,
 }
 
+impl FrameEstimate {
+    /// The estimate of cell (`row`, `col`), if it has one.
+    pub fn cell(&self, row: usize, col: usize) -> Option<&CellEstimate> {
+        self.cells.iter().find(|c| c.row == row && c.col == col)
+    }
+}
+
 /// Intermediate images of the pipeline, for display (the panels of Fig. 2).
 #[derive(Clone, Debug)]
 pub struct Stages {
@@ -231,6 +238,7 @@ mod tests {
                 GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13) % 256) as u8]));
             let (est, stages) = estimate_with_stages(&img, &params_for(&img));
             assert_eq!((est.width, est.height), (w, h));
+            assert!(est.cell(0, 0).is_none() || !est.cells.is_empty());
             assert_eq!(stages.mask.dimensions(), (w, h));
             assert!(est.cells.len() <= 64);
         }
@@ -317,6 +325,9 @@ mod tests {
         });
         let est = estimate(&s.image, &params_for(&s.image));
         assert!(est.cells.len() > 30, "only {} cells", est.cells.len());
+        let first = &est.cells[0];
+        assert_eq!(est.cell(first.row, first.col), Some(first));
+        assert!(est.cell(99, 0).is_none());
         let mut errs: Vec<f64> = est
             .cells
             .iter()
