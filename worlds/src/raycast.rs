@@ -16,9 +16,10 @@
 //! whole block; flat block (`min == max`, e.g. level snow between hills) →
 //! intersect the plane `z = h` directly, which is exact there; otherwise
 //! descend. Within a level a 2D DDA steps from block to block; it climbs a
-//! level when it leaves the parent block after skipping a few blocks in a
-//! row (or at once when the ray rises). Traversal
-//! starts at level 3 (8 × 8 cells), which saves descents for short rays. At level 0 the cell's two triangles are
+//! level after skipping a few blocks in a row when it leaves the parent
+//! block (or, for a rising ray, anywhere). Traversal starts at level 6
+//! (64 × 64 cells). Any start level and climbing rule give the same, exact
+//! result; these only change the number of steps. At level 0 the cell's two triangles are
 //! intersected exactly (ray/plane, then a barycentric test in the cell).
 //! The cell triangulation is parry3d's default `HeightField` one under the
 //! axis mapping of `sim::render`: each cell is split along its south-west →
@@ -33,10 +34,11 @@ use glam::DVec3;
 /// Blocks per level step (each block has `BRANCH × BRANCH` children).
 pub(crate) const BRANCH: usize = 2;
 
-/// Pyramid level at which a traversal starts (blocks of 8 × 8 cells).
-const START_LEVEL: usize = 3;
+/// Pyramid level at which a traversal starts (blocks of 64 × 64 cells;
+/// tuned on camera frames of the course by instruction counts).
+const START_LEVEL: usize = 6;
 
-/// Consecutive skipped blocks needed before a descending ray may climb.
+/// Consecutive skipped blocks needed before a ray may climb a level.
 const CLIMB_AFTER: u32 = 4;
 
 /// Block geometry of one level (level 0 = cells), in grid units.
@@ -363,15 +365,16 @@ impl World {
                     }
                     ty = exit_y(by);
                 }
-                // Climb when leaving the parent block (or when the ray rises):
-                // a descending ray that was not above the parent's max over
-                // the parent's remaining extent still is not.
+                // Climb after a run of skips, when leaving the parent block
+                // (a descending ray that was not above the parent's max over
+                // the parent's remaining extent still is not) or, for a
+                // rising ray, anywhere.
                 skipped += 1;
                 if level < top_level
+                    && skipped >= CLIMB_AFTER
                     && (rising
-                        || (skipped >= CLIMB_AFTER
-                            && (bx.div_euclid(b) != obx.div_euclid(b)
-                                || by.div_euclid(b) != oby.div_euclid(b))))
+                        || bx.div_euclid(b) != obx.div_euclid(b)
+                        || by.div_euclid(b) != oby.div_euclid(b))
                 {
                     level += 1;
                     continue 'locate;
