@@ -1,5 +1,5 @@
-//! Developer tool: runs the pipeline on a synthetic frame (or on PNG/JPEG
-//! files given as arguments) and writes the Fig. 2 panels to a directory.
+//! Developer tool: runs the pipeline on two synthetic frames (the bench frame
+//! and one with grey clouds; or on PNG/JPEG files given as arguments) and writes the Fig. 2 panels to a directory.
 //!
 //! `cargo run -p vision --release --example stages -- OUT_DIR [IMAGE...]`.
 //! Writes `<name>_{hist,mask,bandpass,edges,overlay}.png` and prints the
@@ -17,6 +17,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         inputs.push((
             "synth".into(),
             image::DynamicImage::ImageLuma8(vision::bench_frame()),
+        ));
+        let clouds = vision::synth::SynthParams {
+            sky_frac: 0.35,
+            cloud_contrast: 35.0,
+            ..Default::default()
+        };
+        inputs.push((
+            "synth_clouds".into(),
+            image::DynamicImage::ImageLuma8(vision::synth::striated(&clouds).image),
         ));
     }
     for f in files {

@@ -63,6 +63,10 @@ pub struct SynthParams {
     pub grain_sigma: f64,
     /// Amplitude of the blotchy low-frequency noise, gray levels.
     pub blotch_amplitude: f64,
+    /// 0 for a clear, bright sky. Above 0: grey clouds in the snow's gray
+    /// range, textured with this amplitude (gray levels): the paper's
+    /// Fig. 3(d) case that the histogram mask cannot remove.
+    pub cloud_contrast: f64,
 }
 
 impl Default for SynthParams {
@@ -81,6 +85,7 @@ impl Default for SynthParams {
             lighting_gradient: 0.25,
             grain_sigma: 6.0,
             blotch_amplitude: 5.0,
+            cloud_contrast: 0.0,
         }
     }
 }
@@ -250,6 +255,12 @@ pub fn striated(p: &SynthParams) -> SynthImage {
     let amp_noise = ValueNoise::new(&mut rng, w, h, 60.0 * scale);
     let blotch = ValueNoise::new(&mut rng, w, h, 6.0 * scale);
     let horizon_phase = rng.range(0.0, std::f64::consts::TAU);
+    // Clouds draw from their own stream so that they leave the rest unchanged.
+    let mut cloud_rng = Rng(p.seed ^ 0xC10D_C10D_C10D_C10D);
+    let clouds = [
+        ValueNoise::new(&mut cloud_rng, w, h, 45.0 * scale),
+        ValueNoise::new(&mut cloud_rng, w, h, 12.0 * scale),
+    ];
     let rocks: Vec<(f64, f64, f64, f64, f64)> = (0..p.rocks)
         .map(|_| {
             let cx = rng.range(0.1, 0.9) * w as f64;
@@ -273,7 +284,13 @@ pub fn striated(p: &SynthParams) -> SynthImage {
                 h as f64 * (p.sky_frac + 0.02 * (u / w as f64 * 9.0 + horizon_phase).sin());
             let (label, value) = if v < horizon {
                 let t = v / horizon.max(1.0);
-                (Label::Sky, 238.0 - 22.0 * t + 1.5 * rng.normal())
+                let value = if p.cloud_contrast > 0.0 {
+                    let c = 0.7 * clouds[0].at(u, v) + 0.3 * clouds[1].at(u, v);
+                    p.snow_level + 10.0 - 10.0 * t + p.cloud_contrast * c + 2.0 * rng.normal()
+                } else {
+                    238.0 - 22.0 * t + 1.5 * rng.normal()
+                };
+                (Label::Sky, value)
             } else if let Some(r) = rocks
                 .iter()
                 .find(|r| ((u - r.0) / r.2).powi(2) + ((v - r.1) / r.3).powi(2) <= 1.0)

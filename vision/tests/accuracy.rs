@@ -50,6 +50,7 @@ fn scenes(n: usize, width: u32, height: u32) -> Vec<SynthParams> {
                 lighting_gradient: r.range(0.0, 0.4),
                 grain_sigma: r.range(3.0, 9.0),
                 blotch_amplitude: r.range(2.0, 6.0),
+                cloud_contrast: 0.0,
             }
         })
         .collect()
@@ -195,4 +196,46 @@ fn large_frames_both_methods() {
             &evaluate(&scenes(4, 2000, 1500), method),
         );
     }
+}
+
+/// The paper's Fig. 3(d) limitation: grey clouds in the snow's gray range
+/// pass the histogram mask, and their texture gives fictitious estimates in
+/// cells a clear sky leaves empty. (With these soft, blobby clouds the
+/// confidence threshold rejects most of them: a few per cent of all-sky cells
+/// are estimated; streaky real clouds may fare worse.)
+#[test]
+fn grey_clouds_pass_the_mask() {
+    let mut clear = scenes(8, 640, 480);
+    for s in &mut clear {
+        s.sky_frac = 0.35;
+    }
+    let cloudy: Vec<SynthParams> = clear
+        .iter()
+        .map(|s| SynthParams {
+            cloud_contrast: 35.0,
+            ..s.clone()
+        })
+        .collect();
+    let (c, k) = (
+        evaluate(&clear, HoughMethod::Fast),
+        evaluate(&cloudy, HoughMethod::Fast),
+    );
+    println!("clear sky: {c:?}\ngrey clouds: {k:?}");
+    assert!(
+        c.sky_estimated <= 0.02,
+        "clear sky estimated {:.3}",
+        c.sky_estimated
+    );
+    assert!(
+        k.sky_estimated > c.sky_estimated,
+        "cloud cells estimated {:.3}",
+        k.sky_estimated
+    );
+    assert!(
+        k.n_estimates > c.n_estimates + 20,
+        "clouds added only {} estimates",
+        k.n_estimates - c.n_estimates
+    );
+    // The snow itself is still estimated as well as before.
+    assert!(k.median_err_deg <= 0.5 && k.snow_coverage >= 0.8, "{k:?}");
 }
