@@ -147,6 +147,10 @@ pub struct VisionConfig {
     /// Cells below this confidence have no estimate; `None` keeps the
     /// estimator's default.
     pub min_confidence: Option<f64>,
+    /// Grid rows at the top of the frame that are not estimated at all (the
+    /// paper: the uppermost row sees sky and distant ridges, and "in
+    /// practice, [is] not calculated at all").
+    pub skip_top_rows: usize,
 }
 
 impl Default for VisionConfig {
@@ -156,6 +160,7 @@ impl Default for VisionConfig {
             grid_rows: 8,
             grid_cols: 8,
             min_confidence: None,
+            skip_top_rows: 1,
         }
     }
 }
@@ -166,11 +171,38 @@ impl Default for VisionConfig {
 pub struct ControlParams {
     /// Frames processed (and commands issued) per simulated second.
     pub rate_hz: f64,
+    /// Fuzzy input sets: up to this |slope| an input is fully Flat, degrees.
+    pub flat_full_deg: f64,
+    /// From this |slope| an input is fully Sloped, degrees.
+    pub sloped_full_deg: f64,
+    /// Up to this |slope| fully Sloped; Steep starts rising here, degrees.
+    pub steep_start_deg: f64,
+    /// From this |slope| fully Steep, degrees.
+    pub steep_full_deg: f64,
 }
 
 impl Default for ControlParams {
     fn default() -> Self {
-        Self { rate_hz: 2.0 }
+        let s = nav::SlopeSetParams::default();
+        Self {
+            rate_hz: 2.0,
+            flat_full_deg: s.flat_full_deg,
+            sloped_full_deg: s.sloped_full_deg,
+            steep_start_deg: s.steep_start_deg,
+            steep_full_deg: s.steep_full_deg,
+        }
+    }
+}
+
+impl ControlParams {
+    /// The fuzzy input-set breakpoints.
+    pub fn slope_sets(&self) -> nav::SlopeSetParams {
+        nav::SlopeSetParams {
+            flat_full_deg: self.flat_full_deg,
+            sloped_full_deg: self.sloped_full_deg,
+            steep_start_deg: self.steep_start_deg,
+            steep_full_deg: self.steep_full_deg,
+        }
     }
 }
 
@@ -398,6 +430,14 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
             v.grid_cols
         );
     }
+    if v.skip_top_rows >= v.grid_rows {
+        bail!(
+            "{}: `vision.skip_top_rows` ({}) must be below `vision.grid_rows` ({})",
+            f.display(),
+            v.skip_top_rows,
+            v.grid_rows
+        );
+    }
     if let Some(mc) = v.min_confidence {
         non_negative(f, "vision.min_confidence", mc)?;
     }
@@ -410,6 +450,22 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
         );
     }
     positive(f, "truth.offset_m", raw.truth.offset_m)?;
+    let cp = raw.control;
+    positive(f, "control.flat_full_deg", cp.flat_full_deg)?;
+    if !(cp.flat_full_deg < cp.sloped_full_deg
+        && cp.sloped_full_deg <= cp.steep_start_deg
+        && cp.steep_start_deg < cp.steep_full_deg
+        && cp.steep_full_deg.is_finite())
+    {
+        bail!(
+            "{}: `control`: need 0 < flat_full_deg < sloped_full_deg <= steep_start_deg < steep_full_deg, got {} {} {} {}",
+            f.display(),
+            cp.flat_full_deg,
+            cp.sloped_full_deg,
+            cp.steep_start_deg,
+            cp.steep_full_deg
+        );
+    }
 
     let drive = match raw.drive {
         None => None,

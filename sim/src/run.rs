@@ -171,7 +171,7 @@ pub fn simulate(
     world: &worlds::World,
     observer: &mut dyn Observer,
 ) -> Result<RunResult, RunError> {
-    let controller = nav::Controller::paper();
+    let controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
     let vparams = estimator_params(sc);
     let truth = GroundTruth::new(world, sc.truth.offset_m);
     let mut sensor = AttitudeSensor::new(sc.sensor, sc.seed);
@@ -322,6 +322,7 @@ fn estimate_rows(
     let pparams = vision::perspective::PerspectiveParams::default();
     est.cells
         .iter()
+        .filter(|c| c.row >= sc.vision.skip_top_rows)
         .map(|c| {
             let paper = vision::paper_slope_rad(c.angle_rad, measured.roll_rad);
             let persp = vision::perspective::perspective_slope_rad(&model, c.u_px, c.v_px, c.angle_rad, &pparams)
