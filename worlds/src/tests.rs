@@ -405,3 +405,21 @@ fn backdrop_sky_ridge_and_far_ground() {
         .count();
     assert!(n_cloud > 40 && n_cloud < 360, "{n_cloud}");
 }
+
+#[test]
+fn texture_pyramid_matches_the_analytic_filter() {
+    let w = World::new(WorldSpec::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (mut sum, mut worst) = (0.0f64, 0.0f64);
+    let n = 20_000u32;
+    for _ in 0..n {
+        let p = DVec2::new(rng.random_range(0.0..40.0), rng.random_range(0.0..40.0));
+        let f: f64 = 10f64.powf(rng.random_range(-3.0..0.7));
+        let a = w.texture.albedo(p, f, f);
+        let b = w.texture.albedo_exact(p, f, f);
+        sum += (a - b).abs();
+        worst = worst.max((a - b).abs());
+    }
+    let mean = sum / f64::from(n);
+    assert!(mean < 0.01 && worst < 0.08, "mean {mean} worst {worst}");
+}

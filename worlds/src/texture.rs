@@ -21,7 +21,12 @@
 //! deviation from the mean and the grain are multiplied by that factor, with
 //! `σ = footprint / 2` and `P` = the local light+dark cycle (`2·w`) or the
 //! grain size. Edge ramps widen with `σ` too. Detail finer than the footprint
-//! therefore fades to the mean albedo instead of aliasing.
+//! therefore fades to the mean albedo instead of aliasing. For speed the
+//! filtered band profile is tabulated at construction in a 1D pyramid
+//! (level `j`: spacing `ds0·2^j`, footprint `ds0·2^(j+1)`, `ds0` a tenth of
+//! the narrowest half-band) and looked up with linear interpolation in `s`
+//! and between levels (a 1D mip-map, Williams, "Pyramidal Parametrics",
+//! SIGGRAPH 1983); the analytic version is kept as the test reference.
 //!
 //! Deliberately not done: no 2D sastrugi shapes, no colour, no lighting (the
 //! renderer shades), no texture images.
@@ -32,7 +37,7 @@ use glam::DVec2;
 
 /// Number of half-bands in the periodic band table (even, so light/dark
 /// alternation is consistent across the wrap).
-const HALF_BANDS: usize = 4096;
+const HALF_BANDS: usize = 1024;
 
 /// Edge of the periodic grain lattice tile (period `GRAIN_TILE · grain_scale_m`,
 /// 7.7 m at the default 3 cm grain: far larger than any grain feature).
@@ -60,6 +65,10 @@ pub(crate) struct Texture {
     meander_t0: f64,
     meander_inv_step: f64,
     meander: Vec<f64>,
+    /// Pre-filtered band deviations, coarsest last (see `band_lookup`).
+    pyramid: Vec<Vec<f32>>,
+    inv_ds0: f64,
+    inv_two_ds0: f64,
 }
 
 #[inline]
@@ -130,7 +139,10 @@ impl Texture {
         let meander = (0..n)
             .map(|k| meander_exact(params, phase1, phase2, t_lo + k as f64 * step))
             .collect();
-        Texture {
+        let mut tex = Texture {
+            pyramid: Vec::new(),
+            inv_ds0: 0.0,
+            inv_two_ds0: 0.0,
             meander_t0: t_lo,
             meander_inv_step: 1.0 / step,
             meander,
@@ -150,7 +162,37 @@ impl Texture {
                     .map(|k| (unit_from_hash(mix64(gs ^ k as u64)) - 0.5) as f32)
                     .collect()
             },
+        };
+        tex.build_pyramid();
+        tex
+    }
+
+    /// Samples `band_exact` into the pre-filtered pyramid (finest spacing a
+    /// tenth of the narrowest half-band, at most 2^17 samples; levels until
+    /// the footprint exceeds 8 longest periods, where the bands are gone).
+    fn build_pyramid(&mut self) {
+        let half_min = 0.5 * self.params.stripe_period_min_m;
+        let ds0 = (half_min / 10.0).max(self.period_m / (1u64 << 17) as f64);
+        let mut levels = Vec::new();
+        let mut ds = ds0;
+        loop {
+            let footprint = 2.0 * ds;
+            let n = (self.period_m / ds).ceil() as usize + 2;
+            let level: Vec<f32> = (0..n)
+                .map(|k| {
+                    let s = (k as f64 * ds).min(self.period_m);
+                    self.band_exact(s, footprint) as f32
+                })
+                .collect();
+            levels.push(level);
+            if footprint > 8.0 * self.params.stripe_period_max_m || n < 4 {
+                break;
+            }
+            ds *= 2.0;
         }
+        self.pyramid = levels;
+        self.inv_ds0 = 1.0 / ds0;
+        self.inv_two_ds0 = 0.5 / ds0;
     }
 
     /// Value noise (smoothstep-interpolated lattice), in `[-½, ½]`, at
@@ -192,11 +234,11 @@ impl Texture {
         p.dot(self.across) + offset
     }
 
-    /// Albedo with separate footprints across the bands and for the grain (metres).
-    pub(crate) fn albedo(&self, p: DVec2, footprint_across_m: f64, footprint_grain_m: f64) -> f64 {
+    /// Band deviation from the base albedo at band coordinate `s` (metres,
+    /// in `[0, period)`), pre-filtered analytically for a footprint across the
+    /// bands of `footprint_across_m`.
+    fn band_exact(&self, s: f64, footprint_across_m: f64) -> f64 {
         let prm = &self.params;
-        let s0 = self.band_coordinate(p);
-        let s = (s0 - fast_floor(s0 / self.period_m) * self.period_m).clamp(0.0, self.period_m);
         let bin = ((s / self.bin_m) as usize).min(self.bins.len() - 1);
         let mut i = self.bins[bin] as usize;
         while i + 1 < HALF_BANDS && self.edges[i + 1] <= s {
@@ -223,14 +265,81 @@ impl Texture {
         let ramp = (ramp0 * ramp0 + sigma * sigma)
             .sqrt()
             .min(0.5 * w.min(nb_w));
-        let band = if dist < ramp {
+        if dist < ramp {
             let other = self.deviation[nb] * atten(nb_w);
             // weight of the neighbour: 0.5 at the edge, 0 at distance `ramp`.
             let wn = 0.5 * (1.0 - smoothstep01(dist / ramp));
             own + (other - own) * wn
         } else {
             own
+        }
+    }
+
+    /// Band coordinate wrapped into `[0, period)`.
+    #[inline]
+    fn wrapped_s(&self, p: DVec2) -> f64 {
+        let s0 = self.band_coordinate(p);
+        (s0 - fast_floor(s0 / self.period_m) * self.period_m).clamp(0.0, self.period_m)
+    }
+
+    /// Band deviation looked up in the pre-filtered pyramid: level `j` holds
+    /// `band_exact` sampled every `ds0·2^j` for a footprint of `ds0·2^(j+1)`;
+    /// levels and samples are blended linearly.
+    #[inline]
+    fn band_lookup(&self, s: f64, footprint_across_m: f64) -> f64 {
+        let x = footprint_across_m * self.inv_two_ds0;
+        let top = self.pyramid.len() - 1;
+        let (j, frac) = if x <= 1.0 {
+            (0, 0.0)
+        } else {
+            // log2 from the float's exponent and (linearised) mantissa.
+            let bits = x.to_bits();
+            let e = ((bits >> 52) & 0x7ff) as usize - 1023;
+            let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+            (e, m - 1.0)
         };
+        if j >= top {
+            return 0.0;
+        }
+        let sample = |level: &Vec<f32>, inv_ds: f64| -> f64 {
+            let u = s * inv_ds;
+            let k = (u as usize).min(level.len() - 2);
+            let f = u - k as f64;
+            let a = f64::from(level[k]);
+            a + (f64::from(level[k + 1]) - a) * f
+        };
+        let inv0 = self.inv_ds0 / (1u64 << j) as f64;
+        let a = sample(&self.pyramid[j], inv0);
+        if frac == 0.0 {
+            return a;
+        }
+        let b = sample(&self.pyramid[j + 1], 0.5 * inv0);
+        a + (b - a) * frac
+    }
+
+    /// Albedo from the analytic filter (slow; the reference for the pyramid).
+    #[cfg(test)]
+    pub(crate) fn albedo_exact(
+        &self,
+        p: DVec2,
+        footprint_across_m: f64,
+        footprint_grain_m: f64,
+    ) -> f64 {
+        let band = self.band_exact(self.wrapped_s(p), footprint_across_m);
+        self.finish(p, band, footprint_grain_m)
+    }
+
+    /// Albedo with separate footprints across the bands and for the grain (metres).
+    #[inline]
+    pub(crate) fn albedo(&self, p: DVec2, footprint_across_m: f64, footprint_grain_m: f64) -> f64 {
+        let band = self.band_lookup(self.wrapped_s(p), footprint_across_m.max(0.0));
+        self.finish(p, band, footprint_grain_m)
+    }
+
+    /// Base albedo + band deviation + pre-filtered grain, clamped to `[0, 1]`.
+    #[inline]
+    fn finish(&self, p: DVec2, band: f64, footprint_grain_m: f64) -> f64 {
+        let prm = &self.params;
         let mut albedo = prm.base_albedo + band;
         if prm.grain_amplitude > 0.0 {
             let g_sigma = 0.5 * footprint_grain_m.max(0.0);
