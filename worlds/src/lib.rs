@@ -292,6 +292,10 @@ pub struct World {
     heights: Vec<f32>,
     levels: Vec<raycast::Level>,
     meta: Vec<raycast::LevelMeta>,
+    /// Height range used to clip rays, metres: the vertex range widened by a
+    /// small margin so rays ending exactly on the lowest or highest surface
+    /// point stay inside the clipped interval despite rounding.
+    z_clip_m: [f64; 2],
     texture: texture::Texture,
     backdrop: backdrop::Backdrop,
     sun_dir: DVec3,
@@ -529,6 +533,10 @@ impl World {
         }
         let levels = raycast::build_pyramid(&heights, nx, ny);
         let meta = raycast::level_meta(&levels, ncx, ncy);
+        let [zlo, zhi] = levels[levels.len() - 1].min_max[0];
+        let (zlo, zhi) = (f64::from(zlo), f64::from(zhi));
+        let margin = 1e-6 * (1.0 + zlo.abs().max(zhi.abs()));
+        let z_clip_m = [zlo - margin, zhi + margin];
         let b = &spec.backdrop;
         let (az, el) = (
             b.sun_azimuth_deg.to_radians(),
@@ -554,6 +562,7 @@ impl World {
             heights,
             levels,
             meta,
+            z_clip_m,
             texture,
             backdrop,
             sun_dir,

@@ -145,6 +145,27 @@ pub(crate) fn build_pyramid(heights: &[f32], nx: usize, ny: usize) -> Vec<Level>
     levels
 }
 
+/// Clips `[t0, t1]` to the slab `lo ≤ o + t·d ≤ hi` of one axis (`inv` =
+/// `1/d`); `false` if the ray misses the slab. Plain comparisons (inputs
+/// are finite) keep this cheap: it runs once per ray.
+#[inline]
+fn slab(o: f64, d: f64, inv: f64, lo: f64, hi: f64, t0: &mut f64, t1: &mut f64) -> bool {
+    if d == 0.0 {
+        return lo <= o && o <= hi;
+    }
+    let (mut ta, mut tb) = ((lo - o) * inv, (hi - o) * inv);
+    if ta > tb {
+        std::mem::swap(&mut ta, &mut tb);
+    }
+    if ta > *t0 {
+        *t0 = ta;
+    }
+    if tb < *t1 {
+        *t1 = tb;
+    }
+    true
+}
+
 /// Result of the traversal in grid units.
 pub(crate) struct GridHit {
     pub(crate) t: f64,
@@ -215,43 +236,23 @@ impl World {
         let inv_cell = 1.0 / self.cell_m;
         let o = DVec3::new(origin.x * inv_cell, origin.y * inv_cell, origin.z);
         let d = DVec3::new(dir.x * inv_cell, dir.y * inv_cell, dir.z);
-        let gx = self.ncx as f64;
-        let gy = self.ncy as f64;
-        let top = &self.levels[self.levels.len() - 1];
-        let [zmin, zmax] = top.min_max[0];
-        // A small margin keeps rays that end exactly on the lowest or highest
-        // surface point inside the clipped interval despite rounding.
-        let margin = 1e-6 * (1.0 + f64::from(zmin).abs().max(f64::from(zmax).abs()));
-        let (zmin, zmax) = (f64::from(zmin) - margin, f64::from(zmax) + margin);
-        // Clip to the world box.
-        let mut t0: f64 = 0.0;
-        let mut t1: f64 = max_t;
-        for (oc, dc, lo, hi) in [
-            (o.x, d.x, 0.0, gx),
-            (o.y, d.y, 0.0, gy),
-            (o.z, d.z, zmin, zmax),
-        ] {
-            if dc == 0.0 {
-                if oc < lo || oc > hi {
-                    return None;
-                }
-            } else {
-                let inv = 1.0 / dc;
-                let (ta, tb) = ((lo - oc) * inv, (hi - oc) * inv);
-                let (ta, tb) = if ta <= tb { (ta, tb) } else { (tb, ta) };
-                t0 = t0.max(ta);
-                t1 = t1.min(tb);
-            }
-        }
-        if t0.is_nan() || t1.is_nan() || t0 > t1 {
-            return None;
-        }
         let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
         let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
-        let top_level = self.levels.len(); // level k: 0 = cells, k >= 1 = levels[k - 1]
-                                           // Starting low saves the descents for the many short camera rays;
-                                           // long rays climb one level per skipped block, so this is cheap for
-                                           // them too. Any start level gives the same (exact) result.
+        let inv_dz = if d.z != 0.0 { 1.0 / d.z } else { f64::INFINITY };
+        // Clip to the world box (z range with a small margin, see `z_clip_m`).
+        let [zmin, zmax] = self.z_clip_m;
+        let mut t0: f64 = 0.0;
+        let mut t1: f64 = max_t;
+        if !(slab(o.x, d.x, inv_dx, 0.0, self.ncx as f64, &mut t0, &mut t1)
+            && slab(o.y, d.y, inv_dy, 0.0, self.ncy as f64, &mut t0, &mut t1)
+            && slab(o.z, d.z, inv_dz, zmin, zmax, &mut t0, &mut t1))
+            || t0 > t1
+        {
+            return None;
+        }
+        // Level k: 0 = cells, k >= 1 = levels[k - 1]. Any start level gives
+        // the same (exact) result; see START_LEVEL.
+        let top_level = self.levels.len();
         let mut level = START_LEVEL.min(top_level);
         let mut t = t0;
         let (pos_x, pos_y) = (d.x > 0.0, d.y > 0.0);
@@ -392,7 +393,11 @@ impl World {
     ) -> Option<crate::RayHit> {
         let hit = self.traverse(origin, dir, max_t)?;
         let point = origin + dir * hit.t;
-        let normal = DVec3::new(-hit.grad[0], -hit.grad[1], 1.0).normalize();
+        let normal = if hit.grad == [0.0, 0.0] {
+            DVec3::Z
+        } else {
+            DVec3::new(-hit.grad[0], -hit.grad[1], 1.0).normalize()
+        };
         Some(crate::RayHit {
             t: hit.t,
             point,
