@@ -145,7 +145,9 @@ pub struct VisionConfig {
     /// Grid columns (the paper: 8).
     pub grid_cols: usize,
     /// Cells below this confidence have no estimate; `None` keeps the
-    /// estimator's default.
+    /// estimator's own default (0.3, tuned on photographs). The simulator's
+    /// default is 0.5: in rendered frames the near cells below that are
+    /// mostly snow grain (see the accuracy study).
     pub min_confidence: Option<f64>,
     /// Grid rows at the top of the frame that are not estimated at all (the
     /// paper: the uppermost row sees sky and distant ridges, and "in
@@ -159,7 +161,7 @@ impl Default for VisionConfig {
             estimator: Estimator::Paper,
             grid_rows: 8,
             grid_cols: 8,
-            min_confidence: None,
+            min_confidence: Some(0.5),
             skip_top_rows: 1,
         }
     }
