@@ -142,7 +142,11 @@ pub fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         Command::Run(a) => cmd_run(a),
-        Command::Trials { dir, scenarios, no_rrd } => cmd_trials(dir, &scenarios, no_rrd),
+        Command::Trials {
+            dir,
+            scenarios,
+            no_rrd,
+        } => cmd_trials(dir, &scenarios, no_rrd),
         Command::Render {
             scenario,
             out,
@@ -159,10 +163,17 @@ pub fn run() -> Result<ExitCode> {
         } => cmd_vision(&images, json, overlay.as_deref(), stages.as_deref()),
         Command::Fuzzy { inputs, export } => cmd_fuzzy(inputs.as_deref(), export.as_deref()),
         Command::Study { dir, scenario } => {
-            crate::study::run_study(&scenario, &dir.unwrap_or_else(|| PathBuf::from("runs/study")))?;
+            crate::study::run_study(
+                &scenario,
+                &dir.unwrap_or_else(|| PathBuf::from("runs/study")),
+            )?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Bench { json, scenario, reps } => cmd_bench(&scenario, json, reps.max(1)),
+        Command::Bench {
+            json,
+            scenario,
+            reps,
+        } => cmd_bench(&scenario, json, reps.max(1)),
     }
 }
 
@@ -184,7 +195,9 @@ impl Progress {
     fn new(label: &str, duration_s: f64) -> Self {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = indicatif::ProgressBar::new(duration_s.ceil() as u64);
-            if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix:>10} [{bar:40}] {pos}/{len} s sim time ({elapsed})") {
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{prefix:>10} [{bar:40}] {pos}/{len} s sim time ({elapsed})",
+            ) {
                 b.set_style(style.progress_chars("=> "));
             }
             b.set_prefix(label.to_owned());
@@ -222,10 +235,24 @@ impl Observer for Fan<'_> {
 }
 
 /// Runs one scenario into `dir` with the given recording sinks.
-pub fn run_into(sc: &Scenario, world: &worlds::World, dir: &Path, sinks: &Sinks, progress: bool) -> Result<(RunResult, serde_json::Value)> {
+pub fn run_into(
+    sc: &Scenario,
+    world: &worlds::World,
+    dir: &Path,
+    sinks: &Sinks,
+    progress: bool,
+) -> Result<(RunResult, serde_json::Value)> {
     output::begin(dir)?;
-    let mut rec = record::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver { recorder, error: None });
-    let mut prog = if progress { Some(Progress::new(&sc.name, sc.duration_s)) } else { None };
+    let mut rec =
+        record::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
+            recorder,
+            error: None,
+        });
+    let mut prog = if progress {
+        Some(Progress::new(&sc.name, sc.duration_s))
+    } else {
+        None
+    };
     let mut obs: Vec<&mut dyn Observer> = Vec::new();
     if let Some(r) = rec.as_mut() {
         obs.push(r);
@@ -233,7 +260,8 @@ pub fn run_into(sc: &Scenario, world: &worlds::World, dir: &Path, sinks: &Sinks,
     if let Some(p) = prog.as_mut() {
         obs.push(p);
     }
-    let res = run::simulate(sc, world, &mut Fan(obs)).with_context(|| format!("{}: run failed", sc.path.display()))?;
+    let res = run::simulate(sc, world, &mut Fan(obs))
+        .with_context(|| format!("{}: run failed", sc.path.display()))?;
     if let Some(p) = prog.and_then(|p| p.bar) {
         p.finish_and_clear();
     }
@@ -249,9 +277,15 @@ pub fn run_into(sc: &Scenario, world: &worlds::World, dir: &Path, sinks: &Sinks,
 
 fn cmd_run(a: RunArgs) -> Result<ExitCode> {
     let (sc, world) = load(&a.scenario)?;
-    let dir = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
+    let dir = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
     let sinks = Sinks {
-        rrd: if a.no_rrd { None } else { Some(a.rrd.unwrap_or_else(|| dir.join("recording.rrd"))) },
+        rrd: if a.no_rrd {
+            None
+        } else {
+            Some(a.rrd.unwrap_or_else(|| dir.join("recording.rrd")))
+        },
         spawn: a.spawn,
         connect: a.connect,
     };
@@ -287,7 +321,10 @@ fn cmd_trials(dir: Option<PathBuf>, scenarios: &Path, no_rrd: bool) -> Result<Ex
     let map = output::map_png(&loaded[0].1, &runs, "Trials 1-6 over the course (Fig. 4a)")?;
     output::write_atomic(&dir.join("map.png"), &map)?;
     let sim_total: f64 = ok.iter().map(|(_, (r, _))| r.sim_time_s).sum();
-    println!("{:<8} {:<12} {:>8} {:>10} {:>10} {:>8}", "trial", "outcome", "time_s", "distance_m", "max_roll", "level");
+    println!(
+        "{:<8} {:<12} {:>8} {:>10} {:>10} {:>8}",
+        "trial", "outcome", "time_s", "distance_m", "max_roll", "level"
+    );
     let mut table = Vec::new();
     for (name, (_, s)) in &ok {
         println!(
@@ -301,33 +338,62 @@ fn cmd_trials(dir: Option<PathBuf>, scenarios: &Path, no_rrd: bool) -> Result<Ex
         );
         table.push(s.clone());
     }
-    println!("six trials: {sim_total:.0} s simulated in {wall_s:.1} s wall (real-time factor {:.1})", sim_total / wall_s);
-    let text = serde_json::to_string_pretty(&json!({ "trials": table })).context("encode trials")? + "\n";
+    println!(
+        "six trials: {sim_total:.0} s simulated in {wall_s:.1} s wall (real-time factor {:.1})",
+        sim_total / wall_s
+    );
+    let text =
+        serde_json::to_string_pretty(&json!({ "trials": table })).context("encode trials")? + "\n";
     output::write_atomic(&dir.join("trials.json"), text.as_bytes())?;
     eprintln!("map in {}", dir.join("map.png").display());
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_render(scenario: &Path, out: &Path, x_m: Option<f64>, y_m: Option<f64>, heading_deg: Option<f64>, rgb: bool) -> Result<ExitCode> {
+fn cmd_render(
+    scenario: &Path,
+    out: &Path,
+    x_m: Option<f64>,
+    y_m: Option<f64>,
+    heading_deg: Option<f64>,
+    rgb: bool,
+) -> Result<ExitCode> {
     let (sc, world) = load(scenario)?;
     let x = x_m.unwrap_or(sc.start.x_m);
     let y = y_m.unwrap_or(sc.start.y_m);
-    let h = heading_deg.map(f64::to_radians).unwrap_or(sc.start.heading_rad);
+    let h = heading_deg
+        .map(f64::to_radians)
+        .unwrap_or(sc.start.heading_rad);
     for (k, v) in [("--x-m", x), ("--y-m", y), ("--heading-deg", h)] {
         if !v.is_finite() {
             bail!("{k} must be a finite number");
         }
     }
     let state = crate::rover::place(&world, &sc.rover, glam::DVec2::new(x, y), h, 0.0)
-        .with_context(|| format!("pose ({x}, {y}) m is not on the world (size {:?} m)", world.size_m()))?;
-    let camera = crate::camera::Camera::from_rover_pose(&sc.camera, state.position_in_world, h, state.roll_rad, state.pitch_rad);
+        .with_context(|| {
+            format!(
+                "pose ({x}, {y}) m is not on the world (size {:?} m)",
+                world.size_m()
+            )
+        })?;
+    let camera = crate::camera::Camera::from_rover_pose(
+        &sc.camera,
+        state.position_in_world,
+        h,
+        state.roll_rad,
+        state.pitch_rad,
+    );
     let params = render::RenderParams::from_camera(&sc.camera);
     let img: image::DynamicImage = if rgb {
         render::render_rgb(&world, &camera, &params).into()
     } else {
-        render::render(&world, &camera, &params, crate::seeds::stream_seed(sc.seed, "pixel_noise", 0))
-            .gray
-            .into()
+        render::render(
+            &world,
+            &camera,
+            &params,
+            crate::seeds::stream_seed(sc.seed, "pixel_noise", 0),
+        )
+        .gray
+        .into()
     };
     save_image(&img, out)?;
     eprintln!("wrote {}", out.display());
@@ -336,9 +402,11 @@ fn cmd_render(scenario: &Path, out: &Path, x_m: Option<f64>, y_m: Option<f64>, h
 
 /// Encodes an image by the file's extension, through a temporary file.
 fn save_image(img: &image::DynamicImage, out: &Path) -> Result<()> {
-    let fmt = image::ImageFormat::from_path(out).with_context(|| format!("{}: unknown image format (use .png or .jpg)", out.display()))?;
+    let fmt = image::ImageFormat::from_path(out)
+        .with_context(|| format!("{}: unknown image format (use .png or .jpg)", out.display()))?;
     let mut bytes = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut bytes, fmt).with_context(|| format!("cannot encode {}", out.display()))?;
+    img.write_to(&mut bytes, fmt)
+        .with_context(|| format!("cannot encode {}", out.display()))?;
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
     }
@@ -363,7 +431,12 @@ pub fn vision_json(name: &str, est: &vision::FrameEstimate) -> serde_json::Value
     })
 }
 
-fn cmd_vision(images: &[PathBuf], as_json: bool, overlay: Option<&Path>, stages: Option<&Path>) -> Result<ExitCode> {
+fn cmd_vision(
+    images: &[PathBuf],
+    as_json: bool,
+    overlay: Option<&Path>,
+    stages: Option<&Path>,
+) -> Result<ExitCode> {
     let mut failed = 0usize;
     let stdout = std::io::stdout();
     for path in images {
@@ -398,7 +471,12 @@ fn cmd_vision(images: &[PathBuf], as_json: bool, overlay: Option<&Path>, stages:
     Ok(ExitCode::SUCCESS)
 }
 
-fn vision_one(path: &Path, n: usize, overlay: Option<&Path>, stages: Option<&Path>) -> Result<vision::FrameEstimate> {
+fn vision_one(
+    path: &Path,
+    n: usize,
+    overlay: Option<&Path>,
+    stages: Option<&Path>,
+) -> Result<vision::FrameEstimate> {
     let img = image::ImageReader::open(path)
         .with_context(|| format!("{}: cannot open", path.display()))?
         .with_guessed_format()
@@ -408,7 +486,10 @@ fn vision_one(path: &Path, n: usize, overlay: Option<&Path>, stages: Option<&Pat
     let gray = vision::to_gray(&img);
     let params = vision::EstimatorParams::for_size(gray.width(), gray.height());
     let (est, st) = vision::estimate_with_stages(&gray, &params);
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "image".into());
     let draw = || {
         let mut rgb = img.to_rgb8();
         vision::draw_overlay(&mut rgb, &est, None, &params);
@@ -418,16 +499,26 @@ fn vision_one(path: &Path, n: usize, overlay: Option<&Path>, stages: Option<&Pat
         let target = if n == 1 {
             o.to_path_buf()
         } else {
-            let ext = o.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_else(|| "png".into());
+            let ext = o
+                .extension()
+                .map(|e| e.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "png".into());
             let base = o.with_extension("");
             PathBuf::from(format!("{}_{stem}.{ext}", base.display()))
         };
         save_image(&draw().into(), &target)?;
     }
     if let Some(d) = stages {
-        let d = if n == 1 { d.to_path_buf() } else { d.join(&stem) };
+        let d = if n == 1 {
+            d.to_path_buf()
+        } else {
+            d.join(&stem)
+        };
         std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
-        save_image(&vision::draw_histogram(&st.histogram, est.mask_thresholds, 512, 256).into(), &d.join("1_histogram.png"))?;
+        save_image(
+            &vision::draw_histogram(&st.histogram, est.mask_thresholds, 512, 256).into(),
+            &d.join("1_histogram.png"),
+        )?;
         save_image(&st.mask.clone().into(), &d.join("2_mask.png"))?;
         save_image(&st.bandpass.clone().into(), &d.join("3_bandpass.png"))?;
         save_image(&st.edges.clone().into(), &d.join("4_edges.png"))?;
@@ -440,14 +531,19 @@ fn vision_one(path: &Path, n: usize, overlay: Option<&Path>, stages: Option<&Pat
 fn parse_inputs(line: &str, where_: &str) -> Result<[Option<f64>; 12]> {
     let fields: Vec<&str> = line.split(',').map(str::trim).collect();
     if fields.len() != 12 {
-        bail!("{where_}: expected 12 comma-separated values, got {}", fields.len());
+        bail!(
+            "{where_}: expected 12 comma-separated values, got {}",
+            fields.len()
+        );
     }
     let mut out = [None; 12];
     for (i, f) in fields.iter().enumerate() {
         if f.is_empty() || f.eq_ignore_ascii_case("nan") {
             continue;
         }
-        let v: f64 = f.parse().with_context(|| format!("{where_}: value {} ({f:?}) is not a number", i + 1))?;
+        let v: f64 = f
+            .parse()
+            .with_context(|| format!("{where_}: value {} ({f:?}) is not a number", i + 1))?;
         if !v.is_finite() {
             bail!("{where_}: value {} ({f:?}) is not finite", i + 1);
         }
@@ -508,9 +604,21 @@ fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
 
 fn cmd_bench(scenario: &Path, as_json: bool, reps: usize) -> Result<ExitCode> {
     let (sc, world) = load(scenario)?;
-    let state = crate::rover::place(&world, &sc.rover, glam::DVec2::new(sc.start.x_m, sc.start.y_m), sc.start.heading_rad, 0.0)
-        .context("start pose is off the world")?;
-    let camera = crate::camera::Camera::from_rover_pose(&sc.camera, state.position_in_world, state.heading_rad, state.roll_rad, state.pitch_rad);
+    let state = crate::rover::place(
+        &world,
+        &sc.rover,
+        glam::DVec2::new(sc.start.x_m, sc.start.y_m),
+        sc.start.heading_rad,
+        0.0,
+    )
+    .context("start pose is off the world")?;
+    let camera = crate::camera::Camera::from_rover_pose(
+        &sc.camera,
+        state.position_in_world,
+        state.heading_rad,
+        state.roll_rad,
+        state.pitch_rad,
+    );
     let params = render::RenderParams::from_camera(&sc.camera);
     let render_ms = median_ms(reps, || {
         std::hint::black_box(render::render(&world, &camera, &params, 1));

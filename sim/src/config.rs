@@ -315,8 +315,8 @@ struct RawHeightmap {
 
 /// Reads a TOML file into `T`, with the file named in every error.
 fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().trim_end()))
 }
 
@@ -325,7 +325,10 @@ fn finite(file: &Path, key: &str, value: f64) -> Result<f64> {
     if value.is_finite() {
         Ok(value)
     } else {
-        bail!("{}: `{key}` must be a finite number, got {value}", file.display())
+        bail!(
+            "{}: `{key}` must be a finite number, got {value}",
+            file.display()
+        )
     }
 }
 
@@ -343,7 +346,10 @@ fn non_negative(file: &Path, key: &str, value: f64) -> Result<f64> {
     if finite(file, key, value)? >= 0.0 {
         Ok(value)
     } else {
-        bail!("{}: `{key}` must not be negative, got {value}", file.display())
+        bail!(
+            "{}: `{key}` must not be negative, got {value}",
+            file.display()
+        )
     }
 }
 
@@ -373,7 +379,10 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     let duration_s = positive(f, "duration_s", raw.duration_s)?;
     let dt_s = positive(f, "dt_s", raw.dt_s.unwrap_or(0.05))?;
     if dt_s > duration_s {
-        bail!("{}: `dt_s` ({dt_s}) is longer than `duration_s` ({duration_s})", f.display());
+        bail!(
+            "{}: `dt_s` ({dt_s}) is longer than `duration_s` ({duration_s})",
+            f.display()
+        );
     }
     let start = StartPose {
         x_m: finite(f, "start.x_m", raw.start.x_m)?,
@@ -410,7 +419,10 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     }
     let hfov = positive(f, "camera.hfov_deg", c.hfov_deg)?;
     if hfov >= 170.0 {
-        bail!("{}: `camera.hfov_deg` must be below 170, got {hfov}", f.display());
+        bail!(
+            "{}: `camera.hfov_deg` must be below 170, got {hfov}",
+            f.display()
+        );
     }
     positive(f, "camera.height_m", c.height_m)?;
     finite(f, "camera.pitch_down_deg", c.pitch_down_deg)?;
@@ -473,7 +485,10 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
         None => None,
         Some(d) => {
             if d.waypoints_m.is_empty() {
-                bail!("{}: `drive.waypoints_m` must list at least one waypoint", f.display());
+                bail!(
+                    "{}: `drive.waypoints_m` must list at least one waypoint",
+                    f.display()
+                );
             }
             for (i, w) in d.waypoints_m.iter().enumerate() {
                 finite(f, &format!("drive.waypoints_m[{i}]"), w[0])?;
@@ -563,7 +578,10 @@ fn load_heightmap(
     let lo = finite(f, "heightmap.height_range_m[0]", hm.height_range_m[0])?;
     let hi = finite(f, "heightmap.height_range_m[1]", hm.height_range_m[1])?;
     if hi < lo {
-        bail!("{}: `heightmap.height_range_m` must be [lo, hi] with lo <= hi", f.display());
+        bail!(
+            "{}: `heightmap.height_range_m` must be [lo, hi] with lo <= hi",
+            f.display()
+        );
     }
     let base = f.parent().unwrap_or_else(|| Path::new("."));
     let img_path = base.join(&hm.path);
@@ -576,9 +594,21 @@ fn load_heightmap(
     }
     let img = image::ImageReader::open(&img_path)
         .and_then(|r| r.with_guessed_format())
-        .with_context(|| format!("{}: `heightmap.path`: cannot open {}", f.display(), img_path.display()))?
+        .with_context(|| {
+            format!(
+                "{}: `heightmap.path`: cannot open {}",
+                f.display(),
+                img_path.display()
+            )
+        })?
         .decode()
-        .with_context(|| format!("{}: `heightmap.path`: cannot decode {}", f.display(), img_path.display()))?;
+        .with_context(|| {
+            format!(
+                "{}: `heightmap.path`: cannot decode {}",
+                f.display(),
+                img_path.display()
+            )
+        })?;
     let gray = match img {
         image::DynamicImage::ImageLuma16(g) => g,
         other => bail!(
@@ -661,10 +691,16 @@ mod tests {
         let e = err_of(WORLD, &SC.replace("w.toml", "missing.toml"));
         assert!(e.contains("missing.toml") && e.contains("world"), "{e}");
         let e = err_of(&WORLD.replace("[3.0, 2.0]", "[0.0, 2.0]"), SC);
-        assert!(e.contains("w.toml") && e.contains("hills[0].semi_axes_m"), "{e}");
+        assert!(
+            e.contains("w.toml") && e.contains("hills[0].semi_axes_m"),
+            "{e}"
+        );
         let e = err_of(&WORLD.replace("cell_m = 0.5", "cell_m = -1"), SC);
         assert!(e.contains("cell_m"), "{e}");
-        let e = err_of(&format!("{WORLD}[heightmap]\npath = \"nope.png\"\nheight_range_m = [0.0, 1.0]\n"), SC);
+        let e = err_of(
+            &format!("{WORLD}[heightmap]\npath = \"nope.png\"\nheight_range_m = [0.0, 1.0]\n"),
+            SC,
+        );
         assert!(e.contains("nope.png"), "{e}");
         let e = err_of(WORLD, "world = \"w.toml\"\nduration_s = 10\n[start\n");
         assert!(e.contains("s.toml") && e.contains("line"), "{e}");

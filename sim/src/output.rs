@@ -32,7 +32,8 @@ pub const ESTIMATES_HEADER: &str = "t_s,frame,row,col,u_px,v_px,image_angle_deg,
 
 /// Removes a stale `summary.json` so an interrupted run never looks complete.
 pub fn begin(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     let s = dir.join("summary.json");
     if s.exists() {
         std::fs::remove_file(&s).with_context(|| format!("cannot remove stale {}", s.display()))?;
@@ -111,7 +112,10 @@ pub fn estimates_csv(rows: &[EstimateRow]) -> String {
 
 /// Accuracy of the estimates the controller used.
 pub fn used_accuracy(rows: &[EstimateRow]) -> Accuracy {
-    stats::accuracy(rows.iter().map(|r| (r.truth_rad.to_degrees(), r.slope_rad.to_degrees())))
+    stats::accuracy(
+        rows.iter()
+            .map(|r| (r.truth_rad.to_degrees(), r.slope_rad.to_degrees())),
+    )
 }
 
 /// The summary of a run, as written to `summary.json`.
@@ -133,12 +137,17 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
         .count();
     let time_on_level_frac = level as f64 / res.steps.len().max(1) as f64;
     let acc = used_accuracy(&res.estimates);
-    let paper = stats::accuracy(res.estimates.iter().map(|r| (r.truth_rad.to_degrees(), r.paper_slope_rad.to_degrees())));
-    let persp = stats::accuracy(
+    let paper = stats::accuracy(
         res.estimates
             .iter()
-            .map(|r| (r.truth_rad.to_degrees(), r.perspective_slope_rad.to_degrees())),
+            .map(|r| (r.truth_rad.to_degrees(), r.paper_slope_rad.to_degrees())),
     );
+    let persp = stats::accuracy(res.estimates.iter().map(|r| {
+        (
+            r.truth_rad.to_degrees(),
+            r.perspective_slope_rad.to_degrees(),
+        )
+    }));
     let last = res.steps.last().map(|r| r.state);
     json!({
         "scenario": sc.name,
@@ -167,11 +176,14 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
 /// Writes `bytes` to `path` through a temporary file and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension("tmp");
-    let mut f = std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    f.write_all(bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    let mut f =
+        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    f.write_all(bytes)
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
     f.sync_all().ok();
     drop(f);
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
 /// The world's heights as a plot height map.
@@ -254,12 +266,27 @@ pub struct Written {
 }
 
 /// Writes every output of a finished run into `dir`; `summary.json` last.
-pub fn write_run(dir: &Path, sc: &Scenario, world: &worlds::World, res: &RunResult) -> Result<Written> {
+pub fn write_run(
+    dir: &Path,
+    sc: &Scenario,
+    world: &worlds::World,
+    res: &RunResult,
+) -> Result<Written> {
     write_atomic(&dir.join("path.csv"), path_csv(&res.steps).as_bytes())?;
-    write_atomic(&dir.join("estimates.csv"), estimates_csv(&res.estimates).as_bytes())?;
-    let map = map_png(world, &[(&sc.name, res)], &format!("{}: path over elevation", sc.name))?;
+    write_atomic(
+        &dir.join("estimates.csv"),
+        estimates_csv(&res.estimates).as_bytes(),
+    )?;
+    let map = map_png(
+        world,
+        &[(&sc.name, res)],
+        &format!("{}: path over elevation", sc.name),
+    )?;
     write_atomic(&dir.join("map.png"), &map)?;
-    if let Some(sc_png) = scatter_png(&res.estimates, &format!("{}: estimate vs ground truth", sc.name))? {
+    if let Some(sc_png) = scatter_png(
+        &res.estimates,
+        &format!("{}: estimate vs ground truth", sc.name),
+    )? {
         write_atomic(&dir.join("scatter.png"), &sc_png)?;
     }
     let summary = summary(sc, res);

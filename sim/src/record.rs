@@ -21,7 +21,10 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
-use rerun::blueprint::{Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Spatial3DView, TimeSeriesView, Vertical};
+use rerun::blueprint::{
+    Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Spatial3DView, TimeSeriesView,
+    Vertical,
+};
 use rerun::RecordingStream;
 
 use crate::run::{FrameRecord, Observer, StepRow};
@@ -78,7 +81,8 @@ impl Recorder {
         if let Some(p) = &sinks.rrd {
             if let Some(dir) = p.parent() {
                 if !dir.as_os_str().is_empty() {
-                    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("cannot create {}", dir.display()))?;
                 }
             }
             let s = rerun::RecordingStreamBuilder::new("sim")
@@ -103,7 +107,9 @@ impl Recorder {
             let s = rerun::RecordingStreamBuilder::new("sim")
                 .recording_id(id.clone())
                 .spawn_opts(&opts)
-                .context("--spawn: cannot start the Rerun viewer (is `rerun` on PATH? see README)")?;
+                .context(
+                    "--spawn: cannot start the Rerun viewer (is `rerun` on PATH? see README)",
+                )?;
             streams.push(s);
         }
         if streams.is_empty() {
@@ -129,9 +135,15 @@ impl Recorder {
         let blueprint = Blueprint::new(Horizontal::new([
             Spatial3DView::new("World").with_origin("world").into(),
             Vertical::new([
-                Spatial2DView::new("Camera").with_origin("world/camera").into(),
-                TimeSeriesView::new("Attitude and command").with_origin("plots/attitude").into(),
-                TimeSeriesView::new("Estimate vs ground truth").with_origin("plots/slope").into(),
+                Spatial2DView::new("Camera")
+                    .with_origin("world/camera")
+                    .into(),
+                TimeSeriesView::new("Attitude and command")
+                    .with_origin("plots/attitude")
+                    .into(),
+                TimeSeriesView::new("Estimate vs ground truth")
+                    .with_origin("plots/slope")
+                    .into(),
             ])
             .into(),
         ]));
@@ -170,7 +182,11 @@ fn terrain_mesh(world: &worlds::World, max_vertices: usize) -> rerun::Mesh3D {
             let z = world.vertex_height_m(ix, iy);
             zmin = zmin.min(z);
             zmax = zmax.max(z);
-            pos.push([(ix as f64 * cell) as f32, (iy as f64 * cell) as f32, z as f32]);
+            pos.push([
+                (ix as f64 * cell) as f32,
+                (iy as f64 * cell) as f32,
+                z as f32,
+            ]);
         }
     }
     let span = (zmax - zmin).max(1e-6);
@@ -227,20 +243,25 @@ impl Recorder {
         let m = glam::DMat3::from_rotation_z(st.heading_rad)
             * glam::DMat3::from_rotation_y(st.pitch_rad)
             * glam::DMat3::from_rotation_x(st.roll_rad);
-        let m32 = glam::Mat3::from_cols(
-            m.x_axis.as_vec3(),
-            m.y_axis.as_vec3(),
-            m.z_axis.as_vec3(),
-        );
+        let m32 = glam::Mat3::from_cols(m.x_axis.as_vec3(), m.y_axis.as_vec3(), m.z_axis.as_vec3());
         let every = 5;
         let log_path = self.step % every == 0;
         self.step += 1;
         let path = self.path.clone();
         self.each(|s| {
             s.set_duration_secs("sim_time", t);
-            s.log("world/rover", &rerun::Transform3D::from_translation_mat3x3(p, m32))?;
-            s.log("plots/attitude/roll_deg", &rerun::Scalars::single(st.roll_rad.to_degrees()))?;
-            s.log("plots/attitude/pitch_deg", &rerun::Scalars::single(st.pitch_rad.to_degrees()))?;
+            s.log(
+                "world/rover",
+                &rerun::Transform3D::from_translation_mat3x3(p, m32),
+            )?;
+            s.log(
+                "plots/attitude/roll_deg",
+                &rerun::Scalars::single(st.roll_rad.to_degrees()),
+            )?;
+            s.log(
+                "plots/attitude/pitch_deg",
+                &rerun::Scalars::single(st.pitch_rad.to_degrees()),
+            )?;
             s.log(
                 "plots/attitude/yaw_rate_cmd_deg_s",
                 &rerun::Scalars::single(row.yaw_rate_cmd_rad_s.to_degrees()),
@@ -248,7 +269,8 @@ impl Recorder {
             if log_path {
                 s.log(
                     "world/path",
-                    &rerun::LineStrips3D::new([path.clone()]).with_colors([rerun::Color::from_rgb(220, 30, 30)]),
+                    &rerun::LineStrips3D::new([path.clone()])
+                        .with_colors([rerun::Color::from_rgb(220, 30, 30)]),
                 )?;
             }
             Ok(())
@@ -259,7 +281,11 @@ impl Recorder {
         let cam = fr.camera;
         let k = &cam.intrinsics;
         let rot = cam.world_from_camera.matrix3;
-        let m32 = glam::Mat3::from_cols(rot.x_axis.as_vec3(), rot.y_axis.as_vec3(), rot.z_axis.as_vec3());
+        let m32 = glam::Mat3::from_cols(
+            rot.x_axis.as_vec3(),
+            rot.y_axis.as_vec3(),
+            rot.z_axis.as_vec3(),
+        );
         let tr = f32x3(cam.world_from_camera.translation);
         let pinhole = rerun::Pinhole::from_focal_length_and_resolution(
             [k.fx_px as f32, k.fy_px as f32],
@@ -271,7 +297,8 @@ impl Recorder {
         image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 85)
             .encode_image(&fr.frame.gray)
             .context("cannot encode a camera frame")?;
-        let img = rerun::EncodedImage::from_file_contents(jpeg).with_media_type(rerun::MediaType::JPEG);
+        let img =
+            rerun::EncodedImage::from_file_contents(jpeg).with_media_type(rerun::MediaType::JPEG);
         let controller = nav::Controller::paper();
         let mut strips = Vec::with_capacity(fr.rows.len());
         let mut colors = Vec::with_capacity(fr.rows.len());
@@ -297,7 +324,10 @@ impl Recorder {
         let t = fr.t_s;
         self.each(|s| {
             s.set_duration_secs("sim_time", t);
-            s.log("world/camera", &rerun::Transform3D::from_translation_mat3x3(tr, m32))?;
+            s.log(
+                "world/camera",
+                &rerun::Transform3D::from_translation_mat3x3(tr, m32),
+            )?;
             s.log("world/camera", &pinhole)?;
             s.log("world/camera", &img)?;
             s.log(
@@ -307,8 +337,14 @@ impl Recorder {
                     .with_radii([rerun::Radius::new_ui_points(2.0)]),
             )?;
             if n > 0 {
-                s.log("plots/slope/estimate_deg", &rerun::Scalars::single(se / n as f64))?;
-                s.log("plots/slope/truth_deg", &rerun::Scalars::single(st / n as f64))?;
+                s.log(
+                    "plots/slope/estimate_deg",
+                    &rerun::Scalars::single(se / n as f64),
+                )?;
+                s.log(
+                    "plots/slope/truth_deg",
+                    &rerun::Scalars::single(st / n as f64),
+                )?;
             }
             Ok(())
         })
@@ -317,7 +353,8 @@ impl Recorder {
     /// Flushes every sink; errors name the problem.
     pub fn finish(self) -> Result<()> {
         for s in &self.streams {
-            s.flush_with_timeout(Duration::from_secs(10)).context("cannot flush the Rerun recording")?;
+            s.flush_with_timeout(Duration::from_secs(10))
+                .context("cannot flush the Rerun recording")?;
         }
         Ok(())
     }

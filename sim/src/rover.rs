@@ -171,9 +171,7 @@ impl AttitudeSensor {
 /// A zero-mean Gaussian draw; always consumes one draw so streams stay
 /// aligned whether or not the noise is zero.
 fn gaussian(rng: &mut impl Rng, std: f64) -> f64 {
-    let z: f64 = Normal::new(0.0, 1.0)
-        .map(|n| n.sample(rng))
-        .unwrap_or(0.0);
+    let z: f64 = Normal::new(0.0, 1.0).map(|n| n.sample(rng)).unwrap_or(0.0);
     z * std
 }
 
@@ -186,8 +184,10 @@ mod tests {
         for a in [-10.0, -3.2, -1.0, 0.0, 3.0, 3.2, 7.0] {
             let w = wrap_pi(a);
             assert!(w > -std::f64::consts::PI - 1e-12 && w <= std::f64::consts::PI);
-            assert!(((w - a) / std::f64::consts::TAU).fract().abs() < 1e-9
-                || ((w - a) / std::f64::consts::TAU).fract().abs() > 1.0 - 1e-9);
+            assert!(
+                ((w - a) / std::f64::consts::TAU).fract().abs() < 1e-9
+                    || ((w - a) / std::f64::consts::TAU).fract().abs() > 1.0 - 1e-9
+            );
         }
     }
 

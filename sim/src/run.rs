@@ -242,7 +242,13 @@ pub fn simulate(
             frames += 1;
         }
         if let Some(d) = &sc.drive {
-            let (c, done) = pure_pursuit(&state, &d.waypoints_m, &mut waypoint, d.lookahead_m, sc.rover.speed_m_s);
+            let (c, done) = pure_pursuit(
+                &state,
+                &d.waypoints_m,
+                &mut waypoint,
+                d.lookahead_m,
+                sc.rover.speed_m_s,
+            );
             cmd = c;
             if done && outcome.is_none() {
                 outcome = Some(Outcome::Completed);
@@ -262,7 +268,9 @@ pub fn simulate(
         }
         match rover::step(world, &sc.rover, &state, cmd, sc.dt_s) {
             Ok(next) => {
-                distance_m += (next.position_in_world.truncate() - state.position_in_world.truncate()).length();
+                distance_m += (next.position_in_world.truncate()
+                    - state.position_in_world.truncate())
+                .length();
                 state = next;
             }
             Err(Stop::LeftWorld) => outcome = Some(Outcome::LeftWorld),
@@ -270,8 +278,16 @@ pub fn simulate(
                 // Record the state that tipped, then stop.
                 let (fwd, _) = rover::heading_axes(state.heading_rad);
                 let xy = state.position_in_world.truncate() + fwd * sc.rover.speed_m_s * sc.dt_s;
-                if let Some(s) = rover::place(world, &sc.rover, xy, state.heading_rad, state.yaw_rate_rad_s) {
-                    distance_m += (s.position_in_world.truncate() - state.position_in_world.truncate()).length();
+                if let Some(s) = rover::place(
+                    world,
+                    &sc.rover,
+                    xy,
+                    state.heading_rad,
+                    state.yaw_rate_rad_s,
+                ) {
+                    distance_m += (s.position_in_world.truncate()
+                        - state.position_in_world.truncate())
+                    .length();
                     state = s;
                 }
                 outcome = Some(Outcome::TippedOver);
@@ -311,7 +327,13 @@ fn estimate_rows(
     frame: usize,
 ) -> Vec<EstimateRow> {
     // What the rover knows: intrinsics, mount and the measured attitude.
-    let known = Camera::from_rover_pose(&sc.camera, DVec3::ZERO, 0.0, measured.roll_rad, measured.pitch_rad);
+    let known = Camera::from_rover_pose(
+        &sc.camera,
+        DVec3::ZERO,
+        0.0,
+        measured.roll_rad,
+        measured.pitch_rad,
+    );
     let model = vision::perspective::CameraModel {
         fx_px: known.intrinsics.fx_px,
         fy_px: known.intrinsics.fy_px,
@@ -325,13 +347,21 @@ fn estimate_rows(
         .filter(|c| c.row >= sc.vision.skip_top_rows)
         .map(|c| {
             let paper = vision::paper_slope_rad(c.angle_rad, measured.roll_rad);
-            let persp = vision::perspective::perspective_slope_rad(&model, c.u_px, c.v_px, c.angle_rad, &pparams)
-                .unwrap_or(f64::NAN);
+            let persp = vision::perspective::perspective_slope_rad(
+                &model,
+                c.u_px,
+                c.v_px,
+                c.angle_rad,
+                &pparams,
+            )
+            .unwrap_or(f64::NAN);
             let slope = match sc.vision.estimator {
                 Estimator::Paper => paper,
                 Estimator::Perspective => persp,
             };
-            let (truth_rad, range_m) = truth.slope_at_pixel(camera, c.u_px, c.v_px).unwrap_or((f64::NAN, f64::NAN));
+            let (truth_rad, range_m) = truth
+                .slope_at_pixel(camera, c.u_px, c.v_px)
+                .unwrap_or((f64::NAN, f64::NAN));
             EstimateRow {
                 t_s,
                 frame,

@@ -60,10 +60,18 @@ pub fn accuracy(pairs: impl IntoIterator<Item = (f64, f64)>) -> Accuracy {
         ste += (t - mt) * (e - me);
     }
     let err_mean = v.iter().map(|p| p.1 - p.0).sum::<f64>() / nf;
-    let err_var = v.iter().map(|p| (p.1 - p.0 - err_mean).powi(2)).sum::<f64>() / nf;
+    let err_var = v
+        .iter()
+        .map(|p| (p.1 - p.0 - err_mean).powi(2))
+        .sum::<f64>()
+        / nf;
     let (correlation, fit_slope, fit_intercept_deg) = if n >= 2 && stt > 0.0 {
         let slope = ste / stt;
-        let r = if see > 0.0 { some(ste / (stt * see).sqrt()) } else { None };
+        let r = if see > 0.0 {
+            some(ste / (stt * see).sqrt())
+        } else {
+            None
+        };
         (r, some(slope), some(me - slope * mt))
     } else {
         (None, None, None)

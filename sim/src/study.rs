@@ -31,7 +31,10 @@ const ESTIMATORS: [(&str, Pick); 2] = [
 const COLORS: [Rgb; 2] = [Rgb(220, 40, 40), Rgb(30, 90, 220)];
 
 fn acc(rows: &[&EstimateRow], pick: Pick) -> Accuracy {
-    stats::accuracy(rows.iter().map(|r| (r.truth_rad.to_degrees(), pick(r).to_degrees())))
+    stats::accuracy(
+        rows.iter()
+            .map(|r| (r.truth_rad.to_degrees(), pick(r).to_degrees())),
+    )
 }
 
 fn fmt(x: Option<f64>) -> String {
@@ -47,16 +50,24 @@ struct Variant {
 
 fn run_variant(v: &Variant) -> Result<RunResult> {
     let world = worlds::World::new(v.scenario.world.clone()).context("study world")?;
-    run::simulate(&v.scenario, &world, &mut run::NoObserver).with_context(|| format!("study run {}={}", v.factor, v.value))
+    run::simulate(&v.scenario, &world, &mut run::NoObserver)
+        .with_context(|| format!("study run {}={}", v.factor, v.value))
 }
 
 /// Rows of a result that have ground truth.
 fn truthful(res: &RunResult) -> Vec<&EstimateRow> {
-    res.estimates.iter().filter(|r| r.truth_rad.is_finite()).collect()
+    res.estimates
+        .iter()
+        .filter(|r| r.truth_rad.is_finite())
+        .collect()
 }
 
 /// Error std (and mean) per estimator for rows grouped by `key`.
-fn by_bins(rows: &[&EstimateRow], key: impl Fn(&EstimateRow) -> Option<f64>, edges: &[f64]) -> Vec<(f64, [Accuracy; 2])> {
+fn by_bins(
+    rows: &[&EstimateRow],
+    key: impl Fn(&EstimateRow) -> Option<f64>,
+    edges: &[f64],
+) -> Vec<(f64, [Accuracy; 2])> {
     let mut out = Vec::new();
     for w in edges.windows(2) {
         let sel: Vec<&EstimateRow> = rows
@@ -67,7 +78,10 @@ fn by_bins(rows: &[&EstimateRow], key: impl Fn(&EstimateRow) -> Option<f64>, edg
         if sel.len() < 5 {
             continue;
         }
-        out.push((0.5 * (w[0] + w[1]), [acc(&sel, ESTIMATORS[0].1), acc(&sel, ESTIMATORS[1].1)]));
+        out.push((
+            0.5 * (w[0] + w[1]),
+            [acc(&sel, ESTIMATORS[0].1), acc(&sel, ESTIMATORS[1].1)],
+        ));
     }
     out
 }
@@ -91,7 +105,13 @@ fn table(md: &mut String, title: &str, unit: &str, rows: &[(f64, [Accuracy; 2])]
     }
 }
 
-fn plot_std(dir: &Path, file: &str, title: &str, x_label: &str, rows: &[(f64, [Accuracy; 2])]) -> Result<()> {
+fn plot_std(
+    dir: &Path,
+    file: &str,
+    title: &str,
+    x_label: &str,
+    rows: &[(f64, [Accuracy; 2])],
+) -> Result<()> {
     let series: Vec<Series> = (0..2)
         .map(|i| Series {
             label: format!("{} estimator", ESTIMATORS[i].0),
@@ -103,7 +123,16 @@ fn plot_std(dir: &Path, file: &str, title: &str, x_label: &str, rows: &[(f64, [A
             style: Style::LinePoints,
         })
         .collect();
-    let png = plot::xy_png(&series, title, x_label, "error std (deg)", None, None, (800, 500)).map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    let png = plot::xy_png(
+        &series,
+        title,
+        x_label,
+        "error std (deg)",
+        None,
+        None,
+        (800, 500),
+    )
+    .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
     output::write_atomic(&dir.join(file), &png)
 }
 
@@ -144,7 +173,10 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
             scenario: sc,
         });
     }
-    let results: Vec<RunResult> = variants.par_iter().map(run_variant).collect::<Result<_>>()?;
+    let results: Vec<RunResult> = variants
+        .par_iter()
+        .map(run_variant)
+        .collect::<Result<_>>()?;
 
     let mut md = String::new();
     let _ = writeln!(md, "# Accuracy study: paper vs perspective estimator\n");
@@ -158,7 +190,10 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
     );
     let base_rows = truthful(&results[0]);
     let _ = writeln!(md, "\n## Base traverse\n");
-    let _ = writeln!(md, "| estimator | n | r | fit slope | error mean | error std | truth range |");
+    let _ = writeln!(
+        md,
+        "| estimator | n | r | fit slope | error mean | error std | truth range |"
+    );
     let _ = writeln!(md, "| --- | --- | --- | --- | --- | --- | --- |");
     for (name, pick) in ESTIMATORS {
         let a = acc(&base_rows, pick);
@@ -180,33 +215,83 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
         for r in &mut rows {
             r.slope_rad = pick(r);
         }
-        if let Some(png) = output::scatter_png(&rows, &format!("{name} estimator vs ground truth"))? {
+        if let Some(png) = output::scatter_png(&rows, &format!("{name} estimator vs ground truth"))?
+        {
             output::write_atomic(&dir.join(format!("scatter_{name}.png")), &png)?;
         }
     }
 
-    let mag = by_bins(&base_rows, |r| Some(r.truth_rad.to_degrees().abs()), &[0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 13.0, 16.0, 20.0, 25.0, 30.0]);
-    table(&mut md, "Error by slope magnitude |truth|", "|truth| deg", &mag);
-    plot_std(dir, "error_by_slope.png", "Error by slope magnitude", "|ground truth slope| (deg)", &mag)?;
-    let edges: Vec<f64> = (0..=base.vision.grid_rows).map(|r| r as f64 - 0.5).collect();
+    let mag = by_bins(
+        &base_rows,
+        |r| Some(r.truth_rad.to_degrees().abs()),
+        &[0.0, 2.0, 4.0, 6.0, 8.0, 10.0, 13.0, 16.0, 20.0, 25.0, 30.0],
+    );
+    table(
+        &mut md,
+        "Error by slope magnitude |truth|",
+        "|truth| deg",
+        &mag,
+    );
+    plot_std(
+        dir,
+        "error_by_slope.png",
+        "Error by slope magnitude",
+        "|ground truth slope| (deg)",
+        &mag,
+    )?;
+    let edges: Vec<f64> = (0..=base.vision.grid_rows)
+        .map(|r| r as f64 - 0.5)
+        .collect();
     let rows_ = by_bins(&base_rows, |r| Some(r.row as f64), &edges);
     table(&mut md, "Error by grid row (0 = top, far)", "row", &rows_);
-    plot_std(dir, "error_by_row.png", "Error by image row (0 = far)", "grid row", &rows_)?;
-    let range = by_bins(&base_rows, |r| Some(r.range_m), &[0.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 20.0, 40.0]);
-    table(&mut md, "Error by distance to the ground point", "range m", &range);
+    plot_std(
+        dir,
+        "error_by_row.png",
+        "Error by image row (0 = far)",
+        "grid row",
+        &rows_,
+    )?;
+    let range = by_bins(
+        &base_rows,
+        |r| Some(r.range_m),
+        &[0.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 20.0, 40.0],
+    );
+    table(
+        &mut md,
+        "Error by distance to the ground point",
+        "range m",
+        &range,
+    );
 
-    for factor in ["attitude_noise_std_deg", "pixel_noise_std", "stripe_rotation_deg"] {
+    for factor in [
+        "attitude_noise_std_deg",
+        "pixel_noise_std",
+        "stripe_rotation_deg",
+    ] {
         let mut pts = Vec::new();
         for (v, res) in variants.iter().zip(&results) {
             if v.factor == factor {
                 let rows = truthful(res);
-                pts.push((v.value, [acc(&rows, ESTIMATORS[0].1), acc(&rows, ESTIMATORS[1].1)]));
+                pts.push((
+                    v.value,
+                    [acc(&rows, ESTIMATORS[0].1), acc(&rows, ESTIMATORS[1].1)],
+                ));
             }
         }
         table(&mut md, &format!("Sweep: {factor}"), factor, &pts);
-        plot_std(dir, &format!("sweep_{factor}.png"), &format!("Error std vs {factor}"), factor, &pts)?;
+        plot_std(
+            dir,
+            &format!("sweep_{factor}.png"),
+            &format!("Error std vs {factor}"),
+            factor,
+            &pts,
+        )?;
     }
-    let _ = writeln!(md, "\n## Findings\n\n{}", findings(&mag, &variants, &results));
+    let _ = writeln!(
+        md,
+        "\n## Findings\n\n{}",
+        findings(&mag, &variants, &results)
+    );
     output::write_atomic(&dir.join("study.md"), md.as_bytes())?;
     eprintln!("study written to {}", dir.join("study.md").display());
     Ok(())
@@ -222,21 +307,38 @@ fn findings(mag: &[(f64, [Accuracy; 2])], variants: &[Variant], results: &[RunRe
     };
     for (i, (name, _)) in ESTIMATORS.iter().enumerate() {
         let (x, e) = worst(i);
-        let _ = writeln!(s, "- {name}: largest error spread {e:.2} deg in the |slope| bin around {x:.1} deg.");
+        let _ = writeln!(
+            s,
+            "- {name}: largest error spread {e:.2} deg in the |slope| bin around {x:.1} deg."
+        );
     }
-    for factor in ["attitude_noise_std_deg", "pixel_noise_std", "stripe_rotation_deg"] {
+    for factor in [
+        "attitude_noise_std_deg",
+        "pixel_noise_std",
+        "stripe_rotation_deg",
+    ] {
         for (i, (name, pick)) in ESTIMATORS.iter().enumerate() {
             let _ = i;
-            let first_bad = variants.iter().zip(results).filter(|(v, _)| v.factor == factor).find_map(|(v, r)| {
-                let a = acc(&truthful(r), *pick);
-                a.error_std_deg.filter(|e| *e > 3.0).map(|e| (v.value, e))
-            });
+            let first_bad = variants
+                .iter()
+                .zip(results)
+                .filter(|(v, _)| v.factor == factor)
+                .find_map(|(v, r)| {
+                    let a = acc(&truthful(r), *pick);
+                    a.error_std_deg.filter(|e| *e > 3.0).map(|e| (v.value, e))
+                });
             match first_bad {
                 Some((v, e)) => {
-                    let _ = writeln!(s, "- {name}: error std passes 3 deg at {factor} = {v} ({e:.2} deg).");
+                    let _ = writeln!(
+                        s,
+                        "- {name}: error std passes 3 deg at {factor} = {v} ({e:.2} deg)."
+                    );
                 }
                 None => {
-                    let _ = writeln!(s, "- {name}: error std stays within 3 deg over the {factor} sweep.");
+                    let _ = writeln!(
+                        s,
+                        "- {name}: error std stays within 3 deg over the {factor} sweep."
+                    );
                 }
             }
         }

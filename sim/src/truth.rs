@@ -51,8 +51,12 @@ impl<'w> GroundTruth<'w> {
         let right = camera.world_from_camera.matrix3.x_axis;
         let right_h = glam::DVec2::new(right.x, right.y).try_normalize()?;
         let d = self.offset_m;
-        let hr = self.world.height_m(p.x + right_h.x * d, p.y + right_h.y * d)?;
-        let hl = self.world.height_m(p.x - right_h.x * d, p.y - right_h.y * d)?;
+        let hr = self
+            .world
+            .height_m(p.x + right_h.x * d, p.y + right_h.y * d)?;
+        let hl = self
+            .world
+            .height_m(p.x - right_h.x * d, p.y - right_h.y * d)?;
         Some((((hr - hl) / (2.0 * d)).atan(), (p - origin).length()))
     }
 }

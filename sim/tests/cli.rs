@@ -15,7 +15,10 @@ fn sim(args: &[&str]) -> Output {
 }
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
 }
 
 fn tmp(tag: &str) -> PathBuf {
@@ -30,7 +33,8 @@ fn stderr(o: &Output) -> String {
 }
 
 const WORLD: &str = "size_m = [30.0, 20.0]\ncell_m = 0.25\n[[hills]]\ncenter_m = [15.0, 14.0]\nsemi_axes_m = [4.0, 3.0]\nheight_m = 1.0\nrotation_deg = 0.0\n";
-const SCENARIO: &str = "world = \"w.toml\"\nduration_s = 2\nseed = 1\n[start]\nx_m = 3\ny_m = 10\nheading_deg = 0\n";
+const SCENARIO: &str =
+    "world = \"w.toml\"\nduration_s = 2\nseed = 1\n[start]\nx_m = 3\ny_m = 10\nheading_deg = 0\n";
 
 /// Runs a scenario made of `world` and `scenario` texts; returns the output
 /// and the run directory.
@@ -39,7 +43,13 @@ fn run_texts(tag: &str, world: &str, scenario: &str) -> (Output, PathBuf) {
     std::fs::write(d.join("w.toml"), world).unwrap();
     std::fs::write(d.join("s.toml"), scenario).unwrap();
     let out = d.join("out");
-    let o = sim(&["run", d.join("s.toml").to_str().unwrap(), "--out", out.to_str().unwrap(), "--no-rrd"]);
+    let o = sim(&[
+        "run",
+        d.join("s.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-rrd",
+    ]);
     (o, out)
 }
 
@@ -52,7 +62,10 @@ fn assert_bad(tag: &str, world: &str, scenario: &str, must_mention: &[&str]) {
     for m in must_mention {
         assert!(e.contains(m), "{tag}: error does not mention {m:?}: {e}");
     }
-    assert!(!out.join("summary.json").exists(), "{tag}: left a summary.json");
+    assert!(
+        !out.join("summary.json").exists(),
+        "{tag}: left a summary.json"
+    );
 }
 
 #[test]
@@ -62,33 +75,109 @@ fn good_run_writes_every_output() {
     for f in ["path.csv", "estimates.csv", "summary.json", "map.png"] {
         assert!(out.join(f).is_file(), "missing {f}");
     }
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for k in ["scenario", "outcome", "sim_time_s", "distance_m", "max_abs_roll_deg", "time_on_level_frac", "accuracy"] {
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "scenario",
+        "outcome",
+        "sim_time_s",
+        "distance_m",
+        "max_abs_roll_deg",
+        "time_on_level_frac",
+        "accuracy",
+    ] {
         assert!(s.get(k).is_some(), "summary lacks {k}");
     }
-    for k in ["n", "correlation", "fit_slope", "error_mean_deg", "error_std_deg"] {
+    for k in [
+        "n",
+        "correlation",
+        "fit_slope",
+        "error_mean_deg",
+        "error_std_deg",
+    ] {
         assert!(s["accuracy"].get(k).is_some(), "accuracy lacks {k}");
     }
     let path = std::fs::read_to_string(out.join("path.csv")).unwrap();
     assert!(path.starts_with("t_s,x_m,y_m,z_m,heading_deg,roll_deg,pitch_deg,yaw_rate_cmd_deg_s"));
     let est = std::fs::read_to_string(out.join("estimates.csv")).unwrap();
-    assert!(est.starts_with("t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence"));
+    assert!(est
+        .starts_with("t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence"));
 }
 
 #[test]
 fn bad_inputs_name_file_and_key() {
-    assert_bad("unknown_key", WORLD, &format!("{SCENARIO}speed = 3\n"), &["s.toml", "speed"]);
-    assert_bad("wrong_type", WORLD, &SCENARIO.replace("duration_s = 2", "duration_s = \"long\""), &["s.toml", "duration_s"]);
-    assert_bad("missing_key", WORLD, &SCENARIO.replace("seed = 1\n", ""), &["s.toml", "seed"]);
-    assert_bad("missing_world", WORLD, &SCENARIO.replace("w.toml", "nope.toml"), &["nope.toml"]);
-    assert_bad("nan", WORLD, &SCENARIO.replace("x_m = 3", "x_m = nan"), &["s.toml", "x_m"]);
-    assert_bad("inf", WORLD, &SCENARIO.replace("duration_s = 2", "duration_s = inf"), &["duration_s"]);
-    assert_bad("off_world", WORLD, &SCENARIO.replace("x_m = 3", "x_m = 300"), &["s.toml", "start"]);
-    assert_bad("syntax", WORLD, "world = \"w.toml\"\nduration_s = = 2\n", &["s.toml", "line"]);
-    assert_bad("zero_size", &WORLD.replace("[30.0, 20.0]", "[0.0, 20.0]"), SCENARIO, &["w.toml", "size_m"]);
-    assert_bad("neg_cell", &WORLD.replace("cell_m = 0.25", "cell_m = -0.25"), SCENARIO, &["w.toml", "cell_m"]);
-    assert_bad("zero_axis", &WORLD.replace("[4.0, 3.0]", "[4.0, 0.0]"), SCENARIO, &["w.toml", "semi_axes_m"]);
-    assert_bad("world_unknown", &format!("{WORLD}colour = 1\n"), SCENARIO, &["w.toml", "colour"]);
+    assert_bad(
+        "unknown_key",
+        WORLD,
+        &format!("{SCENARIO}speed = 3\n"),
+        &["s.toml", "speed"],
+    );
+    assert_bad(
+        "wrong_type",
+        WORLD,
+        &SCENARIO.replace("duration_s = 2", "duration_s = \"long\""),
+        &["s.toml", "duration_s"],
+    );
+    assert_bad(
+        "missing_key",
+        WORLD,
+        &SCENARIO.replace("seed = 1\n", ""),
+        &["s.toml", "seed"],
+    );
+    assert_bad(
+        "missing_world",
+        WORLD,
+        &SCENARIO.replace("w.toml", "nope.toml"),
+        &["nope.toml"],
+    );
+    assert_bad(
+        "nan",
+        WORLD,
+        &SCENARIO.replace("x_m = 3", "x_m = nan"),
+        &["s.toml", "x_m"],
+    );
+    assert_bad(
+        "inf",
+        WORLD,
+        &SCENARIO.replace("duration_s = 2", "duration_s = inf"),
+        &["duration_s"],
+    );
+    assert_bad(
+        "off_world",
+        WORLD,
+        &SCENARIO.replace("x_m = 3", "x_m = 300"),
+        &["s.toml", "start"],
+    );
+    assert_bad(
+        "syntax",
+        WORLD,
+        "world = \"w.toml\"\nduration_s = = 2\n",
+        &["s.toml", "line"],
+    );
+    assert_bad(
+        "zero_size",
+        &WORLD.replace("[30.0, 20.0]", "[0.0, 20.0]"),
+        SCENARIO,
+        &["w.toml", "size_m"],
+    );
+    assert_bad(
+        "neg_cell",
+        &WORLD.replace("cell_m = 0.25", "cell_m = -0.25"),
+        SCENARIO,
+        &["w.toml", "cell_m"],
+    );
+    assert_bad(
+        "zero_axis",
+        &WORLD.replace("[4.0, 3.0]", "[4.0, 0.0]"),
+        SCENARIO,
+        &["w.toml", "semi_axes_m"],
+    );
+    assert_bad(
+        "world_unknown",
+        &format!("{WORLD}colour = 1\n"),
+        SCENARIO,
+        &["w.toml", "colour"],
+    );
     assert_bad(
         "missing_heightmap",
         &format!("{WORLD}[heightmap]\npath = \"h.png\"\nheight_range_m = [0.0, 2.0]\n"),
@@ -101,14 +190,27 @@ fn bad_inputs_name_file_and_key() {
 fn heightmap_must_be_16_bit_and_match_size() {
     let d = tmp("hm");
     // 8-bit image: rejected.
-    image::GrayImage::new(121, 81).save(d.join("h8.png")).unwrap();
-    // 16-bit of the wrong size: rejected. Of the right size: accepted.
-    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(10, 10).save(d.join("h16_small.png")).unwrap();
-    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(121, 81, |x, _| image::Luma([(x * 100) as u16]))
-        .save(d.join("h16.png"))
+    image::GrayImage::new(121, 81)
+        .save(d.join("h8.png"))
         .unwrap();
-    for (name, ok) in [("h8.png", false), ("h16_small.png", false), ("h16.png", true)] {
-        let world = format!("{WORLD}[heightmap]\npath = \"{}\"\nheight_range_m = [0.0, 2.0]\n", d.join(name).display());
+    // 16-bit of the wrong size: rejected. Of the right size: accepted.
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(10, 10)
+        .save(d.join("h16_small.png"))
+        .unwrap();
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(121, 81, |x, _| {
+        image::Luma([(x * 100) as u16])
+    })
+    .save(d.join("h16.png"))
+    .unwrap();
+    for (name, ok) in [
+        ("h8.png", false),
+        ("h16_small.png", false),
+        ("h16.png", true),
+    ] {
+        let world = format!(
+            "{WORLD}[heightmap]\npath = \"{}\"\nheight_range_m = [0.0, 2.0]\n",
+            d.join(name).display()
+        );
         let (o, _) = run_texts(&format!("hm_{name}"), &world, SCENARIO);
         assert_eq!(o.status.success(), ok, "{name}: {}", stderr(&o));
         if !ok {
@@ -121,11 +223,22 @@ fn heightmap_must_be_16_bit_and_match_size() {
 fn vision_json_and_bad_files() {
     let d = tmp("vision");
     let frame = d.join("frame.png");
-    let o = sim(&["render", "scenarios/trial1.toml", "-o", frame.to_str().unwrap()]);
+    let o = sim(&[
+        "render",
+        "scenarios/trial1.toml",
+        "-o",
+        frame.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     std::fs::write(d.join("empty.png"), b"").unwrap();
     std::fs::write(d.join("text.jpg"), b"not an image").unwrap();
-    let o = sim(&["vision", "--json", d.join("empty.png").to_str().unwrap(), frame.to_str().unwrap(), d.join("text.jpg").to_str().unwrap()]);
+    let o = sim(&[
+        "vision",
+        "--json",
+        d.join("empty.png").to_str().unwrap(),
+        frame.to_str().unwrap(),
+        d.join("text.jpg").to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(e.contains("empty.png") && e.contains("text.jpg"), "{e}");
@@ -137,7 +250,11 @@ fn vision_json_and_bad_files() {
     assert_eq!(v["height"], 480);
     assert_eq!(v["mask_thresholds"].as_array().unwrap().len(), 2);
     let cells = v["cells"].as_array().unwrap();
-    assert!(cells.len() > 20, "only {} cells estimated on a rendered frame", cells.len());
+    assert!(
+        cells.len() > 20,
+        "only {} cells estimated on a rendered frame",
+        cells.len()
+    );
     for c in cells {
         for k in ["row", "col", "angle_deg", "confidence", "u_px", "v_px"] {
             assert!(c.get(k).is_some(), "cell lacks {k}");
@@ -158,8 +275,14 @@ fn fuzzy_inputs_and_export() {
     let left = sim(&["fuzzy", "--inputs", "-15,-10,0,0,-15,-10,0,0,-15,-10,0,0"]);
     let r: serde_json::Value = serde_json::from_slice(&right.stdout).unwrap();
     let l: serde_json::Value = serde_json::from_slice(&left.stdout).unwrap();
-    assert!(r["output"].as_f64().unwrap() > 0.5, "hill on the right must turn left: {r}");
-    assert_eq!(r["output"].as_f64().unwrap(), -l["output"].as_f64().unwrap());
+    assert!(
+        r["output"].as_f64().unwrap() > 0.5,
+        "hill on the right must turn left: {r}"
+    );
+    assert_eq!(
+        r["output"].as_f64().unwrap(),
+        -l["output"].as_f64().unwrap()
+    );
     let bad = sim(&["fuzzy", "--inputs", "1,2,3"]);
     assert!(!bad.status.success());
     assert!(stderr(&bad).contains("12"));

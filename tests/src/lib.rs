@@ -51,7 +51,8 @@ pub struct Csv {
 impl Csv {
     /// Reads `path`.
     pub fn read(path: &Path) -> Csv {
-        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let text =
+            std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let mut lines = text.lines();
         let header: Vec<String> = lines
             .next()
@@ -59,11 +60,16 @@ impl Csv {
             .split(',')
             .map(str::to_owned)
             .collect();
-        let mut cols: HashMap<String, Vec<f64>> = header.iter().map(|h| (h.clone(), Vec::new())).collect();
+        let mut cols: HashMap<String, Vec<f64>> =
+            header.iter().map(|h| (h.clone(), Vec::new())).collect();
         let mut len = 0;
         for line in lines {
             for (h, f) in header.iter().zip(line.split(',')) {
-                let v = if f.is_empty() { f64::NAN } else { f.parse().unwrap_or(f64::NAN) };
+                let v = if f.is_empty() {
+                    f64::NAN
+                } else {
+                    f.parse().unwrap_or(f64::NAN)
+                };
                 cols.get_mut(h).expect("column").push(v);
             }
             len += 1;
@@ -73,6 +79,8 @@ impl Csv {
 
     /// One column.
     pub fn col(&self, name: &str) -> &[f64] {
-        self.cols.get(name).unwrap_or_else(|| panic!("no column {name}"))
+        self.cols
+            .get(name)
+            .unwrap_or_else(|| panic!("no column {name}"))
     }
 }

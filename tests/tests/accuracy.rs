@@ -8,7 +8,12 @@ use tests::{out_dir, run_scenario, Csv};
 
 fn check_range(dir: &std::path::Path) {
     let c = Csv::read(&dir.join("estimates.csv"));
-    let t: Vec<f64> = c.col("truth_deg").iter().copied().filter(|v| v.is_finite()).collect();
+    let t: Vec<f64> = c
+        .col("truth_deg")
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
     let lo = t.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     assert!(hi - lo >= 15.0, "truth range only {lo:.1} to {hi:.1} deg");
@@ -16,7 +21,9 @@ fn check_range(dir: &std::path::Path) {
 }
 
 fn num(v: &serde_json::Value, k: &str) -> f64 {
-    v["accuracy"][k].as_f64().unwrap_or_else(|| panic!("accuracy.{k} missing: {v}"))
+    v["accuracy"][k]
+        .as_f64()
+        .unwrap_or_else(|| panic!("accuracy.{k} missing: {v}"))
 }
 
 #[test]
@@ -24,7 +31,12 @@ fn paper_estimator_reproduces_fig5() {
     let dir = out_dir("traverse_paper");
     let s = run_scenario("scenarios/traverse.toml", &dir, false);
     check_range(&dir);
-    let (r, m, sd, fit) = (num(&s, "correlation"), num(&s, "error_mean_deg"), num(&s, "error_std_deg"), num(&s, "fit_slope"));
+    let (r, m, sd, fit) = (
+        num(&s, "correlation"),
+        num(&s, "error_mean_deg"),
+        num(&s, "error_std_deg"),
+        num(&s, "fit_slope"),
+    );
     let msg = format!("r {r:.3}, mean {m:.2}, std {sd:.2}, fit {fit:.3}");
     assert!(r > 0.9, "{msg}");
     assert!(m.abs() <= 0.5, "{msg}");
@@ -37,7 +49,11 @@ fn perspective_estimator_beats_the_paper() {
     let dir = out_dir("traverse_perspective");
     let s = run_scenario("scenarios/traverse_perspective.toml", &dir, false);
     check_range(&dir);
-    let (r, sd, fit) = (num(&s, "correlation"), num(&s, "error_std_deg"), num(&s, "fit_slope"));
+    let (r, sd, fit) = (
+        num(&s, "correlation"),
+        num(&s, "error_std_deg"),
+        num(&s, "fit_slope"),
+    );
     let msg = format!("r {r:.3}, std {sd:.2}, fit {fit:.3}");
     assert!((0.95..=1.05).contains(&fit), "{msg}");
     assert!(sd <= 1.5, "{msg}");

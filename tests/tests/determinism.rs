@@ -14,8 +14,12 @@ fn run(dir: &Path, threads: usize, record: bool) -> (Vec<u8>, Vec<u8>) {
         rrd: record.then(|| dir.join("recording.rrd")),
         ..Default::default()
     };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-    pool.install(|| sim::cli::run_into(&sc, &world, dir, &sinks, false)).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| sim::cli::run_into(&sc, &world, dir, &sinks, false))
+        .unwrap();
     (
         std::fs::read(dir.join("path.csv")).unwrap(),
         std::fs::read(dir.join("estimates.csv")).unwrap(),
@@ -28,8 +32,14 @@ fn same_bits_across_threads_and_logging() {
     let a = run(&base.join("t1_log"), 1, true);
     let b = run(&base.join("t2_nolog"), 2, false);
     let c = run(&base.join("t2_log"), 2, true);
-    assert!(a.1.len() > 1000, "too few estimates to be a meaningful check");
+    assert!(
+        a.1.len() > 1000,
+        "too few estimates to be a meaningful check"
+    );
     assert!(a.0 == b.0 && a.0 == c.0, "path.csv differs between runs");
-    assert!(a.1 == b.1 && a.1 == c.1, "estimates.csv differs between runs");
+    assert!(
+        a.1 == b.1 && a.1 == c.1,
+        "estimates.csv differs between runs"
+    );
     assert!(base.join("t1_log/recording.rrd").metadata().unwrap().len() > 0);
 }

@@ -34,7 +34,11 @@ fn trials() -> &'static Vec<Trial> {
 }
 
 fn xy(c: &Csv) -> Vec<[f64; 2]> {
-    c.col("x_m").iter().zip(c.col("y_m")).map(|(x, y)| [*x, *y]).collect()
+    c.col("x_m")
+        .iter()
+        .zip(c.col("y_m"))
+        .map(|(x, y)| [*x, *y])
+        .collect()
 }
 
 /// Distance from `p` to the polyline `path`, and whether the nearest point
@@ -47,7 +51,11 @@ fn nearest_on_path(p: [f64; 2], path: &[[f64; 2]]) -> (f64, bool) {
         let (a, b) = (w[0], w[1]);
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let l2 = dx * dx + dy * dy;
-        let t = if l2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let t = if l2 > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let (qx, qy) = (a[0] + t * dx, a[1] + t * dy);
         let d = ((p[0] - qx).powi(2) + (p[1] - qy).powi(2)).sqrt();
         if d < best.0 {
@@ -105,9 +113,17 @@ fn no_trial_tips_or_rolls_past_15_deg() {
 fn level_start_trials_stay_level() {
     for i in [1, 2, 3, 6] {
         let t = &trials()[i - 1];
-        assert_eq!(t.summary["outcome"], "completed", "trial {i}: {}", t.summary);
+        assert_eq!(
+            t.summary["outcome"], "completed",
+            "trial {i}: {}",
+            t.summary
+        );
         let f = t.summary["time_on_level_frac"].as_f64().unwrap();
-        assert!(f >= 0.85, "trial {i}: on level ground {:.0}% of the time", 100.0 * f);
+        assert!(
+            f >= 0.85,
+            "trial {i}: on level ground {:.0}% of the time",
+            100.0 * f
+        );
     }
 }
 
@@ -128,10 +144,19 @@ fn trials_1_to_3_converge_and_turn_both_ways() {
                 .filter(|(_, at_end)| !at_end)
                 .map(|(d, _)| d)
                 .fold(0.0, f64::max);
-            assert!(worst <= 1.5, "trial {} late path is up to {worst:.2} m from trial {}", i + 1, j + 1);
+            assert!(
+                worst <= 1.5,
+                "trial {} late path is up to {worst:.2} m from trial {}",
+                i + 1,
+                j + 1
+            );
         }
         let (left, right) = largest_turns(&unwrapped_heading(&trials()[i].path));
-        assert!(left >= 15.0 && right >= 15.0, "trial {}: largest left turn {left:.1} deg, right {right:.1} deg", i + 1);
+        assert!(
+            left >= 15.0 && right >= 15.0,
+            "trial {}: largest left turn {left:.1} deg, right {right:.1} deg",
+            i + 1
+        );
     }
 }
 
@@ -139,7 +164,12 @@ fn trials_1_to_3_converge_and_turn_both_ways() {
 fn trial_4_comes_down_the_fall_line() {
     let c = &trials()[3].path;
     let z = c.col("z_m");
-    assert!(z[z.len() - 1] < z[0] - 1.0, "trial 4 did not leave the hilltop: z {:.2} -> {:.2}", z[0], z[z.len() - 1]);
+    assert!(
+        z[z.len() - 1] < z[0] - 1.0,
+        "trial 4 did not leave the hilltop: z {:.2} -> {:.2}",
+        z[0],
+        z[z.len() - 1]
+    );
     let mut rolls: Vec<f64> = c
         .col("pitch_deg")
         .iter()
@@ -150,7 +180,10 @@ fn trial_4_comes_down_the_fall_line() {
     assert!(!rolls.is_empty(), "trial 4 never pitched 5 deg or more");
     rolls.sort_by(f64::total_cmp);
     let med = rolls[rolls.len() / 2];
-    assert!(med <= 3.0, "trial 4: median |roll| on the steep part {med:.2} deg");
+    assert!(
+        med <= 3.0,
+        "trial 4: median |roll| on the steep part {med:.2} deg"
+    );
 }
 
 /// Known gap (see the issue notes): once down, the striations (which face a
@@ -184,7 +217,10 @@ fn trial_5_u_turns_out_and_rejoins() {
             best = best.max((h[i] - h[k]).abs());
         }
     }
-    assert!(best >= 150.0, "trial 5: largest heading change within 90 s is {best:.0} deg");
+    assert!(
+        best >= 150.0,
+        "trial 5: largest heading change within 90 s is {best:.0} deg"
+    );
     let route = xy(&trials()[0].path);
     let end = *xy(c).last().unwrap();
     let d = dist_to_path(end, &route);
@@ -194,6 +230,10 @@ fn trial_5_u_turns_out_and_rejoins() {
 #[test]
 fn trial_6_stays_level() {
     let c = &trials()[5].path;
-    let worst = c.col("roll_deg").iter().map(|r| r.abs()).fold(0.0, f64::max);
+    let worst = c
+        .col("roll_deg")
+        .iter()
+        .map(|r| r.abs())
+        .fold(0.0, f64::max);
     assert!(worst <= 5.0, "trial 6: max |roll| {worst:.1} deg");
 }
