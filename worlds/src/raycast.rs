@@ -281,8 +281,8 @@ impl World {
             let px = o.x + d.x * t;
             let py = o.y + d.y * t;
             // `as` truncates toward zero (and saturates); negatives clamp to 0 anyway.
-            let mut bx = ((px * m.inv_size) as isize).clamp(0, m.nbx - 1);
-            let mut by = ((py * m.inv_size) as isize).clamp(0, m.nby - 1);
+            let mut bx = ((px * m.inv_size) as isize).min(m.nbx - 1).max(0);
+            let mut by = ((py * m.inv_size) as isize).min(m.nby - 1).max(0);
             // Step over a boundary we are sitting on.
             let mut tx = exit_x(bx);
             if tx <= t {
