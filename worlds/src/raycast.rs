@@ -19,7 +19,9 @@
 //! level after skipping a few blocks in a row when it leaves the parent
 //! block (or, for a rising ray, anywhere). Traversal starts at level 6
 //! (64 × 64 cells). Any start level and climbing rule give the same, exact
-//! result; these only change the number of steps. At level 0 the cell's two triangles are
+//! result; these only change the number of steps. A fast path first handles
+//! the commonest camera ray exactly: one that starts above a flat start-level
+//! block and meets its plane inside that block. At level 0 the cell's two triangles are
 //! intersected exactly (ray/plane, then a barycentric test in the cell).
 //! The cell triangulation is parry3d's default `HeightField` one under the
 //! axis mapping of `sim::render`: each cell is split along its south-west →
@@ -239,6 +241,36 @@ impl World {
         let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
         let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
         let inv_dz = if d.z != 0.0 { 1.0 / d.z } else { f64::INFINITY };
+        // Fast path, exact: the ray starts above a flat block (level
+        // START_LEVEL) and meets its plane inside that block. The block is
+        // convex and its surface is the plane, so nothing can be hit earlier.
+        // This is most rays that see the snow in front of the rover.
+        if d.z < 0.0 && START_LEVEL >= 1 && START_LEVEL <= self.levels.len() {
+            let m = self.meta[START_LEVEL];
+            let (px, py) = (o.x * m.inv_size, o.y * m.inv_size);
+            if px >= 0.0 && py >= 0.0 && o.x <= self.ncx as f64 && o.y <= self.ncy as f64 {
+                let (bx, by) = ((px as isize).min(m.nbx - 1), (py as isize).min(m.nby - 1));
+                let [lo, hi] = self.levels[START_LEVEL - 1].min_max
+                    [by as usize * m.nbx as usize + bx as usize];
+                let h = f64::from(hi);
+                if lo == hi && o.z >= h {
+                    let tp = (h - o.z) * inv_dz;
+                    let (qx, qy) = (o.x + d.x * tp, o.y + d.y * tp);
+                    // The block, cut to the world (edge blocks may be partial).
+                    let (x0, y0) = (bx as f64 * m.size, by as f64 * m.size);
+                    let (x1, y1) = (
+                        (x0 + m.size).min(self.ncx as f64),
+                        (y0 + m.size).min(self.ncy as f64),
+                    );
+                    if tp <= max_t && qx >= x0 && qx <= x1 && qy >= y0 && qy <= y1 {
+                        return Some(GridHit {
+                            t: tp,
+                            grad: [0.0, 0.0],
+                        });
+                    }
+                }
+            }
+        }
         // Clip to the world box (z range with a small margin, see `z_clip_m`).
         let [zmin, zmax] = self.z_clip_m;
         let mut t0: f64 = 0.0;
