@@ -436,7 +436,11 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     finite(f, "sensor.pitch_bias_deg", s.pitch_bias_deg)?;
 
     let v = raw.vision;
-    if v.grid_rows == 0 || v.grid_cols == 0 || v.grid_rows % 4 != 0 || v.grid_cols % 4 != 0 {
+    if v.grid_rows == 0
+        || v.grid_cols == 0
+        || !v.grid_rows.is_multiple_of(4)
+        || !v.grid_cols.is_multiple_of(4)
+    {
         bail!(
             "{}: `vision.grid_rows`/`vision.grid_cols` must be positive multiples of 4, got {}x{}",
             f.display(),

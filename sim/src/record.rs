@@ -245,7 +245,7 @@ impl Recorder {
             * glam::DMat3::from_rotation_x(st.roll_rad);
         let m32 = glam::Mat3::from_cols(m.x_axis.as_vec3(), m.y_axis.as_vec3(), m.z_axis.as_vec3());
         let every = 5;
-        let log_path = self.step % every == 0;
+        let log_path = self.step.is_multiple_of(every);
         self.step += 1;
         let path = self.path.clone();
         self.each(|s| {

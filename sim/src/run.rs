@@ -202,7 +202,7 @@ pub fn simulate(
     let mut i = 0usize;
     loop {
         t_s = i as f64 * sc.dt_s;
-        if outcome.is_none() && i % steps_per_frame == 0 {
+        if outcome.is_none() && i.is_multiple_of(steps_per_frame) {
             measured = sensor.read(&state);
             let camera = Camera::from_rover_pose(
                 &sc.camera,
@@ -339,7 +339,7 @@ fn estimate_rows(
         fy_px: known.intrinsics.fy_px,
         cx_px: known.intrinsics.cx_px,
         cy_px: known.intrinsics.cy_px,
-        world_from_camera: glam::DMat3::from(known.world_from_camera.matrix3),
+        world_from_camera: known.world_from_camera.matrix3,
     };
     let pparams = vision::perspective::PerspectiveParams::default();
     est.cells

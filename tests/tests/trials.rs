@@ -132,7 +132,7 @@ fn trials_1_to_3_converge_and_turn_both_ways() {
     let paths: Vec<Vec<[f64; 2]>> = (0..3).map(|i| xy(&trials()[i].path)).collect();
     for i in 0..3 {
         let late = &paths[i][(paths[i].len() as f64 * 0.6) as usize..];
-        for j in 0..3 {
+        for (j, other) in paths.iter().enumerate() {
             if i == j {
                 continue;
             }
@@ -140,7 +140,7 @@ fn trials_1_to_3_converge_and_turn_both_ways() {
             // and stop at different places along the route) are not compared.
             let worst = late
                 .iter()
-                .map(|p| nearest_on_path(*p, &paths[j]))
+                .map(|p| nearest_on_path(*p, other))
                 .filter(|(_, at_end)| !at_end)
                 .map(|(d, _)| d)
                 .fold(0.0, f64::max);
