@@ -151,7 +151,7 @@ pub struct VisionConfig {
     pub min_confidence: Option<f64>,
     /// Grid rows at the top of the frame that are not estimated at all (the
     /// paper: the uppermost row sees sky and distant ridges, and "in
-    /// practice, [is] not calculated at all").
+    /// practice, not calculated at all").
     pub skip_top_rows: usize,
 }
 
