@@ -33,7 +33,11 @@ fn course_world() -> worlds::World {
             center_m: pair(&h["center_m"]),
             semi_axes_m: pair(&h["semi_axes_m"]),
             height_m: h["height_m"].as_float().expect("height"),
-            rotation_rad: h["rotation_deg"].as_float().expect("rotation").to_radians(),
+            rotation_rad: h
+                .get("rotation_deg")
+                .and_then(toml::Value::as_float)
+                .unwrap_or(0.0)
+                .to_radians(),
         })
         .collect();
     worlds::World::new(worlds::WorldSpec {

@@ -452,15 +452,25 @@ mod tests {
                 center_m: pair(&h["center_m"]),
                 semi_axes_m: pair(&h["semi_axes_m"]),
                 height_m: h["height_m"].as_float().expect("height"),
-                rotation_rad: h["rotation_deg"].as_float().expect("rotation").to_radians(),
+                rotation_rad: h
+                    .get("rotation_deg")
+                    .and_then(toml::Value::as_float)
+                    .unwrap_or(0.0)
+                    .to_radians(),
             })
             .collect();
         let spec = worlds::WorldSpec {
             size_m: pair(&table["size_m"]),
             cell_m: table["cell_m"].as_float().expect("cell"),
             hills,
-            texture: table["texture"].clone().try_into().expect("texture"),
-            backdrop: table["backdrop"].clone().try_into().expect("backdrop"),
+            texture: table
+                .get("texture")
+                .map(|t| t.clone().try_into().expect("texture"))
+                .unwrap_or_default(),
+            backdrop: table
+                .get("backdrop")
+                .map(|t| t.clone().try_into().expect("backdrop"))
+                .unwrap_or_default(),
             ..worlds::WorldSpec::default()
         };
         worlds::World::new(spec).expect("valid course")
