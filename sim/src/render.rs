@@ -212,6 +212,7 @@ fn render_rows<C, T, S>(
         .for_each(|(row, chunk)| {
             let v = row as f64 + 0.5;
             let mut samples = Vec::with_capacity(w);
+            let d_row = rot * camera.dir_in_camera(0.0, v);
             for col in 0..w {
                 let u = col as f64 + 0.5;
                 if on_hood(params, w as f64, h as f64, u, v) {
@@ -222,7 +223,8 @@ fn render_rows<C, T, S>(
                     });
                     continue;
                 }
-                let d = rot * camera.dir_in_camera(u, v);
+                // Linear in u: the row's ray at u = 0 plus u steps of dD/du.
+                let d = d_row + dd_du * u;
                 let max_s = params.max_distance_m / d.length();
                 let sample = match cast(o, d, max_s) {
                     Some((s, n)) => shade_hit(world, o, d, s, n, dd_du, dd_dv),

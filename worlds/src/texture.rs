@@ -60,7 +60,7 @@ pub(crate) struct Texture {
     bin_m: f64,
     period_m: f64,
     /// Grain lattice values minus ½, periodic `GRAIN_TILE × GRAIN_TILE`.
-    grain: Vec<f32>,
+    grain: Box<[f32; GRAIN_TILE * GRAIN_TILE]>,
     /// Meander offset tabulated along `p·a` (linear interpolation).
     meander_t0: f64,
     meander_inv_step: f64,
@@ -158,9 +158,11 @@ impl Texture {
             period_m,
             grain: {
                 let gs = mix64(seed ^ 0x6A41_0000_0000_0002);
-                (0..GRAIN_TILE * GRAIN_TILE)
-                    .map(|k| (unit_from_hash(mix64(gs ^ k as u64)) - 0.5) as f32)
-                    .collect()
+                let mut g = Box::new([0.0f32; GRAIN_TILE * GRAIN_TILE]);
+                for (k, v) in g.iter_mut().enumerate() {
+                    *v = (unit_from_hash(mix64(gs ^ k as u64)) - 0.5) as f32;
+                }
+                g
             },
         };
         tex.build_pyramid();
@@ -205,10 +207,12 @@ impl Texture {
         let fy = y - y0;
         let fx = fx * fx * (3.0 - 2.0 * fx);
         let fy = fy * fy * (3.0 - 2.0 * fy);
-        let m = GRAIN_TILE as i64 - 1;
-        let (i0, j0) = ((x0 as i64) & m, (y0 as i64) & m);
+        let m = GRAIN_TILE - 1;
+        let (i0, j0) = ((x0 as i64 as usize) & m, (y0 as i64 as usize) & m);
         let (i1, j1) = ((i0 + 1) & m, (j0 + 1) & m);
-        let g = |i: i64, j: i64| f64::from(self.grain[(j * GRAIN_TILE as i64 + i) as usize]);
+        let g = |i: usize, j: usize| {
+            f64::from(self.grain[(j * GRAIN_TILE + i) & (GRAIN_TILE * GRAIN_TILE - 1)])
+        };
         let a = g(i0, j0) + (g(i1, j0) - g(i0, j0)) * fx;
         let b = g(i0, j1) + (g(i1, j1) - g(i0, j1)) * fx;
         a + (b - a) * fy
@@ -224,13 +228,17 @@ impl Texture {
     fn band_coordinate(&self, p: DVec2) -> f64 {
         let t = p.dot(self.along);
         let x = (t - self.meander_t0) * self.meander_inv_step;
-        let offset = if x >= 0.0 && x < (self.meander.len() - 1) as f64 {
+        let tabulated = if x >= 0.0 {
             let k = x as usize;
-            let f = x - k as f64;
-            self.meander[k] + (self.meander[k + 1] - self.meander[k]) * f
+            match self.meander.get(k..k + 2) {
+                Some(&[a, b]) => Some(a + (b - a) * (x - k as f64)),
+                _ => None,
+            }
         } else {
-            meander_exact(&self.params, self.phase1, self.phase2, t)
+            None
         };
+        let offset =
+            tabulated.unwrap_or_else(|| meander_exact(&self.params, self.phase1, self.phase2, t));
         p.dot(self.across) + offset
     }
 
@@ -301,12 +309,13 @@ impl Texture {
         if j >= top {
             return 0.0;
         }
-        let sample = |level: &Vec<f32>, inv_ds: f64| -> f64 {
+        let sample = |level: &[f32], inv_ds: f64| -> f64 {
             let u = s * inv_ds;
-            let k = (u as usize).min(level.len() - 2);
-            let f = u - k as f64;
-            let a = f64::from(level[k]);
-            a + (f64::from(level[k + 1]) - a) * f
+            let k = u as usize;
+            match level.get(k..k + 2) {
+                Some(&[a, b]) => f64::from(a) + f64::from(b - a) * (u - k as f64),
+                _ => level.last().map_or(0.0, |&v| f64::from(v)),
+            }
         };
         let inv0 = self.inv_ds0 / (1u64 << j) as f64;
         let a = sample(&self.pyramid[j], inv0);
