@@ -219,6 +219,32 @@ impl Observer for Progress {
     }
 }
 
+/// Keeps the processed frame nearest the middle of the run, for
+/// `frame.png` (Fig. 4c).
+struct FrameGrab {
+    target_t_s: f64,
+    best: Option<output::AnnotatedFrame>,
+}
+
+impl Observer for FrameGrab {
+    fn on_frame(&mut self, f: &FrameRecord<'_>) {
+        let closer = self
+            .best
+            .as_ref()
+            .is_none_or(|b| (f.t_s - self.target_t_s).abs() < (b.t_s - self.target_t_s).abs());
+        if closer {
+            self.best = Some(output::AnnotatedFrame {
+                t_s: f.t_s,
+                gray: f.frame.gray.clone(),
+                rows: f.rows.to_vec(),
+                grid_cols: f.grid_cols,
+                command_deg_s: f.decision.map(|d| d.yaw_rate_deg_s),
+                roll_deg: f.roll_measured_rad.to_degrees(),
+            });
+        }
+    }
+}
+
 /// Fans one run's events out to several observers.
 struct Fan<'a>(Vec<&'a mut dyn Observer>);
 impl Observer for Fan<'_> {
@@ -253,7 +279,11 @@ pub fn run_into(
     } else {
         None
     };
-    let mut obs: Vec<&mut dyn Observer> = Vec::new();
+    let mut grab = FrameGrab {
+        target_t_s: 0.5 * sc.duration_s,
+        best: None,
+    };
+    let mut obs: Vec<&mut dyn Observer> = vec![&mut grab];
     if let Some(r) = rec.as_mut() {
         obs.push(r);
     }
@@ -270,6 +300,9 @@ pub fn run_into(
             return Err(e.context("recording failed"));
         }
         r.recorder.finish()?;
+    }
+    if let Some(f) = &grab.best {
+        output::write_atomic(&dir.join("frame.png"), &output::annotated_frame_png(f)?)?;
     }
     let written = output::write_run(dir, sc, world, &res)?;
     Ok((res, written.summary))

@@ -257,6 +257,72 @@ pub fn scatter_png(rows: &[EstimateRow], title: &str) -> Result<Option<Vec<u8>>>
         .map_err(|e| anyhow::anyhow!("scatter plot: {e}"))
 }
 
+/// Colour of a fuzzy input set, for slope lines: red/orange = positive
+/// steep/sloped (rising to the right), grey = flat, light/dark blue =
+/// negative sloped/steep.
+pub fn term_rgb(term: &str) -> [u8; 3] {
+    let t = term.to_ascii_lowercase();
+    if t.contains("positive") && t.contains("steep") {
+        [220, 30, 30]
+    } else if t.contains("positive") {
+        [245, 150, 30]
+    } else if t.contains("negative") && t.contains("steep") {
+        [20, 40, 200]
+    } else if t.contains("negative") {
+        [80, 170, 245]
+    } else {
+        [200, 200, 200]
+    }
+}
+
+/// A camera frame annotated like the paper's Fig. 4c: each estimate's line
+/// through its centre, coloured by the fuzzy set of the slope the controller
+/// used, and a caption with time, roll and the command.
+pub struct AnnotatedFrame {
+    /// Frame time, seconds.
+    pub t_s: f64,
+    /// The frame.
+    pub gray: image::GrayImage,
+    /// Its estimate rows.
+    pub rows: Vec<EstimateRow>,
+    /// Grid columns.
+    pub grid_cols: usize,
+    /// Yaw-rate command issued, deg/s (None under a scripted drive).
+    pub command_deg_s: Option<f64>,
+    /// Measured roll, degrees.
+    pub roll_deg: f64,
+}
+
+/// Encodes an [`AnnotatedFrame`] as PNG.
+pub fn annotated_frame_png(f: &AnnotatedFrame) -> Result<Vec<u8>> {
+    let (w, h) = f.gray.dimensions();
+    let mut rgb: Vec<u8> = f.gray.as_raw().iter().flat_map(|&g| [g, g, g]).collect();
+    let controller = nav::Controller::paper();
+    let half = 0.42 * f64::from(w) / f.grid_cols.max(1) as f64;
+    for r in &f.rows {
+        let (s, c) = r.image_angle_rad.sin_cos();
+        let (du, dv) = (c * half, -s * half);
+        let [cr, cg, cb] = term_rgb(controller.input_term(r.slope_rad.to_degrees()));
+        plot::draw_line_rgb(
+            &mut rgb,
+            w,
+            h,
+            [r.u_px - du, r.v_px - dv],
+            [r.u_px + du, r.v_px + dv],
+            3.0,
+            plot::Rgb(cr, cg, cb),
+        );
+    }
+    let cmd = f
+        .command_deg_s
+        .map(|c| format!(" cmd {c:+.1} deg/s"))
+        .unwrap_or_default();
+    let caption = format!("t {:.1} s roll {:+.1}{cmd}", f.t_s, f.roll_deg);
+    plot::draw_text_rgb(&mut rgb, w, h, 9, 9, &caption, 2, plot::Rgb(0, 0, 0));
+    plot::draw_text_rgb(&mut rgb, w, h, 8, 8, &caption, 2, plot::Rgb(255, 255, 60));
+    plot::rgb_to_png(&rgb, w, h).map_err(|e| anyhow::anyhow!("annotated frame: {e}"))
+}
+
 /// The output files of one run, for the caller to report.
 pub struct Written {
     /// The output directory.

@@ -212,20 +212,9 @@ fn terrain_mesh(world: &worlds::World, max_vertices: usize) -> rerun::Mesh3D {
         .with_vertex_colors(colors)
 }
 
-/// Colour of a fuzzy input set, for slope lines.
+/// Colour of a fuzzy input set, for slope lines (see [`crate::output::term_rgb`]).
 pub fn term_color(term: &str) -> rerun::Color {
-    let t = term.to_ascii_lowercase();
-    let (r, g, b) = if t.contains("positive") && t.contains("steep") {
-        (220, 30, 30)
-    } else if t.contains("positive") {
-        (245, 150, 30)
-    } else if t.contains("negative") && t.contains("steep") {
-        (20, 40, 200)
-    } else if t.contains("negative") {
-        (80, 170, 245)
-    } else {
-        (200, 200, 200)
-    };
+    let [r, g, b] = crate::output::term_rgb(term);
     rerun::Color::from_rgb(r, g, b)
 }
 

@@ -107,6 +107,8 @@ pub struct FrameRecord<'a> {
     pub decision: Option<&'a nav::Decision>,
     /// Grid columns of the estimator.
     pub grid_cols: usize,
+    /// Measured roll at this frame, radians.
+    pub roll_measured_rad: f64,
 }
 
 /// Watches a run without changing it.
@@ -237,6 +239,7 @@ pub fn simulate(
                 rows: &rows,
                 decision: decision.as_ref(),
                 grid_cols: sc.vision.grid_cols,
+                roll_measured_rad: measured.roll_rad,
             });
             estimates.extend_from_slice(&rows);
             frames += 1;
