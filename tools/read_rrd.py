@@ -1,16 +1,19 @@
 """Reads a sim recording with the Rerun Python SDK and checks its entities.
 
-Usage: python read_rrd.py FILE.rrd. Exits non-zero, naming what is missing,
-when an entity a user expects (terrain, rover, camera, slope lines, path,
-plots) is absent or the sim_time timeline is empty.
+Usage: python read_rrd.py FILE.rrd. Uses `rerun.experimental.RrdReader`
+(the reader of rerun-sdk 0.36). Exits non-zero, naming what is missing, when
+an entity a user expects (terrain, rover, camera and its slope lines, path,
+plots) is absent, when a plot has no rows on the `sim_time` timeline, or when
+the file carries no layout (blueprint).
 """
 import sys
 
-import rerun as rr
+import rerun.experimental as rrx
 
 REQUIRED = [
     "/world/terrain",
     "/world/rover",
+    "/world/rover/body",
     "/world/path",
     "/world/camera",
     "/world/camera/slopes",
@@ -23,18 +26,24 @@ REQUIRED = [
 
 
 def main(path: str) -> int:
-    rec = rr.dataframe.load_recording(path)
-    schema = rec.schema()
-    entities = {c.entity_path for c in schema.component_columns()}
+    reader = rrx.RrdReader(path)
+    if not reader.blueprints():
+        print(f"{path}: no blueprint (default layout) in the file", file=sys.stderr)
+        return 1
+    store = reader.store()
+    entities = set(store.schema().entity_paths())
     missing = [e for e in REQUIRED if e not in entities]
     if missing:
         print(f"{path}: missing entities: {missing}; found {sorted(entities)}", file=sys.stderr)
         return 1
-    table = rec.view(index="sim_time", contents="/plots/attitude/roll_deg").select().read_all()
-    if table.num_rows == 0:
-        print(f"{path}: no rows on the sim_time timeline", file=sys.stderr)
+    rows = 0
+    for line in str(store.summary()).splitlines():
+        if line.startswith("/plots/attitude/roll_deg ") and "sim_time" in line:
+            rows += int(line.split("rows=")[1].split()[0])
+    if rows == 0:
+        print(f"{path}: no roll samples on the sim_time timeline", file=sys.stderr)
         return 1
-    print(f"{path}: {len(entities)} entities, {table.num_rows} roll samples on sim_time: ok")
+    print(f"{path}: {len(entities)} entities, {rows} roll samples on sim_time, layout present: ok")
     return 0
 
 
