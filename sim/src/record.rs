@@ -78,6 +78,9 @@ impl Recorder {
     pub fn open(sinks: &Sinks, app: &str, world: &worlds::World) -> Result<Option<Recorder>> {
         let mut streams = Vec::new();
         let id = app.to_owned();
+        if let Some(url) = &sinks.connect {
+            check_listening(url)?;
+        }
         if let Some(p) = &sinks.rrd {
             if let Some(dir) = p.parent() {
                 if !dir.as_os_str().is_empty() {
@@ -92,7 +95,6 @@ impl Recorder {
             streams.push(s);
         }
         if let Some(url) = &sinks.connect {
-            check_listening(url)?;
             let s = rerun::RecordingStreamBuilder::new("sim")
                 .recording_id(id.clone())
                 .connect_grpc_opts(url.clone())
