@@ -14,39 +14,12 @@ use sim::render::{parry_heightfield, render, render_parry, RenderParams};
 use std::hint::black_box;
 use std::time::Duration;
 
-/// The course preset via a minimal TOML reader (hills only, default texture).
+/// The course preset, through the real world loader.
 fn course_world() -> worlds::World {
-    let text = include_str!("../../worlds/presets/course.toml");
-    let table: toml::Table = toml::from_str(text).expect("course.toml parses");
-    let pair = |v: &toml::Value| -> [f64; 2] {
-        let a = v.as_array().expect("array");
-        [
-            a[0].as_float().expect("float"),
-            a[1].as_float().expect("float"),
-        ]
-    };
-    let hills = table["hills"]
-        .as_array()
-        .expect("hills")
-        .iter()
-        .map(|h| worlds::Hill {
-            center_m: pair(&h["center_m"]),
-            semi_axes_m: pair(&h["semi_axes_m"]),
-            height_m: h["height_m"].as_float().expect("height"),
-            rotation_rad: h
-                .get("rotation_deg")
-                .and_then(toml::Value::as_float)
-                .unwrap_or(0.0)
-                .to_radians(),
-        })
-        .collect();
-    worlds::World::new(worlds::WorldSpec {
-        size_m: pair(&table["size_m"]),
-        cell_m: table["cell_m"].as_float().expect("cell"),
-        hills,
-        ..worlds::WorldSpec::default()
-    })
-    .expect("valid course")
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/presets/course.toml");
+    let spec = sim::config::load_world(&path).expect("course.toml loads");
+    worlds::World::new(spec).expect("valid course")
 }
 
 /// A flat square world of `cells`² cells of 0.25 m with one 3 m hill 12 m

@@ -107,26 +107,12 @@ fn no_trial_tips_over() {
     }
 }
 
-fn assert_roll_within_15_deg(i: usize) {
-    let roll = trials()[i - 1].summary["max_abs_roll_deg"]
-        .as_f64()
-        .unwrap();
-    assert!(roll <= 15.0, "trial {i}: max |roll| {roll:.1} deg");
-}
-
 #[test]
-fn trials_1_2_3_5_6_never_roll_past_15_deg() {
-    for i in [1, 2, 3, 5, 6] {
-        assert_roll_within_15_deg(i);
+fn no_trial_rolls_past_15_deg() {
+    for (i, t) in trials().iter().enumerate() {
+        let roll = t.summary["max_abs_roll_deg"].as_f64().unwrap();
+        assert!(roll <= 15.0, "trial {}: max |roll| {roll:.1} deg", i + 1);
     }
-}
-
-/// Known gap (see the issue notes): when the diagonal ridge D turns the rover
-/// south-east at the foot of N2, it rolls to about 19 deg on N2's flank.
-#[test]
-#[ignore = "target not met yet: trial 4 rolls to ~19 deg turning at the foot of N2"]
-fn trial_4_never_rolls_past_15_deg() {
-    assert_roll_within_15_deg(4);
 }
 
 #[test]
