@@ -48,6 +48,17 @@ fn num(out: &mut String, x: f64) {
     }
 }
 
+/// Comma-separated numbers (as [`num`]) and a newline.
+fn nums_line(out: &mut String, vals: &[f64]) {
+    for (i, v) in vals.iter().enumerate() {
+        if i > 0 {
+            out.push(',');
+        }
+        num(out, *v);
+    }
+    out.push('\n');
+}
+
 /// The text of `path.csv`.
 pub fn path_csv(steps: &[StepRow]) -> String {
     let mut s = String::with_capacity(steps.len() * 120);
@@ -69,13 +80,7 @@ pub fn path_csv(steps: &[StepRow]) -> String {
             r.measured.pitch_rad.to_degrees(),
             r.terrain_slope_rad.to_degrees(),
         ];
-        for (i, v) in vals.iter().enumerate() {
-            if i > 0 {
-                s.push(',');
-            }
-            num(&mut s, *v);
-        }
-        s.push('\n');
+        nums_line(&mut s, &vals);
     }
     s
 }
@@ -99,13 +104,7 @@ pub fn estimates_csv(rows: &[EstimateRow]) -> String {
             r.perspective_slope_rad.to_degrees(),
             r.range_m,
         ];
-        for (i, v) in vals.iter().enumerate() {
-            if i > 0 {
-                s.push(',');
-            }
-            num(&mut s, *v);
-        }
-        s.push('\n');
+        nums_line(&mut s, &vals);
     }
     s
 }
