@@ -616,6 +616,33 @@ enum Glyph {
     Diamond,
 }
 
+/// Strokes `path` in `color` `width_px` wide over a black outline
+/// `outline_px` wider, so markers stand out on any background.
+fn stroke_with_outline(
+    pm: &mut Pixmap,
+    path: &Path,
+    color: Rgb,
+    width_px: f32,
+    outline_px: f32,
+    id: Transform,
+    mask: Option<&Mask>,
+) {
+    pm.stroke_path(
+        path,
+        &paint_of(Rgb::BLACK, 255),
+        &stroke_of(width_px + outline_px, None),
+        id,
+        mask,
+    );
+    pm.stroke_path(
+        path,
+        &paint_of(color, 255),
+        &stroke_of(width_px, None),
+        id,
+        mask,
+    );
+}
+
 fn draw_glyph(
     pm: &mut Pixmap,
     g: Glyph,
@@ -640,20 +667,7 @@ fn draw_glyph(
         Glyph::Ring => {
             if let Some(c) = PathBuilder::from_circle(x, y, r) {
                 pm.fill_path(&c, &paint_of(Rgb::WHITE, 255), FillRule::Winding, id, mask);
-                pm.stroke_path(
-                    &c,
-                    &paint_of(Rgb::BLACK, 255),
-                    &stroke_of(r * 0.55 + 1.6, None),
-                    id,
-                    mask,
-                );
-                pm.stroke_path(
-                    &c,
-                    &paint_of(color, 255),
-                    &stroke_of(r * 0.55, None),
-                    id,
-                    mask,
-                );
+                stroke_with_outline(pm, &c, color, r * 0.55, 1.6, id, mask);
             }
         }
         Glyph::Cross => {
@@ -663,20 +677,7 @@ fn draw_glyph(
             pb.move_to(x - r, y + r);
             pb.line_to(x + r, y - r);
             if let Some(p) = pb.finish() {
-                pm.stroke_path(
-                    &p,
-                    &paint_of(Rgb::BLACK, 255),
-                    &stroke_of(r * 0.6 + 2.0, None),
-                    id,
-                    mask,
-                );
-                pm.stroke_path(
-                    &p,
-                    &paint_of(color, 255),
-                    &stroke_of(r * 0.6, None),
-                    id,
-                    mask,
-                );
+                stroke_with_outline(pm, &p, color, r * 0.6, 2.0, id, mask);
             }
         }
         Glyph::Diamond => {
