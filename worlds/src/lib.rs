@@ -615,9 +615,10 @@ impl World {
         (0.0..=self.size_m[0]).contains(&x_m) && (0.0..=self.size_m[1]).contains(&y_m)
     }
 
-    /// Cell, local coordinates and facet plane `(h00, a, b)` in grid units,
-    /// with `z = h00 + a·fx + b·fy`.
-    fn facet(&self, x_m: f64, y_m: f64) -> Option<(f64, f64, f64, f64, f64)> {
+    /// The cell `(cx, cy)` under a point and the point's position inside it
+    /// `(fx, fy)` in `[0, 1]` (the last cell holds the far edges); `None`
+    /// outside the world.
+    fn cell_at(&self, x_m: f64, y_m: f64) -> Option<(usize, usize, f64, f64)> {
         if !self.contains(x_m, y_m) {
             return None;
         }
@@ -627,6 +628,13 @@ impl World {
         let cy = (gy as usize).min(self.ncy - 1);
         let fx = gx - cx as f64;
         let fy = gy - cy as f64;
+        Some((cx, cy, fx, fy))
+    }
+
+    /// Cell, local coordinates and facet plane `(h00, a, b)` in grid units,
+    /// with `z = h00 + a·fx + b·fy`.
+    fn facet(&self, x_m: f64, y_m: f64) -> Option<(f64, f64, f64, f64, f64)> {
+        let (cx, cy, fx, fy) = self.cell_at(x_m, y_m)?;
         let i = cy * self.nx + cx;
         let h00 = f64::from(self.heights[i]);
         let h10 = f64::from(self.heights[i + 1]);
@@ -662,15 +670,7 @@ impl World {
     /// normals of the cell under the point (for rendering; geometry queries
     /// use the facet [`World::normal`]). `None` outside.
     pub fn smooth_normal(&self, x_m: f64, y_m: f64) -> Option<DVec3> {
-        if !self.contains(x_m, y_m) {
-            return None;
-        }
-        let gx = x_m / self.cell_m;
-        let gy = y_m / self.cell_m;
-        let cx = (gx as usize).min(self.ncx - 1);
-        let cy = (gy as usize).min(self.ncy - 1);
-        let fx = gx - cx as f64;
-        let fy = gy - cy as f64;
+        let (cx, cy, fx, fy) = self.cell_at(x_m, y_m)?;
         let h = |ix: isize, iy: isize| -> f64 {
             let ix = ix.clamp(0, self.nx as isize - 1) as usize;
             let iy = iy.clamp(0, self.ny as isize - 1) as usize;
