@@ -502,28 +502,23 @@ trait Count: Copy + Default + Ord {
     fn add(self, o: Self) -> Self;
     fn get(self) -> u32;
 }
-impl Count for u8 {
-    fn inc(self) -> Self {
-        self.wrapping_add(1)
-    }
-    fn add(self, o: Self) -> Self {
-        self.wrapping_add(o)
-    }
-    fn get(self) -> u32 {
-        self as u32
-    }
+/// The same wrapping counter for each unsigned accumulator width.
+macro_rules! impl_count {
+    ($($t:ty),*) => {$(
+        impl Count for $t {
+            fn inc(self) -> Self {
+                self.wrapping_add(1)
+            }
+            fn add(self, o: Self) -> Self {
+                self.wrapping_add(o)
+            }
+            fn get(self) -> u32 {
+                u32::from(self)
+            }
+        }
+    )*};
 }
-impl Count for u16 {
-    fn inc(self) -> Self {
-        self.wrapping_add(1)
-    }
-    fn add(self, o: Self) -> Self {
-        self.wrapping_add(o)
-    }
-    fn get(self) -> u32 {
-        self as u32
-    }
-}
+impl_count!(u8, u16);
 
 /// Scratch buffers of the FHT.
 #[derive(Debug, Default)]
