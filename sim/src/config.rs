@@ -111,6 +111,10 @@ pub struct SensorParams {
     pub roll_bias_deg: f64,
     /// Constant pitch bias, degrees.
     pub pitch_bias_deg: f64,
+    /// Standard deviation of the heading (yaw) noise, degrees.
+    pub yaw_noise_std_deg: f64,
+    /// Constant heading bias, degrees.
+    pub yaw_bias_deg: f64,
 }
 
 impl Default for SensorParams {
@@ -120,6 +124,8 @@ impl Default for SensorParams {
             pitch_noise_std_deg: 0.2,
             roll_bias_deg: 0.0,
             pitch_bias_deg: 0.0,
+            yaw_noise_std_deg: 1.0,
+            yaw_bias_deg: 0.0,
         }
     }
 }
@@ -130,8 +136,12 @@ impl Default for SensorParams {
 pub enum Estimator {
     /// The paper: image angle minus measured roll.
     Paper,
-    /// Camera geometry: vanishing point of the tilted stripe direction.
+    /// Camera geometry: vanishing point of the tilted stripe direction,
+    /// bands assumed across the view.
     Perspective,
+    /// Camera geometry with bands of a known azimuth
+    /// (`vision.striation_azimuth_deg`) and the measured heading.
+    Bands,
 }
 
 /// Vision settings exposed in scenarios.
@@ -153,6 +163,12 @@ pub struct VisionConfig {
     /// paper: the uppermost row sees sky and distant ridges, and "in
     /// practice, not calculated at all").
     pub skip_top_rows: usize,
+    /// Known world azimuth of the striations, degrees counter-clockwise from
+    /// east (e.g. from the prevailing wind that shapes sastrugi). Needed by
+    /// the `bands` estimator, which uses it with the measured heading instead
+    /// of assuming the bands run across the view; `None` (the default): no
+    /// `bands` estimates.
+    pub striation_azimuth_deg: Option<f64>,
 }
 
 impl Default for VisionConfig {
@@ -163,6 +179,7 @@ impl Default for VisionConfig {
             grid_cols: 8,
             min_confidence: Some(0.5),
             skip_top_rows: 1,
+            striation_azimuth_deg: None,
         }
     }
 }
@@ -434,6 +451,8 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     non_negative(f, "sensor.pitch_noise_std_deg", s.pitch_noise_std_deg)?;
     finite(f, "sensor.roll_bias_deg", s.roll_bias_deg)?;
     finite(f, "sensor.pitch_bias_deg", s.pitch_bias_deg)?;
+    non_negative(f, "sensor.yaw_noise_std_deg", s.yaw_noise_std_deg)?;
+    finite(f, "sensor.yaw_bias_deg", s.yaw_bias_deg)?;
 
     let v = raw.vision;
     if v.grid_rows == 0
@@ -458,6 +477,14 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     }
     if let Some(mc) = v.min_confidence {
         non_negative(f, "vision.min_confidence", mc)?;
+    }
+    if let Some(az) = v.striation_azimuth_deg {
+        finite(f, "vision.striation_azimuth_deg", az)?;
+    } else if v.estimator == Estimator::Bands {
+        bail!(
+            "{}: `vision.estimator = \"bands\"` needs `vision.striation_azimuth_deg`",
+            f.display()
+        );
     }
     positive(f, "control.rate_hz", raw.control.rate_hz)?;
     if 1.0 / raw.control.rate_hz < dt_s {
@@ -706,6 +733,13 @@ mod tests {
             SC,
         );
         assert!(e.contains("nope.png"), "{e}");
+        let e = err_of(WORLD, &format!("{SC}[vision]\nestimator = \"bands\"\n"));
+        assert!(
+            e.contains("s.toml") && e.contains("vision.striation_azimuth_deg"),
+            "{e}"
+        );
+        let e = err_of(WORLD, &format!("{SC}[sensor]\nyaw_noise_std_deg = -1\n"));
+        assert!(e.contains("sensor.yaw_noise_std_deg"), "{e}");
         let e = err_of(WORLD, "world = \"w.toml\"\nduration_s = 10\n[start\n");
         assert!(e.contains("s.toml") && e.contains("line"), "{e}");
     }

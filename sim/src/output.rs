@@ -28,7 +28,7 @@ pub const LEVEL_SLOPE_DEG: f64 = 5.0;
 pub const PATH_HEADER: &str = "t_s,x_m,y_m,z_m,heading_deg,roll_deg,pitch_deg,yaw_rate_cmd_deg_s,yaw_rate_deg_s,roll_meas_deg,pitch_meas_deg,terrain_slope_deg";
 
 /// The header of `estimates.csv`.
-pub const ESTIMATES_HEADER: &str = "t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence,paper_slope_deg,perspective_slope_deg,range_m";
+pub const ESTIMATES_HEADER: &str = "t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence,paper_slope_deg,perspective_slope_deg,range_m,bands_slope_deg";
 
 /// Removes a stale `summary.json` so an interrupted run never looks complete.
 pub fn begin(dir: &Path) -> Result<()> {
@@ -103,6 +103,7 @@ pub fn estimates_csv(rows: &[EstimateRow]) -> String {
             r.paper_slope_rad.to_degrees(),
             r.perspective_slope_rad.to_degrees(),
             r.range_m,
+            r.bands_slope_rad.to_degrees(),
         ];
         nums_line(&mut s, &vals);
     }
@@ -147,6 +148,11 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
             r.perspective_slope_rad.to_degrees(),
         )
     }));
+    let bands = stats::accuracy(
+        res.estimates
+            .iter()
+            .map(|r| (r.truth_rad.to_degrees(), r.bands_slope_rad.to_degrees())),
+    );
     let last = res.steps.last().map(|r| r.state);
     json!({
         "scenario": sc.name,
@@ -161,6 +167,7 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
         "estimator": match sc.vision.estimator {
             crate::config::Estimator::Paper => "paper",
             crate::config::Estimator::Perspective => "perspective",
+            crate::config::Estimator::Bands => "bands",
         },
         "final_pose": last.map(|s| json!({
             "x_m": s.position_in_world.x,
@@ -168,7 +175,7 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
             "heading_deg": s.heading_rad.to_degrees(),
         })),
         "accuracy": acc,
-        "accuracy_by_estimator": { "paper": paper, "perspective": persp },
+        "accuracy_by_estimator": { "paper": paper, "perspective": persp, "bands": bands },
     })
 }
 

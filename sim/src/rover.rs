@@ -133,6 +133,7 @@ pub struct AttitudeSensor {
     params: SensorParams,
     roll_rng: ChaCha8Rng,
     pitch_rng: ChaCha8Rng,
+    yaw_rng: ChaCha8Rng,
 }
 
 /// One attitude reading, radians (REP 103 signs).
@@ -142,15 +143,20 @@ pub struct AttitudeReading {
     pub roll_rad: f64,
     /// Measured pitch.
     pub pitch_rad: f64,
+    /// Measured heading (yaw, counter-clockwise from east).
+    pub heading_rad: f64,
 }
 
 impl AttitudeSensor {
-    /// A sensor drawing from streams `roll_sensor` and `pitch_sensor` of `seed`.
+    /// A sensor drawing from streams `roll_sensor`, `pitch_sensor` and
+    /// `yaw_sensor` of `seed` (separate streams: adding an axis leaves the
+    /// others' draws unchanged).
     pub fn new(params: SensorParams, seed: u64) -> Self {
         Self {
             params,
             roll_rng: crate::seeds::stream(seed, "roll_sensor"),
             pitch_rng: crate::seeds::stream(seed, "pitch_sensor"),
+            yaw_rng: crate::seeds::stream(seed, "yaw_sensor"),
         }
     }
 
@@ -164,6 +170,9 @@ impl AttitudeSensor {
             pitch_rad: s.pitch_rad
                 + p.pitch_bias_deg.to_radians()
                 + gaussian(&mut self.pitch_rng, p.pitch_noise_std_deg.to_radians()),
+            heading_rad: s.heading_rad
+                + p.yaw_bias_deg.to_radians()
+                + gaussian(&mut self.yaw_rng, p.yaw_noise_std_deg.to_radians()),
         }
     }
 }

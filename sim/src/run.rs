@@ -81,6 +81,10 @@ pub struct EstimateRow {
     pub paper_slope_rad: f64,
     /// Perspective estimate, radians (NaN where it has no solution).
     pub perspective_slope_rad: f64,
+    /// Perspective estimate for bands of the known azimuth
+    /// (`vision.striation_azimuth_deg`) and the measured heading, radians
+    /// (NaN without an azimuth, or where the bands are seen end-on).
+    pub bands_slope_rad: f64,
     /// Ground truth, radians (NaN where the ray misses the terrain).
     pub truth_rad: f64,
     /// Distance from the camera to the ground point, metres (NaN on a miss).
@@ -358,9 +362,24 @@ fn estimate_rows(
                 &pparams,
             )
             .unwrap_or(f64::NAN);
+            let bands = sc
+                .vision
+                .striation_azimuth_deg
+                .and_then(|az_deg| {
+                    vision::perspective::perspective_slope_known_stripe_rad(
+                        &model,
+                        c.u_px,
+                        c.v_px,
+                        c.angle_rad,
+                        az_deg.to_radians() - measured.heading_rad,
+                        &pparams,
+                    )
+                })
+                .unwrap_or(f64::NAN);
             let slope = match sc.vision.estimator {
                 Estimator::Paper => paper,
                 Estimator::Perspective => persp,
+                Estimator::Bands => bands,
             };
             let (truth_rad, range_m) = truth
                 .slope_at_pixel(camera, c.u_px, c.v_px)
@@ -376,6 +395,7 @@ fn estimate_rows(
                 slope_rad: slope,
                 paper_slope_rad: paper,
                 perspective_slope_rad: persp,
+                bands_slope_rad: bands,
                 truth_rad,
                 range_m,
                 confidence: c.confidence,

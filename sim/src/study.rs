@@ -1,6 +1,8 @@
 //! The accuracy study (issue 6): how the paper's estimator (image angle minus
-//! roll) and the perspective estimator err against ground truth, and where
-//! each breaks.
+//! roll), the perspective estimator (bands assumed across the view) and the
+//! known-bands estimator (perspective with the bands' known azimuth and the
+//! measured heading; every variant gets the true azimuth of its texture) err
+//! against ground truth, and where each breaks.
 //!
 //! Input: a base scenario (the scripted traverse). The study runs it as is and
 //! under sweeps of one factor at a time: roll-sensor noise, pixel noise, and
@@ -22,19 +24,27 @@ use crate::plot::{self, Rgb, Series, Style};
 use crate::run::{self, EstimateRow, RunResult};
 use crate::stats::{self, Accuracy};
 
-/// The two estimators, as (name, accessor) pairs.
+/// Number of estimators compared.
+const N_EST: usize = 3;
+/// The estimators, as (name, accessor) pairs.
 type Pick = fn(&EstimateRow) -> f64;
-const ESTIMATORS: [(&str, Pick); 2] = [
+const ESTIMATORS: [(&str, Pick); N_EST] = [
     ("paper", |r| r.paper_slope_rad),
     ("perspective", |r| r.perspective_slope_rad),
+    ("bands", |r| r.bands_slope_rad),
 ];
-const COLORS: [Rgb; 2] = [Rgb(220, 40, 40), Rgb(30, 90, 220)];
+const COLORS: [Rgb; N_EST] = [Rgb(220, 40, 40), Rgb(30, 90, 220), Rgb(20, 150, 60)];
 
 fn acc(rows: &[&EstimateRow], pick: Pick) -> Accuracy {
     stats::accuracy(
         rows.iter()
             .map(|r| (r.truth_rad.to_degrees(), pick(r).to_degrees())),
     )
+}
+
+/// Accuracy of every estimator on the same rows.
+fn accs(rows: &[&EstimateRow]) -> [Accuracy; N_EST] {
+    ESTIMATORS.map(|(_, pick)| acc(rows, pick))
 }
 
 fn fmt(x: Option<f64>) -> String {
@@ -67,7 +77,7 @@ fn by_bins(
     rows: &[&EstimateRow],
     key: impl Fn(&EstimateRow) -> Option<f64>,
     edges: &[f64],
-) -> Vec<(f64, [Accuracy; 2])> {
+) -> Vec<(f64, [Accuracy; N_EST])> {
     let mut out = Vec::new();
     for w in edges.windows(2) {
         let sel: Vec<&EstimateRow> = rows
@@ -78,30 +88,33 @@ fn by_bins(
         if sel.len() < 5 {
             continue;
         }
-        out.push((
-            0.5 * (w[0] + w[1]),
-            [acc(&sel, ESTIMATORS[0].1), acc(&sel, ESTIMATORS[1].1)],
-        ));
+        out.push((0.5 * (w[0] + w[1]), accs(&sel)));
     }
     out
 }
 
-fn table(md: &mut String, title: &str, unit: &str, rows: &[(f64, [Accuracy; 2])]) {
+fn table(md: &mut String, title: &str, unit: &str, rows: &[(f64, [Accuracy; N_EST])]) {
     let _ = writeln!(md, "\n### {title}\n");
-    let _ = writeln!(md, "| {unit} | n | paper mean | paper std | paper fit | perspective mean | perspective std | perspective fit |");
-    let _ = writeln!(md, "| --- | --- | --- | --- | --- | --- | --- | --- |");
-    for (x, [p, q]) in rows {
-        let _ = writeln!(
-            md,
-            "| {x:.2} | {} | {} | {} | {} | {} | {} | {} |",
-            p.n,
-            fmt(p.error_mean_deg),
-            fmt(p.error_std_deg),
-            fmt(p.fit_slope),
-            fmt(q.error_mean_deg),
-            fmt(q.error_std_deg),
-            fmt(q.fit_slope)
-        );
+    let mut head = format!("| {unit} |");
+    let mut rule = String::from("| --- |");
+    for (name, _) in ESTIMATORS {
+        let _ = write!(head, " {name} n | {name} mean | {name} std | {name} fit |");
+        rule.push_str(" --- | --- | --- | --- |");
+    }
+    let _ = writeln!(md, "{head}\n{rule}");
+    for (x, accs) in rows {
+        let _ = write!(md, "| {x:.2} |");
+        for a in accs {
+            let _ = write!(
+                md,
+                " {} | {} | {} | {} |",
+                a.n,
+                fmt(a.error_mean_deg),
+                fmt(a.error_std_deg),
+                fmt(a.fit_slope)
+            );
+        }
+        md.push('\n');
     }
 }
 
@@ -110,9 +123,9 @@ fn plot_std(
     file: &str,
     title: &str,
     x_label: &str,
-    rows: &[(f64, [Accuracy; 2])],
+    rows: &[(f64, [Accuracy; N_EST])],
 ) -> Result<()> {
-    let series: Vec<Series> = (0..2)
+    let series: Vec<Series> = (0..N_EST)
         .map(|i| Series {
             label: format!("{} estimator", ESTIMATORS[i].0),
             color: COLORS[i],
@@ -173,13 +186,22 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
             scenario: sc,
         });
     }
+    // The operator knows the bands' azimuth (the prevailing wind), also
+    // where the sweep turns the bands away from the traverse's heading.
+    for v in &mut variants {
+        v.scenario.vision.striation_azimuth_deg =
+            Some(v.scenario.world.texture.stripe_direction_deg);
+    }
     let results: Vec<RunResult> = variants
         .par_iter()
         .map(run_variant)
         .collect::<Result<_>>()?;
 
     let mut md = String::new();
-    let _ = writeln!(md, "# Accuracy study: paper vs perspective estimator\n");
+    let _ = writeln!(
+        md,
+        "# Accuracy study: paper, perspective and known-bands estimators\n"
+    );
     let _ = writeln!(
         md,
         "Regenerate with `cargo run --release -- study {}` (base scenario `{}`). \
@@ -209,7 +231,7 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
             fmt(a.truth_max_deg)
         );
     }
-    // Fig. 5 for both estimators on the base traverse.
+    // Fig. 5 for every estimator on the base traverse.
     for (name, pick) in ESTIMATORS {
         let mut rows: Vec<EstimateRow> = base_rows.iter().map(|r| **r).collect();
         for r in &mut rows {
@@ -272,10 +294,7 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
         for (v, res) in variants.iter().zip(&results) {
             if v.factor == factor {
                 let rows = truthful(res);
-                pts.push((
-                    v.value,
-                    [acc(&rows, ESTIMATORS[0].1), acc(&rows, ESTIMATORS[1].1)],
-                ));
+                pts.push((v.value, accs(&rows)));
             }
         }
         table(&mut md, &format!("Sweep: {factor}"), factor, &pts);
@@ -298,7 +317,11 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
 }
 
 /// Plain-language findings computed from the numbers (where each breaks).
-fn findings(mag: &[(f64, [Accuracy; 2])], variants: &[Variant], results: &[RunResult]) -> String {
+fn findings(
+    mag: &[(f64, [Accuracy; N_EST])],
+    variants: &[Variant],
+    results: &[RunResult],
+) -> String {
     let mut s = String::new();
     let worst = |i: usize| {
         mag.iter()

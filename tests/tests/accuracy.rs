@@ -2,7 +2,10 @@
 //! estimators, checked from `estimates.csv` and `summary.json`:
 //! - paper mode (image angle minus roll): r > 0.9, |mean error| ≤ 0.5°,
 //!   error std < 3°, fit slope in 0.7-1.0, truth range ≥ 15°;
-//! - perspective mode: fit slope 0.95-1.05, error std ≤ 1.5°, r ≥ 0.97.
+//! - perspective mode: fit slope 0.95-1.05, error std ≤ 1.5°, r ≥ 0.97;
+//! - bands turned 30° off the view: the paper's estimator reads the heading
+//!   as slope (mean error > 4°), the known-bands estimator does not
+//!   (|mean| ≤ 0.5°, std ≤ 2.5°, fit 0.9-1.1).
 
 use tests::{out_dir, run_scenario, Csv};
 
@@ -58,4 +61,36 @@ fn perspective_estimator_beats_the_paper() {
     assert!((0.95..=1.05).contains(&fit), "{msg}");
     assert!(sd <= 1.5, "{msg}");
     assert!(r >= 0.97, "{msg}");
+}
+
+#[test]
+fn known_bands_estimator_is_not_fooled_by_bands_off_the_view() {
+    let (mut sc, _) = sim::cli::load(&tests::repo_root().join("scenarios/traverse.toml"))
+        .expect("scenario loads");
+    sc.world.texture.stripe_direction_deg += 30.0;
+    sc.vision.striation_azimuth_deg = Some(sc.world.texture.stripe_direction_deg);
+    sc.vision.estimator = sim::config::Estimator::Bands;
+    let world = worlds::World::new(sc.world.clone()).expect("world");
+    let dir = out_dir("traverse_bands30");
+    let (_, s) =
+        sim::cli::run_into(&sc, &world, &dir, &Default::default(), false).expect("run succeeds");
+    check_range(&dir);
+    let get = |est: &str, k: &str| {
+        s["accuracy_by_estimator"][est][k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{est}.{k} missing: {s}"))
+    };
+    let paper_mean = get("paper", "error_mean_deg");
+    let (m, sd, fit) = (
+        get("bands", "error_mean_deg"),
+        get("bands", "error_std_deg"),
+        get("bands", "fit_slope"),
+    );
+    let msg = format!("paper mean {paper_mean:.2}; bands mean {m:.2}, std {sd:.2}, fit {fit:.3}");
+    assert!(paper_mean > 4.0, "{msg}");
+    assert!(m.abs() <= 0.5, "{msg}");
+    assert!(sd <= 2.5, "{msg}");
+    assert!((0.9..=1.1).contains(&fit), "{msg}");
+    // The controller used the bands estimate.
+    assert!((num(&s, "error_mean_deg") - m).abs() < 1e-9, "{msg}");
 }

@@ -203,7 +203,12 @@ fn trial_4_rejoins_the_route() {
 /// Known gap (see the issue notes): facing the closed end of the pocket, the
 /// hill ahead shows no sideways slope to the camera (the method measures only
 /// slope along the camera's right vector), so the rover drives up it and out
-/// of the pocket instead of U-turning.
+/// of the pocket instead of U-turning. Behind it: with world-fixed bands the
+/// paper's estimator reads a heading off the across-the-bands direction as
+/// slope (on level ground a 20-75 deg heading error already commands a right
+/// or left turn of 8-16 deg/s back), so any turn past the band direction is
+/// fought; the `bands` estimator removes that bias (see `docs/study`) but is
+/// blind when the bands are seen end-on, which a 150 deg turn must cross.
 #[test]
 #[ignore = "target not met yet: trial 5 climbs the pocket's closed end instead of U-turning"]
 fn trial_5_u_turns_out_and_rejoins() {

@@ -47,6 +47,13 @@
 //! more steeply, the stripe is foreshortened and `angle − roll` under-estimates
 //! |α| (at the centre of a camera pitched down by p, `tan θ = cos p · tan α`).
 //!
+//! Bands of a known direction that are not perpendicular to the view (a
+//! rover that heads across the wind-aligned sastrugi at an angle):
+//! [`perspective_slope_known_stripe_rad`] replaces `r_h` by the bands'
+//! horizontal direction, from their known azimuth and the measured heading.
+//! Without it a heading error ψ alone reads, at the image centre, as an
+//! image angle of `atan(tan ψ · sin p)`.
+//!
 //! Does not: know the terrain or the rover's position (only intrinsics, mount
 //! and measured attitude, so ground truth cannot leak in), correct lens
 //! distortion, or check that the pixel's ray hits the ground.
@@ -130,26 +137,118 @@ pub struct PerspectiveParams {
     /// Relative size below which the equation's coefficients count as zero
     /// (degenerate geometry: every slope gives the same image line).
     pub degenerate_tol: f64,
+    /// With a known band direction: smallest |cos| of the angle between the
+    /// bands and the camera's horizontal right vector for which an estimate
+    /// is made (bands seen nearly end-on say nothing about the slope).
+    pub min_abs_stripe_cross: f64,
+    /// With a known band direction: largest |dα/dθ| (slope error per unit of
+    /// image-angle error) for which an estimate is made. Near the bands'
+    /// vanishing point a small angle error means a large slope error.
+    pub max_angle_gain: f64,
+    /// With a known band direction: largest angle from the image horizontal
+    /// at which a band on level ground would appear at the pixel, radians.
+    pub max_level_band_angle_rad: f64,
 }
 
 impl Default for PerspectiveParams {
-    /// ±60° search range, degeneracy tolerance 1e-9.
+    /// ±60° search range, degeneracy tolerance 1e-9; with known bands, at
+    /// most 75° off the right vector, an angle gain of at most 3, and level
+    /// bands within 45° of the image horizontal.
     fn default() -> Self {
         PerspectiveParams {
             max_abs_slope_rad: 60f64.to_radians(),
             degenerate_tol: 1e-9,
+            min_abs_stripe_cross: 75f64.to_radians().cos(),
+            max_angle_gain: 3.0,
+            max_level_band_angle_rad: 45f64.to_radians(),
         }
     }
 }
 
 /// Terrain slope (radians, + = rises to the right along the camera's
 /// horizontal right vector) from the image angle of a striation measured at
-/// pixel (u, v); see the module doc for the derivation.
+/// pixel (u, v), assuming the striation runs along that right vector (the
+/// paper's premise: a rover driving across the bands); see the module doc for
+/// the derivation.
 pub fn perspective_slope_rad(
     cam: &CameraModel,
     u_px: f64,
     v_px: f64,
     image_angle_rad: f64,
+    params: &PerspectiveParams,
+) -> Option<f64> {
+    let r_h = cam.horizontal_right()?;
+    solve_slope_rad(
+        cam,
+        u_px,
+        v_px,
+        image_angle_rad,
+        r_h,
+        DVec3::Z,
+        None,
+        params,
+    )
+}
+
+/// Like [`perspective_slope_rad`], for striations whose horizontal direction
+/// is known: `stripe_azimuth_rad` is the bands' azimuth counter-clockwise from
+/// the camera's forward direction projected horizontally, i.e. the known
+/// world azimuth of the bands (e.g. the prevailing wind that shapes
+/// sastrugi) minus the measured heading. Bands are undirected, so the
+/// azimuth is taken mod π.
+///
+/// The terrain is modelled, as in the module doc, as a plane rising only
+/// along the horizontal right vector `r_h` with slope α, so a band with
+/// horizontal direction `s` runs along `s + tan α (r_h·s) z`, i.e.
+/// `d(α) ∝ cos α · s + sin α · (r_h·s) z`: the same closed form with
+/// `a = Rᵀ s`, `b = (r_h·s) Rᵀ z`. When the bands run nearly along the view
+/// (|r_h·s| below [`PerspectiveParams::min_abs_stripe_cross`]) a band's image
+/// line carries almost no information about α, and any forward slope β leaks
+/// in as `tan β · tan ψ`; those estimates are `None`.
+pub fn perspective_slope_known_stripe_rad(
+    cam: &CameraModel,
+    u_px: f64,
+    v_px: f64,
+    image_angle_rad: f64,
+    stripe_azimuth_rad: f64,
+    params: &PerspectiveParams,
+) -> Option<f64> {
+    if !stripe_azimuth_rad.is_finite() {
+        return None;
+    }
+    let r_h = cam.horizontal_right()?;
+    // Horizontal forward = up × right.
+    let f_h = DVec3::Z.cross(r_h);
+    let s = stripe_azimuth_rad.cos() * f_h + stripe_azimuth_rad.sin() * (-r_h);
+    let cross = r_h.dot(s);
+    if cross.abs() < params.min_abs_stripe_cross {
+        return None;
+    }
+    solve_slope_rad(
+        cam,
+        u_px,
+        v_px,
+        image_angle_rad,
+        s,
+        cross * DVec3::Z,
+        Some(params.max_angle_gain),
+        params,
+    )
+}
+
+/// Solves `p cos α + q sin α = 0` for a band running along
+/// `cos α · a_world + sin α · b_world` seen at (u, v) with the given angle.
+/// With `max_gain`, also rejects pixels where an image-angle error is
+/// amplified more than that: `|dα/dθ| = |p′q − pq′| / (p² + q²)`.
+#[allow(clippy::too_many_arguments)]
+fn solve_slope_rad(
+    cam: &CameraModel,
+    u_px: f64,
+    v_px: f64,
+    image_angle_rad: f64,
+    a_world: DVec3,
+    b_world: DVec3,
+    max_gain: Option<f64>,
     params: &PerspectiveParams,
 ) -> Option<f64> {
     let finite = [
@@ -166,10 +265,9 @@ pub fn perspective_slope_rad(
     if !finite || cam.fx_px <= 0.0 || cam.fy_px <= 0.0 {
         return None;
     }
-    let r_h = cam.horizontal_right()?;
     let camera_from_world = cam.world_from_camera.transpose();
-    let a = camera_from_world * r_h;
-    let b = camera_from_world * DVec3::Z;
+    let a = camera_from_world * a_world;
+    let b = camera_from_world * b_world;
     let x = (u_px - cam.cx_px) / cam.fx_px;
     let y = (v_px - cam.cy_px) / cam.fy_px;
     let a1 = cam.fx_px * (a.x - x * a.z);
@@ -182,6 +280,21 @@ pub fn perspective_slope_rad(
     let scale = (a1.abs() + a2.abs() + b1.abs() + b2.abs()).max(f64::MIN_POSITIVE);
     if p.abs().max(q.abs()) <= params.degenerate_tol * scale {
         return None;
+    }
+    if let Some(max_gain) = max_gain {
+        // The band on level ground runs along (a1, a2) in the image; far from
+        // horizontal means close to the bands' vanishing point, where the
+        // band direction changes fast across a cell.
+        if a2.abs() > params.max_level_band_angle_rad.tan() * a1.abs() {
+            return None;
+        }
+        // d(mu)/dθ = mv, d(mv)/dθ = −mu.
+        let dp = -a1 * mu - a2 * mv;
+        let dq = -b1 * mu - b2 * mv;
+        let gain = (dp * q - p * dq).abs() / (p * p + q * q);
+        if gain.is_nan() || gain > max_gain {
+            return None;
+        }
     }
     // Solve p cos α + q sin α = 0 for α in (-π/2, π/2].
     let alpha = if q == 0.0 {
@@ -282,6 +395,137 @@ mod tests {
             }
         }
         assert_eq!(n, 50 * 10 * 6 * 3);
+    }
+
+    #[test]
+    fn recovers_the_slope_under_bands_of_known_direction() {
+        // The exactness check needs the reliability limits out of the way.
+        let params = PerspectiveParams {
+            max_angle_gain: f64::INFINITY,
+            max_level_band_angle_rad: 89.9f64.to_radians(),
+            ..PerspectiveParams::default()
+        };
+        let mut n = 0;
+        for cam in cams() {
+            let r_h = cam.horizontal_right().expect("right");
+            let f_h = DVec3::Z.cross(r_h);
+            // Bands from across the view (90°) to 70° off it, both sides.
+            for az_deg in [90.0f64, 60.0, 125.0, 30.0, 160.0, -45.0, 270.0] {
+                let az = az_deg.to_radians();
+                let s = az.cos() * f_h - az.sin() * r_h;
+                let k = r_h.dot(s);
+                for alpha_deg in [-30.0, -8.0, 0.0, 5.0, 20.0] {
+                    let alpha = f64::to_radians(alpha_deg);
+                    let d_world = alpha.cos() * s + alpha.sin() * k * DVec3::Z;
+                    let camera_from_world = cam.world_from_camera.transpose();
+                    for &(u, v) in &[(40.0, 300.0), (320.0, 250.0), (600.0, 470.0)] {
+                        let ray = DVec3::new(
+                            (u - cam.cx_px) / cam.fx_px,
+                            (v - cam.cy_px) / cam.fy_px,
+                            1.0,
+                        );
+                        let p = ray * 10.0;
+                        let d = camera_from_world * d_world;
+                        let (u1, v1) = cam.project_camera_point(p - 0.3 * d).expect("front");
+                        let (u2, v2) = cam.project_camera_point(p + 0.3 * d).expect("front");
+                        let theta = wrap_half_pi((-(v2 - v1)).atan2(u2 - u1));
+                        let est =
+                            perspective_slope_known_stripe_rad(&cam, u, v, theta, az, &params)
+                                .expect("solves");
+                        assert!(
+                            (est - alpha).abs() < 1e-6,
+                            "az {az_deg} alpha {alpha_deg} at ({u},{v}): got {}",
+                            est.to_degrees()
+                        );
+                        n += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(n, 50 * 7 * 5 * 3);
+    }
+
+    #[test]
+    fn known_bands_across_the_view_match_the_default_and_end_on_bands_are_rejected() {
+        let params = PerspectiveParams::default();
+        for cam in cams() {
+            for theta_deg in [-20.0f64, 0.0, 7.0, 30.0] {
+                let theta = theta_deg.to_radians();
+                let a = perspective_slope_rad(&cam, 200.0, 350.0, theta, &params);
+                let b = perspective_slope_known_stripe_rad(
+                    &cam, 200.0, 350.0, theta, FRAC_PI_2, &params,
+                );
+                match (a, b) {
+                    (Some(a), Some(b)) => assert!((a - b).abs() < 1e-9),
+                    (None, None) => {}
+                    other => panic!("{other:?}"),
+                }
+                for az_deg in [0.0f64, 10.0, 180.0, -170.0] {
+                    assert_eq!(
+                        perspective_slope_known_stripe_rad(
+                            &cam,
+                            200.0,
+                            350.0,
+                            theta,
+                            az_deg.to_radians(),
+                            &params
+                        ),
+                        None,
+                        "bands {az_deg} deg off the view are end-on"
+                    );
+                }
+            }
+            assert_eq!(
+                perspective_slope_known_stripe_rad(&cam, 200.0, 350.0, 0.1, f64::NAN, &params),
+                None
+            );
+        }
+    }
+
+    #[test]
+    fn bands_near_their_vanishing_point_are_rejected() {
+        // Camera pitched 20° down, bands 30° off the view: their vanishing
+        // point is near the left edge of a 60° HFOV frame, so at the left
+        // edge below the horizon a band on level ground is nearly vertical.
+        let cam = CameraModel::from_attitude(
+            554.3,
+            554.3,
+            W / 2.0,
+            H / 2.0,
+            20f64.to_radians(),
+            0.0,
+            0.0,
+        );
+        let params = PerspectiveParams::default();
+        let az = 30f64.to_radians();
+        let level = |u: f64, v: f64| {
+            let r_h = cam.horizontal_right().expect("right");
+            let s = az.cos() * DVec3::Z.cross(r_h) - az.sin() * r_h;
+            let d = cam.world_from_camera.transpose() * s;
+            let p = DVec3::new(
+                (u - cam.cx_px) / cam.fx_px,
+                (v - cam.cy_px) / cam.fy_px,
+                1.0,
+            );
+            let (u1, v1) = cam.project_camera_point(p * 10.0 - 0.3 * d).expect("front");
+            let (u2, v2) = cam.project_camera_point(p * 10.0 + 0.3 * d).expect("front");
+            wrap_half_pi((-(v2 - v1)).atan2(u2 - u1))
+        };
+        let near_vp = level(5.0, 210.0);
+        assert!(
+            near_vp.abs() > 60f64.to_radians(),
+            "{}",
+            near_vp.to_degrees()
+        );
+        assert_eq!(
+            perspective_slope_known_stripe_rad(&cam, 5.0, 210.0, near_vp, az, &params),
+            None
+        );
+        // Far from it, on the right, the same bands give a level estimate.
+        let right = level(600.0, 300.0);
+        let est = perspective_slope_known_stripe_rad(&cam, 600.0, 300.0, right, az, &params)
+            .expect("solves");
+        assert!(est.abs() < 1e-6, "{}", est.to_degrees());
     }
 
     #[test]
