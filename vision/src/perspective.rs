@@ -327,7 +327,24 @@ mod tests {
     /// points of the stripe with the pinhole (no use of the closed form).
     fn synth_angle(cam: &CameraModel, u: f64, v: f64, depth_m: f64, alpha: f64) -> Option<f64> {
         let r_h = cam.horizontal_right()?;
-        let d_world = alpha.cos() * r_h + alpha.sin() * DVec3::Z;
+        synth_angle_along(
+            cam,
+            u,
+            v,
+            depth_m,
+            alpha.cos() * r_h + alpha.sin() * DVec3::Z,
+        )
+    }
+
+    /// Image angle at pixel (u, v) of a 3-D line along `d_world` through
+    /// the point seen there at depth `depth_m`, by projecting two of its points.
+    fn synth_angle_along(
+        cam: &CameraModel,
+        u: f64,
+        v: f64,
+        depth_m: f64,
+        d_world: DVec3,
+    ) -> Option<f64> {
         let camera_from_world = cam.world_from_camera.transpose();
         let ray = DVec3::new(
             (u - cam.cx_px) / cam.fx_px,
@@ -339,6 +356,12 @@ mod tests {
         let (u1, v1) = cam.project_camera_point(p - 0.3 * d)?;
         let (u2, v2) = cam.project_camera_point(p + 0.3 * d)?;
         Some(wrap_half_pi((-(v2 - v1)).atan2(u2 - u1)))
+    }
+
+    /// Level camera model pitched 20° down with focal length `f_px`, principal
+    /// point at the frame centre.
+    fn level_cam(f_px: f64) -> CameraModel {
+        CameraModel::from_attitude(f_px, f_px, W / 2.0, H / 2.0, 20f64.to_radians(), 0.0, 0.0)
     }
 
     fn cams() -> Vec<CameraModel> {
@@ -417,18 +440,8 @@ mod tests {
                 for alpha_deg in [-30.0, -8.0, 0.0, 5.0, 20.0] {
                     let alpha = f64::to_radians(alpha_deg);
                     let d_world = alpha.cos() * s + alpha.sin() * k * DVec3::Z;
-                    let camera_from_world = cam.world_from_camera.transpose();
                     for &(u, v) in &[(40.0, 300.0), (320.0, 250.0), (600.0, 470.0)] {
-                        let ray = DVec3::new(
-                            (u - cam.cx_px) / cam.fx_px,
-                            (v - cam.cy_px) / cam.fy_px,
-                            1.0,
-                        );
-                        let p = ray * 10.0;
-                        let d = camera_from_world * d_world;
-                        let (u1, v1) = cam.project_camera_point(p - 0.3 * d).expect("front");
-                        let (u2, v2) = cam.project_camera_point(p + 0.3 * d).expect("front");
-                        let theta = wrap_half_pi((-(v2 - v1)).atan2(u2 - u1));
+                        let theta = synth_angle_along(&cam, u, v, 10.0, d_world).expect("front");
                         let est =
                             perspective_slope_known_stripe_rad(&cam, u, v, theta, az, &params)
                                 .expect("solves");
@@ -487,29 +500,13 @@ mod tests {
         // Camera pitched 20° down, bands 30° off the view: their vanishing
         // point is near the left edge of a 60° HFOV frame, so at the left
         // edge below the horizon a band on level ground is nearly vertical.
-        let cam = CameraModel::from_attitude(
-            554.3,
-            554.3,
-            W / 2.0,
-            H / 2.0,
-            20f64.to_radians(),
-            0.0,
-            0.0,
-        );
+        let cam = level_cam(554.3);
         let params = PerspectiveParams::default();
         let az = 30f64.to_radians();
         let level = |u: f64, v: f64| {
             let r_h = cam.horizontal_right().expect("right");
             let s = az.cos() * DVec3::Z.cross(r_h) - az.sin() * r_h;
-            let d = cam.world_from_camera.transpose() * s;
-            let p = DVec3::new(
-                (u - cam.cx_px) / cam.fx_px,
-                (v - cam.cy_px) / cam.fy_px,
-                1.0,
-            );
-            let (u1, v1) = cam.project_camera_point(p * 10.0 - 0.3 * d).expect("front");
-            let (u2, v2) = cam.project_camera_point(p * 10.0 + 0.3 * d).expect("front");
-            wrap_half_pi((-(v2 - v1)).atan2(u2 - u1))
+            synth_angle_along(&cam, u, v, 10.0, s).expect("front")
         };
         let near_vp = level(5.0, 210.0);
         assert!(
@@ -586,15 +583,7 @@ mod tests {
 
     #[test]
     fn rejects_out_of_range_and_bad_input() {
-        let cam = CameraModel::from_attitude(
-            500.0,
-            500.0,
-            W / 2.0,
-            H / 2.0,
-            20f64.to_radians(),
-            0.0,
-            0.0,
-        );
+        let cam = level_cam(500.0);
         let params = PerspectiveParams::default();
         let theta = synth_angle(&cam, 320.0, 400.0, 6.0, 70f64.to_radians()).expect("front");
         assert_eq!(
