@@ -94,7 +94,7 @@ enum Command {
         #[arg(long)]
         export: Option<String>,
     },
-    /// The accuracy study of both estimators (issue 6): text and plots.
+    /// The accuracy study of the paper, perspective and known-bands estimators: text and plots.
     Study {
         /// Output directory (default runs/study).
         dir: Option<PathBuf>,
