@@ -106,26 +106,29 @@ struct Sample {
     kind: Kind,
 }
 
-/// Whether pixel centre `(u, v)` lies on the hood trapezoid.
+/// Half-width of the hood trapezoid on the row through pixel centres at
+/// height `v`, or `None` if the row misses the hood: pixel centre `(u, v)`
+/// is hood iff `|u − w/2| ≤ half`. Once per row, since it depends on `v` only.
 #[inline]
-fn on_hood(params: &RenderParams, w: f64, h: f64, u: f64, v: f64) -> bool {
+fn hood_half_width(params: &RenderParams, w: f64, h: f64, v: f64) -> Option<f64> {
     if !params.hood {
-        return false;
+        return None;
     }
     let hood_h = params.hood_height_frac.clamp(0.0, 1.0) * h;
     let v_top = h - hood_h;
     if v < v_top || hood_h <= 0.0 {
-        return false;
+        return None;
     }
     let f = (v - v_top) / hood_h; // 0 at the top edge, 1 at the bottom
     let top = params.hood_top_width_frac.clamp(0.0, 1.0);
-    let half = 0.5 * w * (top + (1.0 - top) * f);
-    (u - 0.5 * w).abs() <= half
+    Some(0.5 * w * (top + (1.0 - top) * f))
 }
 
-/// Classifies and shades a pixel whose ray missed the terrain.
-fn miss(world: &worlds::World, dir: DVec3) -> Sample {
-    let kind = if dir.z < 0.0 {
+/// Shades a pixel whose ray missed the terrain; classifies it only if
+/// `classify` (the kind only tints RGB pictures, and the gray path should
+/// not pay for its `asin`, `atan2` and ridge noise).
+fn miss(world: &worlds::World, dir: DVec3, classify: bool) -> Sample {
+    let kind = if !classify || dir.z < 0.0 {
         Kind::FarGround
     } else {
         let el_deg = (dir.z / dir.length()).asin().to_degrees();
@@ -143,17 +146,18 @@ fn miss(world: &worlds::World, dir: DVec3) -> Sample {
 }
 
 /// Shades a terrain hit; `d` is the un-normalised pixel ray (camera z = 1),
-/// `s` its parameter at the hit, `facet_n` the hit triangle's normal, and
-/// `dd_du`, `dd_dv` the ray direction's derivatives per pixel.
+/// `d_len` its length, `s` its parameter at the hit, `facet_n` the hit
+/// triangle's normal, and `(dd_du, dd_dv)` the ray direction's derivatives
+/// per pixel.
 #[inline]
 fn shade_hit(
     world: &worlds::World,
     o: DVec3,
     d: DVec3,
+    d_len: f64,
     s: f64,
     facet_n: DVec3,
-    dd_du: DVec3,
-    dd_dv: DVec3,
+    (dd_du, dd_dv): (DVec3, DVec3),
 ) -> Sample {
     let p = o + d * s;
     let dn = d.dot(facet_n);
@@ -178,18 +182,20 @@ fn shade_hit(
     let radiance = albedo * (amb + (1.0 - amb) * n.dot(world.sun_dir()).max(0.0));
     Sample {
         radiance,
-        depth_m: (s * d.length()) as f32,
+        depth_m: (s * d_len) as f32,
         kind: Kind::Terrain,
     }
 }
 
 /// Renders every pixel with `cast(origin, unnormalised dir, max_s) ->
-/// Option<(s, facet normal)>`, rows in parallel, into `out` via `store`.
+/// Option<(s, facet normal)>`, rows in parallel, into `out` via `store`;
+/// `classify` fills [`Sample::kind`] of misses (only RGB needs it).
 fn render_rows<C, T, S>(
     world: &worlds::World,
     camera: &Camera,
     params: &RenderParams,
     cast: C,
+    classify: bool,
     out: &mut [T],
     store: S,
 ) where
@@ -213,9 +219,10 @@ fn render_rows<C, T, S>(
             let v = row as f64 + 0.5;
             let mut samples = Vec::with_capacity(w);
             let d_row = rot * camera.dir_in_camera(0.0, v);
+            let hood_half = hood_half_width(params, w as f64, h as f64, v);
             for col in 0..w {
                 let u = col as f64 + 0.5;
-                if on_hood(params, w as f64, h as f64, u, v) {
+                if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
                     samples.push(Sample {
                         radiance: params.hood_brightness,
                         depth_m: f32::INFINITY,
@@ -225,10 +232,11 @@ fn render_rows<C, T, S>(
                 }
                 // Linear in u: the row's ray at u = 0 plus u steps of dD/du.
                 let d = d_row + dd_du * u;
-                let max_s = params.max_distance_m / d.length();
+                let d_len = d.length();
+                let max_s = params.max_distance_m / d_len;
                 let sample = match cast(o, d, max_s) {
-                    Some((s, n)) => shade_hit(world, o, d, s, n, dd_du, dd_dv),
-                    None => miss(world, d),
+                    Some((s, n)) => shade_hit(world, o, d, d_len, s, n, (dd_du, dd_dv)),
+                    None => miss(world, d, classify),
                 };
                 samples.push(sample);
             }
@@ -302,6 +310,7 @@ where
         camera,
         params,
         cast,
+        false,
         &mut buf,
         |row, chunk, samples| {
             let mut gray = vec![0u8; samples.len()];
@@ -348,6 +357,7 @@ pub fn render_rgb(world: &worlds::World, camera: &Camera, params: &RenderParams)
         camera,
         params,
         world_cast(world),
+        true,
         &mut buf,
         |_, chunk, samples| {
             for (c, s) in chunk.iter_mut().zip(samples) {

@@ -671,6 +671,28 @@ impl World {
     /// use the facet [`World::normal`]). `None` outside.
     pub fn smooth_normal(&self, x_m: f64, y_m: f64) -> Option<DVec3> {
         let (cx, cy, fx, fy) = self.cell_at(x_m, y_m)?;
+        let nx = self.nx;
+        if cx >= 1 && cy >= 1 && cx + 3 <= nx && cy + 3 <= self.ny {
+            // Interior cell: the 4 × 4 vertex window around it needs no
+            // clamping; one slice per window row instead of 16 clamped,
+            // bounds-checked loads. Same arithmetic as the general path.
+            let row = |iy: usize| -> [f64; 4] {
+                let i = iy * nx + cx - 1;
+                let r = &self.heights[i..i + 4];
+                [r[0], r[1], r[2], r[3]].map(f64::from)
+            };
+            let (r0, r1, r2, r3) = (row(cy - 1), row(cy), row(cy + 1), row(cy + 2));
+            let k = 0.5 / self.cell_m;
+            let g00 = DVec2::new(r1[2] - r1[0], r2[1] - r0[1]) * k;
+            let g10 = DVec2::new(r1[3] - r1[1], r2[2] - r0[2]) * k;
+            let g01 = DVec2::new(r2[2] - r2[0], r3[1] - r1[1]) * k;
+            let g11 = DVec2::new(r2[3] - r2[1], r3[2] - r1[2]) * k;
+            let g = g00 * ((1.0 - fx) * (1.0 - fy))
+                + g10 * (fx * (1.0 - fy))
+                + g01 * ((1.0 - fx) * fy)
+                + g11 * (fx * fy);
+            return Some(DVec3::new(-g.x, -g.y, 1.0).normalize());
+        }
         let h = |ix: isize, iy: isize| -> f64 {
             let ix = ix.clamp(0, self.nx as isize - 1) as usize;
             let iy = iy.clamp(0, self.ny as isize - 1) as usize;
@@ -722,7 +744,9 @@ impl World {
     pub fn albedo_aniso(&self, x_m: f64, y_m: f64, dp_du: DVec2, dp_dv: DVec2) -> f64 {
         let c = self.texture.across();
         let across = c.dot(dp_du).abs().max(c.dot(dp_dv).abs());
-        let grain = dp_du.length().max(dp_dv.length());
+        // `sqrt` is monotone and correctly rounded, so the larger length is
+        // the root of the larger squared length: one `sqrt` instead of two.
+        let grain = dp_du.length_squared().max(dp_dv.length_squared()).sqrt();
         self.texture.albedo(DVec2::new(x_m, y_m), across, grain)
     }
 

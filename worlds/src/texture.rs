@@ -67,6 +67,9 @@ pub(crate) struct Texture {
     meander: Vec<f64>,
     /// Pre-filtered band deviations, coarsest last (see `band_lookup`).
     pyramid: Vec<Vec<f32>>,
+    /// `inv_ds0 / 2^j` per pyramid level `j` (tabulated: a division per
+    /// lookup otherwise).
+    inv_ds: Vec<f64>,
     inv_ds0: f64,
     inv_two_ds0: f64,
 }
@@ -141,6 +144,7 @@ impl Texture {
             .collect();
         let mut tex = Texture {
             pyramid: Vec::new(),
+            inv_ds: Vec::new(),
             inv_ds0: 0.0,
             inv_two_ds0: 0.0,
             meander_t0: t_lo,
@@ -192,9 +196,12 @@ impl Texture {
             }
             ds *= 2.0;
         }
-        self.pyramid = levels;
         self.inv_ds0 = 1.0 / ds0;
         self.inv_two_ds0 = 0.5 / ds0;
+        self.inv_ds = (0..levels.len())
+            .map(|j| self.inv_ds0 / (1u64 << j) as f64)
+            .collect();
+        self.pyramid = levels;
     }
 
     /// Value noise (smoothstep-interpolated lattice), in `[-½, ½]`, at
@@ -317,7 +324,7 @@ impl Texture {
                 _ => level.last().map_or(0.0, |&v| f64::from(v)),
             }
         };
-        let inv0 = self.inv_ds0 / (1u64 << j) as f64;
+        let inv0 = self.inv_ds[j];
         let a = sample(&self.pyramid[j], inv0);
         if frac == 0.0 {
             return a;
