@@ -47,6 +47,20 @@ pub(crate) fn fast_floor(x: f64) -> f64 {
     }
 }
 
+/// [`fast_floor`] as an integer: `fast_floor(x) == floor_i64(x) as f64` and
+/// `fast_floor(x) as i64 == floor_i64(x)` for every `x` (NaN gives 0, the
+/// saturated ends stay saturated), so lattice code can take both the index
+/// and the coordinate from one conversion.
+#[inline]
+pub(crate) fn floor_i64(x: f64) -> i64 {
+    let i = x as i64;
+    if i as f64 > x {
+        i.saturating_sub(1)
+    } else {
+        i
+    }
+}
+
 /// `exp(-x)` for `x >= 0`, approximated by `(1 - x/16)^16` (0 beyond 16);
 /// smooth and monotone, within 0.02 of `exp(-x)`. Used only for filter
 /// attenuation factors.
@@ -141,6 +155,30 @@ mod tests {
         assert_eq!(value1_periodic(3, 0.25, 8), value1_periodic(3, 8.25, 8));
         for x in [-2.5, -2.0, -0.1, 0.0, 0.3, 7.0, 1e12] {
             assert_eq!(fast_floor(x), f64::floor(x));
+        }
+        // `floor_i64` is `fast_floor` as an integer, saturated ends and NaN included.
+        for x in [
+            -2.5,
+            -2.0,
+            -0.1,
+            -0.0,
+            0.0,
+            0.3,
+            7.0,
+            1e12,
+            -1e12 - 0.5,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::NAN,
+        ] {
+            assert_eq!(
+                fast_floor(x).to_bits(),
+                (floor_i64(x) as f64).to_bits(),
+                "{x}"
+            );
+            assert_eq!(fast_floor(x) as i64, floor_i64(x), "{x}");
         }
         for k in 0..200 {
             let x = k as f64 * 0.1;

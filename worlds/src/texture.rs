@@ -31,7 +31,7 @@
 //! Deliberately not done: no 2D sastrugi shapes, no colour, no lighting (the
 //! renderer shades), no texture images.
 
-use crate::noise::{exp_neg_approx, fast_floor, mix64, unit_from_hash};
+use crate::noise::{exp_neg_approx, fast_floor, floor_i64, mix64, unit_from_hash};
 use crate::TextureParams;
 use glam::DVec2;
 
@@ -72,6 +72,8 @@ pub(crate) struct Texture {
     inv_ds: Vec<f64>,
     inv_ds0: f64,
     inv_two_ds0: f64,
+    /// `1 / grain_scale_m`.
+    inv_grain_m: f64,
 }
 
 #[inline]
@@ -145,6 +147,7 @@ impl Texture {
         let mut tex = Texture {
             pyramid: Vec::new(),
             inv_ds: Vec::new(),
+            inv_grain_m: 1.0 / params.grain_scale_m,
             inv_ds0: 0.0,
             inv_two_ds0: 0.0,
             meander_t0: t_lo,
@@ -208,14 +211,16 @@ impl Texture {
     /// lattice coordinates `(x, y)`.
     #[inline]
     fn grain_at(&self, x: f64, y: f64) -> f64 {
-        let x0 = fast_floor(x);
-        let y0 = fast_floor(y);
+        // One conversion each for the lattice index and the cell origin
+        // (`floor_i64` matches `fast_floor` exactly, see there).
+        let (ix, iy) = (floor_i64(x), floor_i64(y));
+        let (x0, y0) = (ix as f64, iy as f64);
         let fx = x - x0;
         let fy = y - y0;
         let fx = fx * fx * (3.0 - 2.0 * fx);
         let fy = fy * fy * (3.0 - 2.0 * fy);
         let m = GRAIN_TILE - 1;
-        let (i0, j0) = ((x0 as i64 as usize) & m, (y0 as i64 as usize) & m);
+        let (i0, j0) = ((ix as usize) & m, (iy as usize) & m);
         let (i1, j1) = ((i0 + 1) & m, (j0 + 1) & m);
         let g = |i: usize, j: usize| {
             f64::from(self.grain[(j * GRAIN_TILE + i) & (GRAIN_TILE * GRAIN_TILE - 1)])
@@ -236,8 +241,10 @@ impl Texture {
         let t = p.dot(self.along);
         let x = (t - self.meander_t0) * self.meander_inv_step;
         let tabulated = if x >= 0.0 {
-            let k = x as usize;
-            match self.meander.get(k..k + 2) {
+            // `as i64` is one instruction, `as usize` a dozen; for `x ≥ 0`
+            // both give `floor(x)` (or a value past the table's end).
+            let k = x as i64;
+            match self.meander.get(k as usize..k as usize + 2) {
                 Some(&[a, b]) => Some(a + (b - a) * (x - k as f64)),
                 _ => None,
             }
@@ -318,8 +325,10 @@ impl Texture {
         }
         let sample = |level: &[f32], inv_ds: f64| -> f64 {
             let u = s * inv_ds;
-            let k = u as usize;
-            match level.get(k..k + 2) {
+            // `u ≥ 0` (or NaN, or −0): as in `band_coordinate`, the signed
+            // conversion gives the same index as `as usize`, cheaper.
+            let k = (u as i64).max(0);
+            match level.get(k as usize..k as usize + 2) {
                 Some(&[a, b]) => f64::from(a) + f64::from(b - a) * (u - k as f64),
                 _ => level.last().map_or(0.0, |&v| f64::from(v)),
             }
@@ -364,7 +373,7 @@ impl Texture {
                 2.0 * std::f64::consts::PI.powi(2) * g_sigma * g_sigma / (period * period),
             );
             if g_att > 1e-4 {
-                let inv = 1.0 / prm.grain_scale_m;
+                let inv = self.inv_grain_m;
                 let g = self.grain_at(p.x * inv, p.y * inv);
                 albedo += 2.0 * prm.grain_amplitude * g * g_att;
             }
