@@ -248,7 +248,7 @@ fn render_rows<C, T, S>(
 fn world_cast(
     world: &worlds::World,
 ) -> impl Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync + '_ {
-    move |o, d, max_s| world.raycast(o, d, max_s).map(|hit| (hit.t, hit.normal))
+    move |o, d, max_s| world.raycast_t_normal(o, d, max_s)
 }
 
 fn to_gray(

@@ -285,6 +285,8 @@ pub struct World {
     spec: WorldSpec,
     size_m: [f64; 2],
     cell_m: f64,
+    /// `1 / cell_m` (per-ray division otherwise).
+    inv_cell_m: f64,
     nx: usize,
     ny: usize,
     ncx: usize,
@@ -555,6 +557,7 @@ impl World {
         Ok(World {
             size_m: [ncx as f64 * cell, ncy as f64 * cell],
             cell_m: cell,
+            inv_cell_m: 1.0 / cell,
             nx,
             ny,
             ncx,
@@ -727,6 +730,12 @@ impl World {
     /// hierarchical traversal). Rays leaving the world rectangle miss.
     pub fn raycast(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<RayHit> {
         self.raycast_impl(origin, dir, max_t)
+    }
+
+    /// [`World::raycast`] without the hit point: `(t, normal)` as in
+    /// [`RayHit`] (the renderer's per-pixel call; it needs no point).
+    pub fn raycast_t_normal(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
+        self.raycast_t_normal_impl(origin, dir, max_t)
     }
 
     /// Snow albedo in `[0, 1]` at `(x_m, y_m)`, pre-filtered for an isotropic

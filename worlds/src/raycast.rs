@@ -190,10 +190,13 @@ impl World {
     ) -> Option<(f64, f64, f64)> {
         let nx = self.nx;
         let i00 = cy * nx + cx;
-        let h00 = f64::from(self.heights[i00]);
-        let h10 = f64::from(self.heights[i00 + 1]);
-        let h01 = f64::from(self.heights[i00 + nx]);
-        let h11 = f64::from(self.heights[i00 + nx + 1]);
+        // Two bounds checks (one per vertex row) instead of four.
+        let (south, north) = (
+            &self.heights[i00..i00 + 2],
+            &self.heights[i00 + nx..i00 + nx + 2],
+        );
+        let (h00, h10) = (f64::from(south[0]), f64::from(south[1]));
+        let (h01, h11) = (f64::from(north[0]), f64::from(north[1]));
         let lx = o.x - cx as f64;
         let ly = o.y - cy as f64;
         const EPS: f64 = 1e-9;
@@ -235,11 +238,9 @@ impl World {
         if !(origin.is_finite() && dir.is_finite() && max_t >= 0.0) || dir == DVec3::ZERO {
             return None;
         }
-        let inv_cell = 1.0 / self.cell_m;
+        let inv_cell = self.inv_cell_m;
         let o = DVec3::new(origin.x * inv_cell, origin.y * inv_cell, origin.z);
         let d = DVec3::new(dir.x * inv_cell, dir.y * inv_cell, dir.z);
-        let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
-        let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
         let inv_dz = if d.z != 0.0 { 1.0 / d.z } else { f64::INFINITY };
         // Fast path, exact: the ray starts above a flat block (level
         // START_LEVEL) and meets its plane inside that block. The block is
@@ -271,6 +272,9 @@ impl World {
                 }
             }
         }
+        // Only now, as the fast path needs neither (a division each).
+        let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
+        let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
         // Clip to the world box (z range with a small margin, see `z_clip_m`).
         let [zmin, zmax] = self.z_clip_m;
         let mut t0: f64 = 0.0;
@@ -340,6 +344,9 @@ impl World {
             // Blocks skipped in a row at this level: climbing right after a
             // descent mostly ping-pongs straight back down near the surface.
             let mut skipped = 0u32;
+            // Ray height at `t`; after a skip it is the previous block's
+            // exit height (same expression, same `t`), so it is carried over.
+            let mut z_a = o.z + d.z * t;
             // Walk along this level (a 2D DDA) until we must descend or climb.
             loop {
                 let mut t_exit = if tx < ty { tx } else { ty };
@@ -357,9 +364,9 @@ impl World {
                 } else {
                     let [lo, hi] = min_max[by as usize * m.nbx as usize + bx as usize];
                     let (lo, hi) = (f64::from(lo), f64::from(hi));
-                    let z_a = o.z + d.z * t;
                     let z_b = o.z + d.z * t_exit;
                     let z_lo = if z_a < z_b { z_a } else { z_b };
+                    z_a = z_b;
                     if z_lo <= hi {
                         if lo == hi {
                             // Flat block: the surface is the plane z = hi here.
@@ -416,6 +423,23 @@ impl World {
         }
     }
 
+    /// The hit's `t` and unit up-facing facet normal, world frame.
+    #[inline]
+    pub(crate) fn raycast_t_normal_impl(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        max_t: f64,
+    ) -> Option<(f64, DVec3)> {
+        let hit = self.traverse(origin, dir, max_t)?;
+        let normal = if hit.grad == [0.0, 0.0] {
+            DVec3::Z
+        } else {
+            DVec3::new(-hit.grad[0], -hit.grad[1], 1.0).normalize()
+        };
+        Some((hit.t, normal))
+    }
+
     /// Public wrapper producing world-frame results.
     pub(crate) fn raycast_impl(
         &self,
@@ -423,16 +447,10 @@ impl World {
         dir: DVec3,
         max_t: f64,
     ) -> Option<crate::RayHit> {
-        let hit = self.traverse(origin, dir, max_t)?;
-        let point = origin + dir * hit.t;
-        let normal = if hit.grad == [0.0, 0.0] {
-            DVec3::Z
-        } else {
-            DVec3::new(-hit.grad[0], -hit.grad[1], 1.0).normalize()
-        };
+        let (t, normal) = self.raycast_t_normal_impl(origin, dir, max_t)?;
         Some(crate::RayHit {
-            t: hit.t,
-            point,
+            t,
+            point: origin + dir * t,
             normal,
         })
     }
