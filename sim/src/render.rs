@@ -244,11 +244,19 @@ fn render_rows<C, T, S>(
         });
 }
 
-/// Our cast: the world's hierarchical ray cast.
-fn world_cast(
-    world: &worlds::World,
-) -> impl Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync + '_ {
-    move |o, d, max_s| world.raycast_t_normal(o, d, max_s)
+/// Our cast: the world's hierarchical ray cast from the camera centre. The
+/// origin-dependent set-up (grid scaling, the fast path's start block) is
+/// done once per frame; every ray of a frame starts at the camera centre.
+fn world_cast<'w>(
+    world: &'w worlds::World,
+    camera: &Camera,
+) -> impl Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync + 'w {
+    let centre = camera.world_from_camera.translation;
+    let origin = world.ray_origin(centre);
+    move |o, d, max_s| {
+        debug_assert_eq!(o, centre);
+        world.raycast_from(&origin, d, max_s)
+    }
 }
 
 fn to_gray(
@@ -342,7 +350,13 @@ pub fn render(
     params: &RenderParams,
     rng_seed: u64,
 ) -> Frame {
-    render_with(world, camera, params, world_cast(world), Some(rng_seed))
+    render_with(
+        world,
+        camera,
+        params,
+        world_cast(world, camera),
+        Some(rng_seed),
+    )
 }
 
 /// Renders a colour picture (no noise): bluish sky, white snow, grey-brown
@@ -356,7 +370,7 @@ pub fn render_rgb(world: &worlds::World, camera: &Camera, params: &RenderParams)
         world,
         camera,
         params,
-        world_cast(world),
+        world_cast(world, camera),
         true,
         &mut buf,
         |_, chunk, samples| {

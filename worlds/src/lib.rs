@@ -24,6 +24,8 @@ mod noise;
 mod raycast;
 mod texture;
 
+pub use raycast::RayOrigin;
+
 use glam::{DVec2, DVec3};
 
 /// Largest vertex count accepted (guards against absurd allocations).
@@ -287,6 +289,8 @@ pub struct World {
     cell_m: f64,
     /// `1 / cell_m` (per-ray division otherwise).
     inv_cell_m: f64,
+    /// Cell counts `[ncx, ncy]` as `f64` (the world box in grid units).
+    grid_extent: [f64; 2],
     nx: usize,
     ny: usize,
     ncx: usize,
@@ -558,6 +562,7 @@ impl World {
             size_m: [ncx as f64 * cell, ncy as f64 * cell],
             cell_m: cell,
             inv_cell_m: 1.0 / cell,
+            grid_extent: [ncx as f64, ncy as f64],
             nx,
             ny,
             ncx,
@@ -736,6 +741,17 @@ impl World {
     /// [`RayHit`] (the renderer's per-pixel call; it needs no point).
     pub fn raycast_t_normal(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
         self.raycast_t_normal_impl(origin, dir, max_t)
+    }
+
+    /// Prepares `origin` for [`World::raycast_from`]: the work every ray
+    /// from one point shares (a camera casts a frame from its centre).
+    pub fn ray_origin(&self, origin: DVec3) -> RayOrigin {
+        self.ray_origin_impl(origin)
+    }
+
+    /// [`World::raycast_t_normal`] from a prepared origin; identical result.
+    pub fn raycast_from(&self, origin: &RayOrigin, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
+        self.raycast_t_normal_from_impl(origin, dir, max_t)
     }
 
     /// Snow albedo in `[0, 1]` at `(x_m, y_m)`, pre-filtered for an isotropic

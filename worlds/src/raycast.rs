@@ -168,6 +168,26 @@ fn slab(o: f64, d: f64, inv: f64, lo: f64, hi: f64, t0: &mut f64, t1: &mut f64) 
     true
 }
 
+/// A ray origin prepared for casting many rays (see [`World::ray_origin`]):
+/// the origin in grid units and, when it lies above a flat start-level
+/// block, that block for the fast path.
+#[derive(Clone, Copy, Debug)]
+pub struct RayOrigin {
+    o: DVec3,
+    finite: bool,
+    flat_start: Option<FlatStart>,
+}
+
+/// The flat start-level block under a ray origin: plane height minus the
+/// origin's height (metres) and the block's extent in grid units, cut to
+/// the world.
+#[derive(Clone, Copy, Debug)]
+struct FlatStart {
+    h_minus_oz: f64,
+    x: [f64; 2],
+    y: [f64; 2],
+}
+
 /// Result of the traversal in grid units.
 pub(crate) struct GridHit {
     pub(crate) t: f64,
@@ -233,42 +253,69 @@ impl World {
         best
     }
 
-    /// The hierarchical traversal; returns `t` along the caller's `dir`.
-    pub(crate) fn traverse(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<GridHit> {
-        if !(origin.is_finite() && dir.is_finite() && max_t >= 0.0) || dir == DVec3::ZERO {
+    /// The origin-dependent part of [`World::traverse_from`], shared by every ray
+    /// from one point (a camera centre casts a whole frame from one).
+    pub(crate) fn ray_origin_impl(&self, origin: DVec3) -> RayOrigin {
+        let inv_cell = self.inv_cell_m;
+        let o = DVec3::new(origin.x * inv_cell, origin.y * inv_cell, origin.z);
+        let mut flat_start = None;
+        if origin.is_finite() && START_LEVEL >= 1 && START_LEVEL <= self.levels.len() {
+            let m = self.meta[START_LEVEL];
+            let (px, py) = (o.x * m.inv_size, o.y * m.inv_size);
+            let [ncx, ncy] = self.grid_extent;
+            if px >= 0.0 && py >= 0.0 && o.x <= ncx && o.y <= ncy {
+                let (bx, by) = ((px as isize).min(m.nbx - 1), (py as isize).min(m.nby - 1));
+                let [lo, hi] = self.levels[START_LEVEL - 1].min_max
+                    [by as usize * m.nbx as usize + bx as usize];
+                let h = f64::from(hi);
+                if lo == hi && o.z >= h {
+                    // The block, cut to the world (edge blocks may be partial).
+                    let (x0, y0) = (bx as f64 * m.size, by as f64 * m.size);
+                    let (x1, y1) = ((x0 + m.size).min(ncx), (y0 + m.size).min(ncy));
+                    flat_start = Some(FlatStart {
+                        h_minus_oz: h - o.z,
+                        x: [x0, x1],
+                        y: [y0, y1],
+                    });
+                }
+            }
+        }
+        RayOrigin {
+            o,
+            finite: origin.is_finite(),
+            flat_start,
+        }
+    }
+
+    /// The hierarchical traversal from a prepared origin; returns `t` along
+    /// the caller's `dir`.
+    #[inline]
+    pub(crate) fn traverse_from(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        max_t: f64,
+    ) -> Option<GridHit> {
+        if !(origin.finite && dir.is_finite() && max_t >= 0.0) || dir == DVec3::ZERO {
             return None;
         }
         let inv_cell = self.inv_cell_m;
-        let o = DVec3::new(origin.x * inv_cell, origin.y * inv_cell, origin.z);
+        let o = origin.o;
         let d = DVec3::new(dir.x * inv_cell, dir.y * inv_cell, dir.z);
         let inv_dz = if d.z != 0.0 { 1.0 / d.z } else { f64::INFINITY };
         // Fast path, exact: the ray starts above a flat block (level
         // START_LEVEL) and meets its plane inside that block. The block is
         // convex and its surface is the plane, so nothing can be hit earlier.
         // This is most rays that see the snow in front of the rover.
-        if d.z < 0.0 && START_LEVEL >= 1 && START_LEVEL <= self.levels.len() {
-            let m = self.meta[START_LEVEL];
-            let (px, py) = (o.x * m.inv_size, o.y * m.inv_size);
-            if px >= 0.0 && py >= 0.0 && o.x <= self.ncx as f64 && o.y <= self.ncy as f64 {
-                let (bx, by) = ((px as isize).min(m.nbx - 1), (py as isize).min(m.nby - 1));
-                let [lo, hi] = self.levels[START_LEVEL - 1].min_max
-                    [by as usize * m.nbx as usize + bx as usize];
-                let h = f64::from(hi);
-                if lo == hi && o.z >= h {
-                    let tp = (h - o.z) * inv_dz;
-                    let (qx, qy) = (o.x + d.x * tp, o.y + d.y * tp);
-                    // The block, cut to the world (edge blocks may be partial).
-                    let (x0, y0) = (bx as f64 * m.size, by as f64 * m.size);
-                    let (x1, y1) = (
-                        (x0 + m.size).min(self.ncx as f64),
-                        (y0 + m.size).min(self.ncy as f64),
-                    );
-                    if tp <= max_t && qx >= x0 && qx <= x1 && qy >= y0 && qy <= y1 {
-                        return Some(GridHit {
-                            t: tp,
-                            grad: [0.0, 0.0],
-                        });
-                    }
+        if d.z < 0.0 {
+            if let Some(f) = &origin.flat_start {
+                let tp = f.h_minus_oz * inv_dz;
+                let (qx, qy) = (o.x + d.x * tp, o.y + d.y * tp);
+                if tp <= max_t && qx >= f.x[0] && qx <= f.x[1] && qy >= f.y[0] && qy <= f.y[1] {
+                    return Some(GridHit {
+                        t: tp,
+                        grad: [0.0, 0.0],
+                    });
                 }
             }
         }
@@ -279,8 +326,9 @@ impl World {
         let [zmin, zmax] = self.z_clip_m;
         let mut t0: f64 = 0.0;
         let mut t1: f64 = max_t;
-        if !(slab(o.x, d.x, inv_dx, 0.0, self.ncx as f64, &mut t0, &mut t1)
-            && slab(o.y, d.y, inv_dy, 0.0, self.ncy as f64, &mut t0, &mut t1)
+        let [ncx, ncy] = self.grid_extent;
+        if !(slab(o.x, d.x, inv_dx, 0.0, ncx, &mut t0, &mut t1)
+            && slab(o.y, d.y, inv_dy, 0.0, ncy, &mut t0, &mut t1)
             && slab(o.z, d.z, inv_dz, zmin, zmax, &mut t0, &mut t1))
             || t0 > t1
         {
@@ -431,7 +479,18 @@ impl World {
         dir: DVec3,
         max_t: f64,
     ) -> Option<(f64, DVec3)> {
-        let hit = self.traverse(origin, dir, max_t)?;
+        self.raycast_t_normal_from_impl(&self.ray_origin_impl(origin), dir, max_t)
+    }
+
+    /// [`World::raycast_t_normal_impl`] from a precomputed origin.
+    #[inline]
+    pub(crate) fn raycast_t_normal_from_impl(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        max_t: f64,
+    ) -> Option<(f64, DVec3)> {
+        let hit = self.traverse_from(origin, dir, max_t)?;
         let normal = if hit.grad == [0.0, 0.0] {
             DVec3::Z
         } else {

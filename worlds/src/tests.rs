@@ -423,3 +423,31 @@ fn texture_pyramid_matches_the_analytic_filter() {
     let mean = sum / f64::from(n);
     assert!(mean < 0.01 && worst < 0.08, "mean {mean} worst {worst}");
 }
+
+#[test]
+fn prepared_origin_casts_the_same() {
+    let w = World::new(hilly_spec()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let origins = [
+        DVec3::new(2.0, 28.0, 1.2),  // above level snow (fast path)
+        DVec3::new(12.0, 10.0, 4.0), // above a hill top
+        DVec3::new(-3.0, 12.0, 1.0), // outside the world
+        DVec3::new(20.0, 5.0, -0.5), // in the depression
+        DVec3::new(f64::NAN, 1.0, 1.0),
+    ];
+    for o in origins {
+        let prepared = w.ray_origin(o);
+        for _ in 0..2000 {
+            let d = DVec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-0.6..0.1),
+            );
+            let a = w.raycast(o, d, 80.0).map(|h| (h.t.to_bits(), h.normal));
+            let b = w
+                .raycast_from(&prepared, d, 80.0)
+                .map(|(t, n)| (t.to_bits(), n));
+            assert_eq!(a, b, "{o} {d}");
+        }
+    }
+}
