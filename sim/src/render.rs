@@ -188,60 +188,58 @@ fn shade_hit(
 }
 
 /// Renders every pixel with `cast(origin, unnormalised dir, max_s) ->
-/// Option<(s, facet normal)>`, rows in parallel, into `out` via `store`;
+/// Option<(s, facet normal)>`, rows in parallel; `rows` yields one output
+/// slot per image row (top first), which `store(row, slot, samples)` fills;
 /// `classify` fills [`Sample::kind`] of misses (only RGB needs it).
-fn render_rows<C, T, S>(
+fn render_rows<C, R, S>(
     world: &worlds::World,
     camera: &Camera,
     params: &RenderParams,
     cast: C,
     classify: bool,
-    out: &mut [T],
+    rows: R,
     store: S,
 ) where
     C: Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync,
-    T: Send,
-    S: Fn(usize, &mut [T], &[Sample]) + Sync,
+    R: IndexedParallelIterator,
+    S: Fn(usize, R::Item, &[Sample]) + Sync,
 {
     let k = camera.intrinsics;
     let (w, h) = (k.width_px as usize, k.height_px as usize);
     if w == 0 || h == 0 {
         return;
     }
-    let per_row = out.len() / h;
     let rot = camera.world_from_camera.matrix3;
     let o = camera.world_from_camera.translation;
     let dd_du = rot.x_axis / k.fx_px;
     let dd_dv = rot.y_axis / k.fy_px;
-    out.par_chunks_mut(per_row)
-        .enumerate()
-        .for_each(|(row, chunk)| {
-            let v = row as f64 + 0.5;
-            let mut samples = Vec::with_capacity(w);
-            let d_row = rot * camera.dir_in_camera(0.0, v);
-            let hood_half = hood_half_width(params, w as f64, h as f64, v);
-            for col in 0..w {
-                let u = col as f64 + 0.5;
-                if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
-                    samples.push(Sample {
-                        radiance: params.hood_brightness,
-                        depth_m: f32::INFINITY,
-                        kind: Kind::Hood,
-                    });
-                    continue;
-                }
-                // Linear in u: the row's ray at u = 0 plus u steps of dD/du.
-                let d = d_row + dd_du * u;
-                let d_len = d.length();
-                let max_s = params.max_distance_m / d_len;
-                let sample = match cast(o, d, max_s) {
-                    Some((s, n)) => shade_hit(world, o, d, d_len, s, n, (dd_du, dd_dv)),
-                    None => miss(world, d, classify),
-                };
-                samples.push(sample);
+    rows.enumerate().for_each(|(row, chunk)| {
+        let v = row as f64 + 0.5;
+        let mut samples = Vec::with_capacity(w);
+        let d_row = rot * camera.dir_in_camera(0.0, v);
+        let hood_half = hood_half_width(params, w as f64, h as f64, v);
+        for col in 0..w {
+            let u = col as f64 + 0.5;
+            if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
+                samples.push(Sample {
+                    radiance: params.hood_brightness,
+                    depth_m: f32::INFINITY,
+                    kind: Kind::Hood,
+                });
+                continue;
             }
-            store(row, chunk, &samples);
-        });
+            // Linear in u: the row's ray at u = 0 plus u steps of dD/du.
+            let d = d_row + dd_du * u;
+            let d_len = d.length();
+            let max_s = params.max_distance_m / d_len;
+            let sample = match cast(o, d, max_s) {
+                Some((s, n)) => shade_hit(world, o, d, d_len, s, n, (dd_du, dd_dv)),
+                None => miss(world, d, classify),
+            };
+            samples.push(sample);
+        }
+        store(row, chunk, &samples);
+    });
 }
 
 /// Our cast: the world's hierarchical ray cast from the camera centre. The
@@ -310,32 +308,33 @@ where
 {
     let k = camera.intrinsics;
     let (w, h) = (k.width_px as usize, k.height_px as usize);
-    // One interleaved buffer so a row's gray and depth live in one chunk.
-    let mut buf: Vec<(u8, f32)> = vec![(0, f32::INFINITY); w * h];
+    let mut gray = vec![0u8; w * h];
+    let mut depth_m = vec![f32::INFINITY; w * h];
     let std = params.pixel_noise_std;
-    render_rows(
-        world,
-        camera,
-        params,
-        cast,
-        false,
-        &mut buf,
-        |row, chunk, samples| {
-            let mut gray = vec![0u8; samples.len()];
-            let mut depth = vec![0f32; samples.len()];
-            let mut rng = row_rng(rng_seed.unwrap_or(0), row);
-            let noise = if std > 0.0 && rng_seed.is_some() {
-                Some((std, &mut rng))
-            } else {
-                None
-            };
-            to_gray((&mut gray, &mut depth), samples, params.gain, noise);
-            for (c, (g, d)) in chunk.iter_mut().zip(gray.into_iter().zip(depth)) {
-                *c = (g, d);
-            }
-        },
-    );
-    let (gray, depth_m): (Vec<u8>, Vec<f32>) = buf.into_iter().unzip();
+    if w > 0 && h > 0 {
+        // Rows of the two planes side by side: each task writes its own
+        // row of both directly, nothing to gather afterwards.
+        let rows = gray.par_chunks_mut(w).zip(depth_m.par_chunks_mut(w));
+        render_rows(
+            world,
+            camera,
+            params,
+            cast,
+            false,
+            rows,
+            |row, (gray_row, depth_row), samples| {
+                let mut rng;
+                let noise = match rng_seed {
+                    Some(seed) if std > 0.0 => {
+                        rng = row_rng(seed, row);
+                        Some((std, &mut rng))
+                    }
+                    _ => None,
+                };
+                to_gray((gray_row, depth_row), samples, params.gain, noise);
+            },
+        );
+    }
     let gray = GrayImage::from_raw(k.width_px, k.height_px, gray)
         .unwrap_or_else(|| GrayImage::new(k.width_px, k.height_px));
     Frame { gray, depth_m }
@@ -366,13 +365,16 @@ pub fn render_rgb(world: &worlds::World, camera: &Camera, params: &RenderParams)
     let (w, h) = (k.width_px as usize, k.height_px as usize);
     let mut buf = vec![[0u8; 3]; w * h];
     let gain = params.gain;
+    if w == 0 || h == 0 {
+        return RgbImage::new(k.width_px, k.height_px);
+    }
     render_rows(
         world,
         camera,
         params,
         world_cast(world, camera),
         true,
-        &mut buf,
+        buf.par_chunks_mut(w),
         |_, chunk, samples| {
             for (c, s) in chunk.iter_mut().zip(samples) {
                 let r = 255.0 * gain * s.radiance;
