@@ -766,6 +766,7 @@ impl World {
     /// ground-plane displacement of the hit point per pixel step in u and in
     /// v (`dp_du`, `dp_dv`, metres): the bands are filtered by the footprint
     /// across them, the grain by the larger displacement.
+    #[inline]
     pub fn albedo_aniso(&self, x_m: f64, y_m: f64, dp_du: DVec2, dp_dv: DVec2) -> f64 {
         let c = self.texture.across();
         let across = c.dot(dp_du).abs().max(c.dot(dp_dv).abs());

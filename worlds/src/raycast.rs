@@ -296,7 +296,10 @@ impl World {
         dir: DVec3,
         max_t: f64,
     ) -> Option<GridHit> {
-        if !(origin.finite && dir.is_finite() && max_t >= 0.0) || dir == DVec3::ZERO {
+        // `v - v` is 0 for finite `v` and NaN otherwise: one comparison
+        // tests all three components (same verdict as `dir.is_finite()`).
+        let dir_finite = (dir.x - dir.x) + (dir.y - dir.y) + (dir.z - dir.z) == 0.0;
+        if !(origin.finite && dir_finite && max_t >= 0.0) || dir == DVec3::ZERO {
             return None;
         }
         let inv_cell = self.inv_cell_m;
