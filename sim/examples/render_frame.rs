@@ -2,10 +2,10 @@
 //!
 //! `cargo run -p sim --release --example render_frame -- MODE`:
 //!
-//! - `ours` / `parry` / `setup`: render one 640×480 course frame from the
-//!   entrance (the criterion bench's frame) with our renderer, with the parry
-//!   peer, or only build the worlds (to subtract set-up from instruction
-//!   counts). Use as
+//! - `ours` / `parry` / `world` / `setup`: render one 640×480 course frame
+//!   from the entrance (the criterion bench's frame) with our renderer, with
+//!   the parry peer, or only build the world (plus, for `setup`, the parry
+//!   heightfield), to subtract set-up from instruction counts. Use as
 //!   `RAYON_NUM_THREADS=1 valgrind --tool=callgrind target/release/examples/render_frame ours`.
 //! - `hash`: renders gray, RGB and depth on a fixed set of course poses
 //!   (plus noise and hood) and prints one FNV-1a hash per frame over the gray
@@ -62,6 +62,9 @@ fn main() {
         }
         "setup" => {
             black_box(parry_heightfield(&world));
+        }
+        "world" => {
+            black_box(&world);
         }
         "hash" => {
             let poses = [
@@ -122,6 +125,6 @@ fn main() {
                 pmin / omin
             );
         }
-        other => eprintln!("unknown mode {other}: ours | parry | setup | hash | paired N"),
+        other => eprintln!("unknown mode {other}: ours | parry | world | setup | hash | paired N"),
     }
 }

@@ -218,8 +218,11 @@ fn render_rows<C, R, S>(
         let mut samples = Vec::with_capacity(w);
         let d_row = rot * camera.dir_in_camera(0.0, v);
         let hood_half = hood_half_width(params, w as f64, h as f64, v);
-        for col in 0..w {
-            let u = col as f64 + 0.5;
+        // Pixel centre u = col + 0.5, counted in f64 (exact: small
+        // half-integers), which saves an integer conversion per pixel.
+        let mut u = -0.5;
+        for _ in 0..w {
+            u += 1.0;
             if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
                 samples.push(Sample {
                     radiance: params.hood_brightness,

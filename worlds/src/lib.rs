@@ -750,6 +750,7 @@ impl World {
     }
 
     /// [`World::raycast_t_normal`] from a prepared origin; identical result.
+    #[inline]
     pub fn raycast_from(&self, origin: &RayOrigin, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
         self.raycast_t_normal_from_impl(origin, dir, max_t)
     }
