@@ -125,6 +125,38 @@ fn main() {
                 pmin / omin
             );
         }
+        "rows" => {
+            // Ray-cast time per image row (one thread, 20 repetitions,
+            // minimum), with the hit fraction and median hit distance.
+            let k = cam.intrinsics;
+            let rot = cam.world_from_camera.matrix3;
+            let o = cam.position();
+            let origin = world.ray_origin(o);
+            for row in (0..k.height_px).step_by(10) {
+                let v = f64::from(row) + 0.5;
+                let dirs: Vec<DVec3> = (0..k.width_px)
+                    .map(|c| rot * cam.dir_in_camera(f64::from(c) + 0.5, v))
+                    .collect();
+                let mut best = f64::INFINITY;
+                let mut hits = Vec::new();
+                for _ in 0..20 {
+                    hits.clear();
+                    let t = Instant::now();
+                    for &d in &dirs {
+                        hits.push(black_box(world.raycast_from(&origin, d, 1e4 / d.length())));
+                    }
+                    best = best.min(t.elapsed().as_secs_f64() * 1e9 / dirs.len() as f64);
+                }
+                let mut dist: Vec<f64> = hits
+                    .iter()
+                    .zip(&dirs)
+                    .filter_map(|(h, d)| h.map(|(t, _)| t * d.length()))
+                    .collect();
+                dist.sort_by(f64::total_cmp);
+                let med = dist.get(dist.len() / 2).copied().unwrap_or(f64::NAN);
+                println!("row {row:3}: {best:7.1} ns/ray, hits {:3}, median hit {med:6.1} m", dist.len());
+            }
+        }
         other => eprintln!("unknown mode {other}: ours | parry | world | setup | hash | paired N"),
     }
 }
