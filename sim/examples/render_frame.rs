@@ -11,6 +11,8 @@
 //!   (plus noise and hood) and prints one FNV-1a hash per frame over the gray
 //!   bytes, RGB bytes and depth bits, so changes to the renderer can be
 //!   checked for bit-identical output, depth included.
+//! - `time N`: N frames of ours alone (median, minimum).
+//! - `rows`: ray-cast time per image row.
 //! - `paired N`: N frames alternating ours and parry, printing medians and
 //!   minima in milliseconds and their ratio (same run, same load).
 
@@ -125,6 +127,22 @@ fn main() {
                 pmin / omin
             );
         }
+        "time" => {
+            // N frames of ours alone: median and minimum, milliseconds.
+            let n: usize = std::env::args()
+                .nth(2)
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(20);
+            let mut ms: Vec<f64> = (0..n)
+                .map(|_| {
+                    let t = Instant::now();
+                    black_box(render(&world, &cam, &params, 1));
+                    t.elapsed().as_secs_f64() * 1e3
+                })
+                .collect();
+            ms.sort_by(f64::total_cmp);
+            println!("ours median {:.2} ms min {:.2} ms", ms[n / 2], ms[0]);
+        }
         "rows" => {
             // Ray-cast time per image row (one thread, 20 repetitions,
             // minimum), with the hit fraction and median hit distance.
@@ -154,9 +172,12 @@ fn main() {
                     .collect();
                 dist.sort_by(f64::total_cmp);
                 let med = dist.get(dist.len() / 2).copied().unwrap_or(f64::NAN);
-                println!("row {row:3}: {best:7.1} ns/ray, hits {:3}, median hit {med:6.1} m", dist.len());
+                println!(
+                    "row {row:3}: {best:7.1} ns/ray, hits {:3}, median hit {med:6.1} m",
+                    dist.len()
+                );
             }
         }
-        other => eprintln!("unknown mode {other}: ours | parry | world | setup | hash | paired N"),
+        other => eprintln!("unknown mode {other}: ours | parry | world | setup | hash | time N | rows | paired N"),
     }
 }
