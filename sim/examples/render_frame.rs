@@ -178,6 +178,8 @@ fn main() {
                 );
             }
         }
-        other => eprintln!("unknown mode {other}: ours | parry | world | setup | hash | time N | rows | paired N"),
+        other => eprintln!(
+            "unknown mode {other}: ours | parry | world | setup | hash | time N | rows | paired N"
+        ),
     }
 }

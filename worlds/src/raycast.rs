@@ -298,6 +298,7 @@ impl World {
     ) -> Option<GridHit> {
         // `v - v` is 0 for finite `v` and NaN otherwise: one comparison
         // tests all three components (same verdict as `dir.is_finite()`).
+        #[allow(clippy::eq_op)] // `v - v` is the point, see above.
         let dir_finite = (dir.x - dir.x) + (dir.y - dir.y) + (dir.z - dir.z) == 0.0;
         if !(origin.finite && dir_finite && max_t >= 0.0) || dir == DVec3::ZERO {
             return None;
