@@ -451,3 +451,54 @@ fn prepared_origin_casts_the_same() {
         }
     }
 }
+
+#[test]
+fn band_wrap_without_division_is_bit_identical() {
+    let w = World::new(WorldSpec::default()).unwrap();
+    let t = &w.texture;
+    let p = t.period_for_test();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut values = vec![
+        0.0,
+        -0.0,
+        p,
+        -p,
+        2.0 * p,
+        -2.0 * p,
+        1e-300,
+        -1e-300,
+        f64::MIN_POSITIVE,
+        -f64::MIN_POSITIVE,
+        f64::NAN,
+        1e12,
+        -1e12,
+    ];
+    // Neighbours of the range ends, a few ulps either side.
+    for base in [
+        p,
+        -p,
+        p * (1.0 - 2f64.powi(-50)),
+        -p * 2f64.powi(-1000),
+        0.0,
+    ] {
+        let mut x = base;
+        let mut y = base;
+        for _ in 0..8 {
+            x = f64::from_bits(x.to_bits().wrapping_add(1));
+            y = f64::from_bits(y.to_bits().wrapping_sub(1));
+            values.push(x);
+            values.push(y);
+        }
+    }
+    for _ in 0..20_000 {
+        values.push(rng.random_range(-3.0 * p..3.0 * p));
+        values.push(rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(-30..3)));
+    }
+    for s0 in values {
+        assert_eq!(
+            t.wrap_s_for_test(s0).to_bits(),
+            t.wrap_s_reference(s0).to_bits(),
+            "{s0:e}"
+        );
+    }
+}

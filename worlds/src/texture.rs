@@ -59,6 +59,9 @@ pub(crate) struct Texture {
     bins: Vec<u32>,
     bin_m: f64,
     period_m: f64,
+    /// `P(1 − 2⁻⁵⁰)` and `−P·2⁻¹⁰⁰⁰` for `P = period_m`, see `wrap_s`.
+    wrap_zero_max_m: f64,
+    wrap_minus_one_max_m: f64,
     /// Grain lattice values minus ½, periodic `GRAIN_TILE × GRAIN_TILE`.
     grain: Box<[f32; GRAIN_TILE * GRAIN_TILE]>,
     /// Meander offset tabulated along `p·a` (linear interpolation).
@@ -163,6 +166,8 @@ impl Texture {
             bins,
             bin_m,
             period_m,
+            wrap_zero_max_m: period_m * (1.0 - 2f64.powi(-50)),
+            wrap_minus_one_max_m: -period_m * 2f64.powi(-1000),
             grain: {
                 let gs = mix64(seed ^ 0x6A41_0000_0000_0002);
                 let mut g = Box::new([0.0f32; GRAIN_TILE * GRAIN_TILE]);
@@ -300,8 +305,43 @@ impl Texture {
     /// Band coordinate wrapped into `[0, period)`.
     #[inline]
     fn wrapped_s(&self, p: DVec2) -> f64 {
-        let s0 = self.band_coordinate(p);
+        self.wrap_s(self.band_coordinate(p))
+    }
+
+    /// `(s0 − floor(s0/P)·P)` clamped to `[0, P]` (`P` the period), with
+    /// `floor(s0/P)` taken without the division where its value is certain:
+    /// `0` for `0 ≤ s0 ≤ P(1 − 2⁻⁵⁰)` (the rounded quotient stays below 1)
+    /// and `−1` for `−P ≤ s0 ≤ −P·2⁻¹⁰⁰⁰` (it stays in `[−1, 0)`). Those
+    /// two ranges hold nearly every point of a world, and the division is
+    /// a long-latency step of every shaded pixel. Bit-identical to
+    /// [`Texture::wrap_s_reference`] (tested).
+    #[inline]
+    fn wrap_s(&self, s0: f64) -> f64 {
+        let period = self.period_m;
+        let k = if s0 >= 0.0 && s0 <= self.wrap_zero_max_m {
+            0.0
+        } else if s0 >= -period && s0 <= self.wrap_minus_one_max_m {
+            -1.0
+        } else {
+            fast_floor(s0 / period)
+        };
+        (s0 - k * period).clamp(0.0, period)
+    }
+
+    /// The plain formula [`Texture::wrap_s`] must reproduce.
+    #[cfg(test)]
+    pub(crate) fn wrap_s_reference(&self, s0: f64) -> f64 {
         (s0 - fast_floor(s0 / self.period_m) * self.period_m).clamp(0.0, self.period_m)
+    }
+
+    #[cfg(test)]
+    pub(crate) fn wrap_s_for_test(&self, s0: f64) -> f64 {
+        self.wrap_s(s0)
+    }
+
+    #[cfg(test)]
+    pub(crate) fn period_for_test(&self) -> f64 {
+        self.period_m
     }
 
     /// Band deviation looked up in the pre-filtered pyramid: level `j` holds
