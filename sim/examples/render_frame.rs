@@ -7,6 +7,8 @@
 //!   the parry peer, or only build the world (plus, for `setup`, the parry
 //!   heightfield), to subtract set-up from instruction counts. Use as
 //!   `RAYON_NUM_THREADS=1 valgrind --tool=callgrind target/release/examples/render_frame ours`.
+//! - `flat256` / `flat4096` (and `flatworld256` / `flatworld4096`, world
+//!   only): the criterion bench's flat worlds with one hill.
 //! - `hash`: renders gray, RGB and depth on a fixed set of course poses
 //!   (plus noise and hood) and prints one FNV-1a hash per frame over the gray
 //!   bytes, RGB bytes and depth bits, so changes to the renderer can be
@@ -27,6 +29,32 @@ fn course_world() -> worlds::World {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/presets/course.toml");
     let spec = sim::config::load_world(&path).expect("course.toml loads");
     worlds::World::new(spec).expect("valid course")
+}
+
+/// The criterion bench's flat world: `cells`² cells of 0.25 m, one 3 m hill
+/// 12 m ahead of the camera, which sits 20 m from the west edge looking east.
+fn flat_world(cells: usize) -> (worlds::World, Camera) {
+    let size = cells as f64 * 0.25;
+    let world = worlds::World::new(worlds::WorldSpec {
+        size_m: [size, size],
+        cell_m: 0.25,
+        hills: vec![worlds::Hill {
+            center_m: [32.0, 0.5 * size + 3.0],
+            semi_axes_m: [6.0, 5.0],
+            height_m: 3.0,
+            rotation_rad: 0.3,
+        }],
+        ..worlds::WorldSpec::default()
+    })
+    .expect("valid flat world");
+    let cam = Camera::from_rover_pose(
+        &CameraParams::default(),
+        DVec3::new(20.1, 0.5 * size + 0.05, 0.0),
+        0.0,
+        0.0,
+        0.0,
+    );
+    (world, cam)
 }
 
 fn fnv1a(hash: &mut u64, bytes: &[u8]) {
@@ -67,6 +95,15 @@ fn main() {
         }
         "world" => {
             black_box(&world);
+        }
+        "flat256" | "flat4096" | "flatworld256" | "flatworld4096" => {
+            // The bench's flat worlds; `flatworld*` only builds them.
+            let cells = if mode.ends_with("4096") { 4096 } else { 256 };
+            let (flat, cam) = flat_world(cells);
+            if mode.starts_with("flat2") || mode.starts_with("flat4") {
+                black_box(render(&flat, &cam, &params, 1));
+            }
+            black_box(&flat);
         }
         "hash" => {
             let poses = [
@@ -179,7 +216,7 @@ fn main() {
             }
         }
         other => eprintln!(
-            "unknown mode {other}: ours | parry | world | setup | hash | time N | rows | paired N"
+            "unknown mode {other}: ours | parry | world | setup | flat256 | flat4096 | hash | time N | rows | paired N"
         ),
     }
 }
