@@ -145,20 +145,24 @@ fn miss(world: &worlds::World, dir: DVec3, classify: bool) -> Sample {
     }
 }
 
-/// Shades a terrain hit; `d` is the un-normalised pixel ray (camera z = 1),
-/// `d_len` its length, `s` its parameter at the hit, `facet_n` the hit
-/// triangle's normal, and `(dd_du, dd_dv)` the ray direction's derivatives
-/// per pixel.
-#[inline]
-fn shade_hit(
-    world: &worlds::World,
-    o: DVec3,
+/// A terrain hit: `d` is the un-normalised pixel ray
+/// (camera z = 1), `d_len` its length, `s` its parameter at the hit, `n`
+/// the hit triangle's normal.
+#[derive(Clone, Copy, Debug)]
+struct Hit {
     d: DVec3,
     d_len: f64,
     s: f64,
-    facet_n: DVec3,
-    (dd_du, dd_dv): (DVec3, DVec3),
-) -> Sample {
+    n: DVec3,
+}
+
+/// Hit point and its ground-plane derivatives per pixel step in u and v,
+/// from the ray direction's derivatives `(dd_du, dd_dv)`.
+#[inline]
+fn hit_footprint(o: DVec3, hit: &Hit, (dd_du, dd_dv): (DVec3, DVec3)) -> (DVec3, DVec2, DVec2) {
+    let Hit {
+        d, s, n: facet_n, ..
+    } = *hit;
     let p = o + d * s;
     let dn = d.dot(facet_n);
     // Ray differentials: dp/du = s (dD/du − (dD/du·n)/(D·n) D).
@@ -170,21 +174,58 @@ fn shade_hit(
         let big = DVec2::splat(1e3);
         (big, big)
     };
-    let albedo = world.albedo_aniso(p.x, p.y, dp_du, dp_dv);
+    (p, dp_du, dp_dv)
+}
+
+/// Lambert shading of a hit at `p` with the given albedo.
+#[inline]
+fn lit_sample(world: &worlds::World, hit: &Hit, p: DVec3, albedo: f64) -> Sample {
     // Level facets (most of the snow between hills) shade with +z directly;
     // at a hill's rim the raised cosine is C1, so the error there is tiny.
-    let n = if facet_n == DVec3::Z {
+    let n = if hit.n == DVec3::Z {
         DVec3::Z
     } else {
-        world.smooth_normal(p.x, p.y).unwrap_or(facet_n)
+        world.smooth_normal(p.x, p.y).unwrap_or(hit.n)
     };
     let amb = world.ambient();
     let radiance = albedo * (amb + (1.0 - amb) * n.dot(world.sun_dir()).max(0.0));
     Sample {
         radiance,
-        depth_m: (s * d_len) as f32,
+        depth_m: (hit.s * hit.d_len) as f32,
         kind: Kind::Terrain,
     }
+}
+
+/// Shades a terrain hit: pre-filtered albedo, smooth normal, Lambert.
+#[inline]
+fn shade_hit(world: &worlds::World, o: DVec3, hit: &Hit, dd: (DVec3, DVec3)) -> Sample {
+    let (p, dp_du, dp_dv) = hit_footprint(o, hit, dd);
+    let albedo = world.albedo_aniso(p.x, p.y, dp_du, dp_dv);
+    lit_sample(world, hit, p, albedo)
+}
+
+/// [`shade_hit`] of two hits, interleaved stage by stage: each pixel's
+/// shading is one long chain of dependent divisions, roots and table
+/// look-ups, and two independent chains side by side keep the CPU busy.
+/// Each sample is bit-identical to `shade_hit`'s.
+#[inline]
+fn shade_hit_pair(
+    world: &worlds::World,
+    o: DVec3,
+    hits: [&Hit; 2],
+    dd: (DVec3, DVec3),
+) -> [Sample; 2] {
+    let (p0, du0, dv0) = hit_footprint(o, hits[0], dd);
+    let (p1, du1, dv1) = hit_footprint(o, hits[1], dd);
+    let [a0, a1] = world.albedo_aniso_pair(
+        [DVec2::new(p0.x, p0.y), DVec2::new(p1.x, p1.y)],
+        [du0, du1],
+        [dv0, dv1],
+    );
+    [
+        lit_sample(world, hits[0], p0, a0),
+        lit_sample(world, hits[1], p1, a1),
+    ]
 }
 
 /// Renders every pixel with `cast(origin, unnormalised dir, max_s) ->
@@ -215,13 +256,17 @@ fn render_rows<C, R, S>(
     let dd_dv = rot.y_axis / k.fy_px;
     rows.enumerate().for_each(|(row, chunk)| {
         let v = row as f64 + 0.5;
-        let mut samples = Vec::with_capacity(w);
         let d_row = rot * camera.dir_in_camera(0.0, v);
         let hood_half = hood_half_width(params, w as f64, h as f64, v);
+        // Hits are shaded in pairs (see `shade_hit_pair`): a hit waits in
+        // `pending` (its sample a placeholder) until the next one arrives.
+        let dd = (dd_du, dd_dv);
+        let mut samples = Vec::with_capacity(w);
+        let mut pending: Option<(usize, Hit)> = None;
         // Pixel centre u = col + 0.5, counted in f64 (exact: small
         // half-integers), which saves an integer conversion per pixel.
         let mut u = -0.5;
-        for _ in 0..w {
+        for col in 0..w {
             u += 1.0;
             if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
                 samples.push(Sample {
@@ -235,11 +280,30 @@ fn render_rows<C, R, S>(
             let d = d_row + dd_du * u;
             let d_len = d.length();
             let max_s = params.max_distance_m / d_len;
-            let sample = match cast(o, d, max_s) {
-                Some((s, n)) => shade_hit(world, o, d, d_len, s, n, (dd_du, dd_dv)),
-                None => miss(world, d, classify),
-            };
-            samples.push(sample);
+            match cast(o, d, max_s) {
+                Some((s, n)) => {
+                    let hit = Hit { d, d_len, s, n };
+                    match pending.take() {
+                        Some((col0, hit0)) => {
+                            let [a, b] = shade_hit_pair(world, o, [&hit0, &hit], dd);
+                            samples[col0] = a;
+                            samples.push(b);
+                        }
+                        None => {
+                            pending = Some((col, hit));
+                            samples.push(Sample {
+                                radiance: 0.0,
+                                depth_m: f32::INFINITY,
+                                kind: Kind::Terrain,
+                            });
+                        }
+                    }
+                }
+                None => samples.push(miss(world, d, classify)),
+            }
+        }
+        if let Some((col, hit)) = pending {
+            samples[col] = shade_hit(world, o, &hit, dd);
         }
         store(row, chunk, &samples);
     });

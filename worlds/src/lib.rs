@@ -769,12 +769,34 @@ impl World {
     /// across them, the grain by the larger displacement.
     #[inline]
     pub fn albedo_aniso(&self, x_m: f64, y_m: f64, dp_du: DVec2, dp_dv: DVec2) -> f64 {
+        let (across, grain) = self.footprints(dp_du, dp_dv);
+        self.texture.albedo(DVec2::new(x_m, y_m), across, grain)
+    }
+
+    /// [`World::albedo_aniso`] of two points at once (`p[k]`, `dp_du[k]`,
+    /// `dp_dv[k]`, metres): the same results, computed interleaved so that
+    /// their long dependency chains overlap (a renderer shades pixel pairs).
+    #[inline]
+    pub fn albedo_aniso_pair(
+        &self,
+        p: [DVec2; 2],
+        dp_du: [DVec2; 2],
+        dp_dv: [DVec2; 2],
+    ) -> [f64; 2] {
+        let (a0, g0) = self.footprints(dp_du[0], dp_dv[0]);
+        let (a1, g1) = self.footprints(dp_du[1], dp_dv[1]);
+        self.texture.albedo_pair(p, [a0, a1], [g0, g1])
+    }
+
+    /// Footprints across the bands and for the grain of [`World::albedo_aniso`].
+    #[inline]
+    fn footprints(&self, dp_du: DVec2, dp_dv: DVec2) -> (f64, f64) {
         let c = self.texture.across();
         let across = c.dot(dp_du).abs().max(c.dot(dp_dv).abs());
         // `sqrt` is monotone and correctly rounded, so the larger length is
         // the root of the larger squared length: one `sqrt` instead of two.
         let grain = dp_du.length_squared().max(dp_dv.length_squared()).sqrt();
-        self.texture.albedo(DVec2::new(x_m, y_m), across, grain)
+        (across, grain)
     }
 
     /// Radiance in `[0, 1]` for a ray direction that misses the terrain:

@@ -347,7 +347,7 @@ impl Texture {
     /// Band deviation looked up in the pre-filtered pyramid: level `j` holds
     /// `band_exact` sampled every `ds0·2^j` for a footprint of `ds0·2^(j+1)`;
     /// levels and samples are blended linearly.
-    #[inline]
+    #[inline(always)]
     fn band_lookup(&self, s: f64, footprint_across_m: f64) -> f64 {
         let x = footprint_across_m * self.inv_two_ds0;
         let top = self.pyramid.len() - 1;
@@ -401,8 +401,30 @@ impl Texture {
         self.finish(p, band, footprint_grain_m)
     }
 
-    /// Base albedo + band deviation + pre-filtered grain, clamped to `[0, 1]`.
+    /// [`Texture::albedo`] of two points, stage by stage: the two
+    /// computations are independent, and each is one long chain of
+    /// dependent look-ups and divisions, so interleaving them lets the CPU
+    /// overlap the chains. Each result is bit-identical to `albedo`'s.
     #[inline]
+    pub(crate) fn albedo_pair(
+        &self,
+        p: [DVec2; 2],
+        footprint_across_m: [f64; 2],
+        footprint_grain_m: [f64; 2],
+    ) -> [f64; 2] {
+        let s = [self.wrapped_s(p[0]), self.wrapped_s(p[1])];
+        let band = [
+            self.band_lookup(s[0], footprint_across_m[0].max(0.0)),
+            self.band_lookup(s[1], footprint_across_m[1].max(0.0)),
+        ];
+        [
+            self.finish(p[0], band[0], footprint_grain_m[0]),
+            self.finish(p[1], band[1], footprint_grain_m[1]),
+        ]
+    }
+
+    /// Base albedo + band deviation + pre-filtered grain, clamped to `[0, 1]`.
+    #[inline(always)]
     fn finish(&self, p: DVec2, band: f64, footprint_grain_m: f64) -> f64 {
         let prm = &self.params;
         let mut albedo = prm.base_albedo + band;
