@@ -254,7 +254,10 @@ fn render_rows<C, R, S>(
     let o = camera.world_from_camera.translation;
     let dd_du = rot.x_axis / k.fx_px;
     let dd_dv = rot.y_axis / k.fy_px;
-    rows.enumerate().for_each(|(row, chunk)| {
+    // One task per row: row costs differ twentyfold (horizon vs. snow in
+    // front of the rover), and rayon's default coarser split left one core
+    // idle at the end of a frame (-4 % frame time on two cores).
+    rows.enumerate().with_max_len(1).for_each(|(row, chunk)| {
         let v = row as f64 + 0.5;
         let d_row = rot * camera.dir_in_camera(0.0, v);
         let hood_half = hood_half_width(params, w as f64, h as f64, v);
