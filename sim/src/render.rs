@@ -17,6 +17,13 @@
 //! ChaCha8 stream (seed `rng_seed`, stream = row index), so the output is
 //! bit-identical whatever the thread count.
 //!
+//! Speed (BENCHMARKS.md): the camera centre is prepared once per frame
+//! ([`worlds::World::ray_origin`]); within a row, hits are shaded in pairs,
+//! interleaved, so that two pixels' long dependency chains overlap; gray
+//! frames skip the sky/ridge classification that only RGB pictures need.
+//! Every such change keeps each pixel's arithmetic, so frames stay
+//! bit-identical to the straightforward version.
+//!
 //! [`render_parry`] is the benchmark and test peer: the same rays, threads
 //! and shading, but each ray cast against a parry3d `HeightField` built by
 //! [`parry_heightfield`]. Axis mapping world ↔ parry (parry is Y-up and its
@@ -255,8 +262,8 @@ fn render_rows<C, R, S>(
     let dd_du = rot.x_axis / k.fx_px;
     let dd_dv = rot.y_axis / k.fy_px;
     // One task per row: row costs differ twentyfold (horizon vs. snow in
-    // front of the rover), and rayon's default coarser split left one core
-    // idle at the end of a frame (-4 % frame time on two cores).
+    // front of the rover) and finer tasks balance the two cores better
+    // than rayon's default split (-4 % frame time, measured A/B).
     rows.enumerate().with_max_len(1).for_each(|(row, chunk)| {
         let v = row as f64 + 0.5;
         let d_row = rot * camera.dir_in_camera(0.0, v);

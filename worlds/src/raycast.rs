@@ -27,8 +27,16 @@
 //! axis mapping of `sim::render`: each cell is split along its south-west →
 //! north-east diagonal.
 //!
+//! Rays from one point (a camera centre) can share the origin's set-up:
+//! [`World::ray_origin`](crate::World::ray_origin) computes the grid
+//! coordinates and the fast path's start block once, and
+//! [`World::raycast_from`](crate::World::raycast_from) casts from it with
+//! exactly the same arithmetic as [`World::raycast`](crate::World::raycast).
+//!
 //! Deliberately not done: no SIMD or ray packets, no hits from below the
 //! surface are filtered (a ray starting underground hits the underside).
+//! The block walk's branches are kept (a branch-free x/y step measured 10 %
+//! slower: it puts the step decision on the loop's dependency chain).
 
 use crate::World;
 use glam::DVec3;
