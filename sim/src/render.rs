@@ -17,6 +17,13 @@
 //! ChaCha8 stream (seed `rng_seed`, stream = row index), so the output is
 //! bit-identical whatever the thread count.
 //!
+//! Speed (BENCHMARKS.md): the camera centre is prepared once per frame
+//! ([`worlds::World::ray_origin`]); within a row, hits are shaded in pairs,
+//! interleaved, so that two pixels' long dependency chains overlap; gray
+//! frames skip the sky/ridge classification that only RGB pictures need.
+//! Every such change keeps each pixel's arithmetic, so frames stay
+//! bit-identical to the straightforward version.
+//!
 //! [`render_parry`] is the benchmark and test peer: the same rays, threads
 //! and shading, but each ray cast against a parry3d `HeightField` built by
 //! [`parry_heightfield`]. Axis mapping world ↔ parry (parry is Y-up and its
@@ -106,26 +113,29 @@ struct Sample {
     kind: Kind,
 }
 
-/// Whether pixel centre `(u, v)` lies on the hood trapezoid.
+/// Half-width of the hood trapezoid on the row through pixel centres at
+/// height `v`, or `None` if the row misses the hood: pixel centre `(u, v)`
+/// is hood iff `|u − w/2| ≤ half`. Once per row, since it depends on `v` only.
 #[inline]
-fn on_hood(params: &RenderParams, w: f64, h: f64, u: f64, v: f64) -> bool {
+fn hood_half_width(params: &RenderParams, w: f64, h: f64, v: f64) -> Option<f64> {
     if !params.hood {
-        return false;
+        return None;
     }
     let hood_h = params.hood_height_frac.clamp(0.0, 1.0) * h;
     let v_top = h - hood_h;
     if v < v_top || hood_h <= 0.0 {
-        return false;
+        return None;
     }
     let f = (v - v_top) / hood_h; // 0 at the top edge, 1 at the bottom
     let top = params.hood_top_width_frac.clamp(0.0, 1.0);
-    let half = 0.5 * w * (top + (1.0 - top) * f);
-    (u - 0.5 * w).abs() <= half
+    Some(0.5 * w * (top + (1.0 - top) * f))
 }
 
-/// Classifies and shades a pixel whose ray missed the terrain.
-fn miss(world: &worlds::World, dir: DVec3) -> Sample {
-    let kind = if dir.z < 0.0 {
+/// Shades a pixel whose ray missed the terrain; classifies it only if
+/// `classify` (the kind only tints RGB pictures, and the gray path should
+/// not pay for its `asin`, `atan2` and ridge noise).
+fn miss(world: &worlds::World, dir: DVec3, classify: bool) -> Sample {
+    let kind = if !classify || dir.z < 0.0 {
         Kind::FarGround
     } else {
         let el_deg = (dir.z / dir.length()).asin().to_degrees();
@@ -142,19 +152,24 @@ fn miss(world: &worlds::World, dir: DVec3) -> Sample {
     }
 }
 
-/// Shades a terrain hit; `d` is the un-normalised pixel ray (camera z = 1),
-/// `s` its parameter at the hit, `facet_n` the hit triangle's normal, and
-/// `dd_du`, `dd_dv` the ray direction's derivatives per pixel.
-#[inline]
-fn shade_hit(
-    world: &worlds::World,
-    o: DVec3,
+/// A terrain hit: `d` is the un-normalised pixel ray
+/// (camera z = 1), `d_len` its length, `s` its parameter at the hit, `n`
+/// the hit triangle's normal.
+#[derive(Clone, Copy, Debug)]
+struct Hit {
     d: DVec3,
+    d_len: f64,
     s: f64,
-    facet_n: DVec3,
-    dd_du: DVec3,
-    dd_dv: DVec3,
-) -> Sample {
+    n: DVec3,
+}
+
+/// Hit point and its ground-plane derivatives per pixel step in u and v,
+/// from the ray direction's derivatives `(dd_du, dd_dv)`.
+#[inline]
+fn hit_footprint(o: DVec3, hit: &Hit, (dd_du, dd_dv): (DVec3, DVec3)) -> (DVec3, DVec2, DVec2) {
+    let Hit {
+        d, s, n: facet_n, ..
+    } = *hit;
     let p = o + d * s;
     let dn = d.dot(facet_n);
     // Ray differentials: dp/du = s (dD/du − (dD/du·n)/(D·n) D).
@@ -166,81 +181,157 @@ fn shade_hit(
         let big = DVec2::splat(1e3);
         (big, big)
     };
-    let albedo = world.albedo_aniso(p.x, p.y, dp_du, dp_dv);
+    (p, dp_du, dp_dv)
+}
+
+/// Lambert shading of a hit at `p` with the given albedo.
+#[inline]
+fn lit_sample(world: &worlds::World, hit: &Hit, p: DVec3, albedo: f64) -> Sample {
     // Level facets (most of the snow between hills) shade with +z directly;
     // at a hill's rim the raised cosine is C1, so the error there is tiny.
-    let n = if facet_n == DVec3::Z {
+    let n = if hit.n == DVec3::Z {
         DVec3::Z
     } else {
-        world.smooth_normal(p.x, p.y).unwrap_or(facet_n)
+        world.smooth_normal(p.x, p.y).unwrap_or(hit.n)
     };
     let amb = world.ambient();
     let radiance = albedo * (amb + (1.0 - amb) * n.dot(world.sun_dir()).max(0.0));
     Sample {
         radiance,
-        depth_m: (s * d.length()) as f32,
+        depth_m: (hit.s * hit.d_len) as f32,
         kind: Kind::Terrain,
     }
 }
 
+/// Shades a terrain hit: pre-filtered albedo, smooth normal, Lambert.
+#[inline]
+fn shade_hit(world: &worlds::World, o: DVec3, hit: &Hit, dd: (DVec3, DVec3)) -> Sample {
+    let (p, dp_du, dp_dv) = hit_footprint(o, hit, dd);
+    let albedo = world.albedo_aniso(p.x, p.y, dp_du, dp_dv);
+    lit_sample(world, hit, p, albedo)
+}
+
+/// [`shade_hit`] of two hits, interleaved stage by stage: each pixel's
+/// shading is one long chain of dependent divisions, roots and table
+/// look-ups, and two independent chains side by side keep the CPU busy.
+/// Each sample is bit-identical to `shade_hit`'s.
+#[inline]
+fn shade_hit_pair(
+    world: &worlds::World,
+    o: DVec3,
+    hits: [&Hit; 2],
+    dd: (DVec3, DVec3),
+) -> [Sample; 2] {
+    let (p0, du0, dv0) = hit_footprint(o, hits[0], dd);
+    let (p1, du1, dv1) = hit_footprint(o, hits[1], dd);
+    let [a0, a1] = world.albedo_aniso_pair(
+        [DVec2::new(p0.x, p0.y), DVec2::new(p1.x, p1.y)],
+        [du0, du1],
+        [dv0, dv1],
+    );
+    [
+        lit_sample(world, hits[0], p0, a0),
+        lit_sample(world, hits[1], p1, a1),
+    ]
+}
+
 /// Renders every pixel with `cast(origin, unnormalised dir, max_s) ->
-/// Option<(s, facet normal)>`, rows in parallel, into `out` via `store`.
-fn render_rows<C, T, S>(
+/// Option<(s, facet normal)>`, rows in parallel; `rows` yields one output
+/// slot per image row (top first), which `store(row, slot, samples)` fills;
+/// `classify` fills [`Sample::kind`] of misses (only RGB needs it).
+fn render_rows<C, R, S>(
     world: &worlds::World,
     camera: &Camera,
     params: &RenderParams,
     cast: C,
-    out: &mut [T],
+    classify: bool,
+    rows: R,
     store: S,
 ) where
     C: Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync,
-    T: Send,
-    S: Fn(usize, &mut [T], &[Sample]) + Sync,
+    R: IndexedParallelIterator,
+    S: Fn(usize, R::Item, &[Sample]) + Sync,
 {
     let k = camera.intrinsics;
     let (w, h) = (k.width_px as usize, k.height_px as usize);
     if w == 0 || h == 0 {
         return;
     }
-    let per_row = out.len() / h;
     let rot = camera.world_from_camera.matrix3;
     let o = camera.world_from_camera.translation;
     let dd_du = rot.x_axis / k.fx_px;
     let dd_dv = rot.y_axis / k.fy_px;
-    out.par_chunks_mut(per_row)
-        .enumerate()
-        .for_each(|(row, chunk)| {
-            let v = row as f64 + 0.5;
-            let mut samples = Vec::with_capacity(w);
-            let d_row = rot * camera.dir_in_camera(0.0, v);
-            for col in 0..w {
-                let u = col as f64 + 0.5;
-                if on_hood(params, w as f64, h as f64, u, v) {
-                    samples.push(Sample {
-                        radiance: params.hood_brightness,
-                        depth_m: f32::INFINITY,
-                        kind: Kind::Hood,
-                    });
-                    continue;
-                }
-                // Linear in u: the row's ray at u = 0 plus u steps of dD/du.
-                let d = d_row + dd_du * u;
-                let max_s = params.max_distance_m / d.length();
-                let sample = match cast(o, d, max_s) {
-                    Some((s, n)) => shade_hit(world, o, d, s, n, dd_du, dd_dv),
-                    None => miss(world, d),
-                };
-                samples.push(sample);
+    // One task per row: row costs differ twentyfold (horizon vs. snow in
+    // front of the rover) and finer tasks balance the two cores better
+    // than rayon's default split (-4 % frame time, measured A/B).
+    rows.enumerate().with_max_len(1).for_each(|(row, chunk)| {
+        let v = row as f64 + 0.5;
+        let d_row = rot * camera.dir_in_camera(0.0, v);
+        let hood_half = hood_half_width(params, w as f64, h as f64, v);
+        // Hits are shaded in pairs (see `shade_hit_pair`): a hit waits in
+        // `pending` (its sample a placeholder) until the next one arrives.
+        let dd = (dd_du, dd_dv);
+        let mut samples = Vec::with_capacity(w);
+        let mut pending: Option<(usize, Hit)> = None;
+        // Pixel centre u = col + 0.5, counted in f64 (exact: small
+        // half-integers), which saves an integer conversion per pixel.
+        let mut u = -0.5;
+        for col in 0..w {
+            u += 1.0;
+            if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
+                samples.push(Sample {
+                    radiance: params.hood_brightness,
+                    depth_m: f32::INFINITY,
+                    kind: Kind::Hood,
+                });
+                continue;
             }
-            store(row, chunk, &samples);
-        });
+            // Linear in u: the row's ray at u = 0 plus u steps of dD/du.
+            let d = d_row + dd_du * u;
+            let d_len = d.length();
+            let max_s = params.max_distance_m / d_len;
+            match cast(o, d, max_s) {
+                Some((s, n)) => {
+                    let hit = Hit { d, d_len, s, n };
+                    match pending.take() {
+                        Some((col0, hit0)) => {
+                            let [a, b] = shade_hit_pair(world, o, [&hit0, &hit], dd);
+                            samples[col0] = a;
+                            samples.push(b);
+                        }
+                        None => {
+                            pending = Some((col, hit));
+                            samples.push(Sample {
+                                radiance: 0.0,
+                                depth_m: f32::INFINITY,
+                                kind: Kind::Terrain,
+                            });
+                        }
+                    }
+                }
+                None => samples.push(miss(world, d, classify)),
+            }
+        }
+        if let Some((col, hit)) = pending {
+            samples[col] = shade_hit(world, o, &hit, dd);
+        }
+        store(row, chunk, &samples);
+    });
 }
 
-/// Our cast: the world's hierarchical ray cast.
-fn world_cast(
-    world: &worlds::World,
-) -> impl Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync + '_ {
-    move |o, d, max_s| world.raycast(o, d, max_s).map(|hit| (hit.t, hit.normal))
+/// Our cast: the world's hierarchical ray cast from the camera centre. The
+/// origin-dependent set-up (grid scaling, the fast path's start block) is
+/// done once per frame; every ray of a frame starts at the camera centre.
+fn world_cast<'w>(
+    world: &'w worlds::World,
+    camera: &Camera,
+) -> impl Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync + 'w {
+    let centre = camera.world_from_camera.translation;
+    let origin = world.ray_origin(centre);
+    move |o, d, max_s| {
+        debug_assert_eq!(o, centre);
+        world.raycast_from(&origin, d, max_s)
+    }
 }
 
 fn to_gray(
@@ -294,31 +385,33 @@ where
 {
     let k = camera.intrinsics;
     let (w, h) = (k.width_px as usize, k.height_px as usize);
-    // One interleaved buffer so a row's gray and depth live in one chunk.
-    let mut buf: Vec<(u8, f32)> = vec![(0, f32::INFINITY); w * h];
+    let mut gray = vec![0u8; w * h];
+    let mut depth_m = vec![f32::INFINITY; w * h];
     let std = params.pixel_noise_std;
-    render_rows(
-        world,
-        camera,
-        params,
-        cast,
-        &mut buf,
-        |row, chunk, samples| {
-            let mut gray = vec![0u8; samples.len()];
-            let mut depth = vec![0f32; samples.len()];
-            let mut rng = row_rng(rng_seed.unwrap_or(0), row);
-            let noise = if std > 0.0 && rng_seed.is_some() {
-                Some((std, &mut rng))
-            } else {
-                None
-            };
-            to_gray((&mut gray, &mut depth), samples, params.gain, noise);
-            for (c, (g, d)) in chunk.iter_mut().zip(gray.into_iter().zip(depth)) {
-                *c = (g, d);
-            }
-        },
-    );
-    let (gray, depth_m): (Vec<u8>, Vec<f32>) = buf.into_iter().unzip();
+    if w > 0 && h > 0 {
+        // Rows of the two planes side by side: each task writes its own
+        // row of both directly, nothing to gather afterwards.
+        let rows = gray.par_chunks_mut(w).zip(depth_m.par_chunks_mut(w));
+        render_rows(
+            world,
+            camera,
+            params,
+            cast,
+            false,
+            rows,
+            |row, (gray_row, depth_row), samples| {
+                let mut rng;
+                let noise = match rng_seed {
+                    Some(seed) if std > 0.0 => {
+                        rng = row_rng(seed, row);
+                        Some((std, &mut rng))
+                    }
+                    _ => None,
+                };
+                to_gray((gray_row, depth_row), samples, params.gain, noise);
+            },
+        );
+    }
     let gray = GrayImage::from_raw(k.width_px, k.height_px, gray)
         .unwrap_or_else(|| GrayImage::new(k.width_px, k.height_px));
     Frame { gray, depth_m }
@@ -333,7 +426,13 @@ pub fn render(
     params: &RenderParams,
     rng_seed: u64,
 ) -> Frame {
-    render_with(world, camera, params, world_cast(world), Some(rng_seed))
+    render_with(
+        world,
+        camera,
+        params,
+        world_cast(world, camera),
+        Some(rng_seed),
+    )
 }
 
 /// Renders a colour picture (no noise): bluish sky, white snow, grey-brown
@@ -343,12 +442,16 @@ pub fn render_rgb(world: &worlds::World, camera: &Camera, params: &RenderParams)
     let (w, h) = (k.width_px as usize, k.height_px as usize);
     let mut buf = vec![[0u8; 3]; w * h];
     let gain = params.gain;
+    if w == 0 || h == 0 {
+        return RgbImage::new(k.width_px, k.height_px);
+    }
     render_rows(
         world,
         camera,
         params,
-        world_cast(world),
-        &mut buf,
+        world_cast(world, camera),
+        true,
+        buf.par_chunks_mut(w),
         |_, chunk, samples| {
             for (c, s) in chunk.iter_mut().zip(samples) {
                 let r = 255.0 * gain * s.radiance;

@@ -24,6 +24,8 @@ mod noise;
 mod raycast;
 mod texture;
 
+pub use raycast::RayOrigin;
+
 use glam::{DVec2, DVec3};
 
 /// Largest vertex count accepted (guards against absurd allocations).
@@ -285,6 +287,10 @@ pub struct World {
     spec: WorldSpec,
     size_m: [f64; 2],
     cell_m: f64,
+    /// `1 / cell_m` (per-ray division otherwise).
+    inv_cell_m: f64,
+    /// Cell counts `[ncx, ncy]` as `f64` (the world box in grid units).
+    grid_extent: [f64; 2],
     nx: usize,
     ny: usize,
     ncx: usize,
@@ -555,6 +561,8 @@ impl World {
         Ok(World {
             size_m: [ncx as f64 * cell, ncy as f64 * cell],
             cell_m: cell,
+            inv_cell_m: 1.0 / cell,
+            grid_extent: [ncx as f64, ncy as f64],
             nx,
             ny,
             ncx,
@@ -671,6 +679,28 @@ impl World {
     /// use the facet [`World::normal`]). `None` outside.
     pub fn smooth_normal(&self, x_m: f64, y_m: f64) -> Option<DVec3> {
         let (cx, cy, fx, fy) = self.cell_at(x_m, y_m)?;
+        let nx = self.nx;
+        if cx >= 1 && cy >= 1 && cx + 3 <= nx && cy + 3 <= self.ny {
+            // Interior cell: the 4 × 4 vertex window around it needs no
+            // clamping; one slice per window row instead of 16 clamped,
+            // bounds-checked loads. Same arithmetic as the general path.
+            let row = |iy: usize| -> [f64; 4] {
+                let i = iy * nx + cx - 1;
+                let r = &self.heights[i..i + 4];
+                [r[0], r[1], r[2], r[3]].map(f64::from)
+            };
+            let (r0, r1, r2, r3) = (row(cy - 1), row(cy), row(cy + 1), row(cy + 2));
+            let k = 0.5 / self.cell_m;
+            let g00 = DVec2::new(r1[2] - r1[0], r2[1] - r0[1]) * k;
+            let g10 = DVec2::new(r1[3] - r1[1], r2[2] - r0[2]) * k;
+            let g01 = DVec2::new(r2[2] - r2[0], r3[1] - r1[1]) * k;
+            let g11 = DVec2::new(r2[3] - r2[1], r3[2] - r1[2]) * k;
+            let g = g00 * ((1.0 - fx) * (1.0 - fy))
+                + g10 * (fx * (1.0 - fy))
+                + g01 * ((1.0 - fx) * fy)
+                + g11 * (fx * fy);
+            return Some(DVec3::new(-g.x, -g.y, 1.0).normalize());
+        }
         let h = |ix: isize, iy: isize| -> f64 {
             let ix = ix.clamp(0, self.nx as isize - 1) as usize;
             let iy = iy.clamp(0, self.ny as isize - 1) as usize;
@@ -707,6 +737,24 @@ impl World {
         self.raycast_impl(origin, dir, max_t)
     }
 
+    /// [`World::raycast`] without the hit point: `(t, normal)` as in
+    /// [`RayHit`] (the renderer's per-pixel call; it needs no point).
+    pub fn raycast_t_normal(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
+        self.raycast_t_normal_impl(origin, dir, max_t)
+    }
+
+    /// Prepares `origin` for [`World::raycast_from`]: the work every ray
+    /// from one point shares (a camera casts a frame from its centre).
+    pub fn ray_origin(&self, origin: DVec3) -> RayOrigin {
+        self.ray_origin_impl(origin)
+    }
+
+    /// [`World::raycast_t_normal`] from a prepared origin; identical result.
+    #[inline]
+    pub fn raycast_from(&self, origin: &RayOrigin, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
+        self.raycast_t_normal_from_impl(origin, dir, max_t)
+    }
+
     /// Snow albedo in `[0, 1]` at `(x_m, y_m)`, pre-filtered for an isotropic
     /// pixel footprint `footprint_m` (metres on the ground): detail finer than
     /// the footprint fades to the mean.
@@ -719,11 +767,36 @@ impl World {
     /// ground-plane displacement of the hit point per pixel step in u and in
     /// v (`dp_du`, `dp_dv`, metres): the bands are filtered by the footprint
     /// across them, the grain by the larger displacement.
+    #[inline]
     pub fn albedo_aniso(&self, x_m: f64, y_m: f64, dp_du: DVec2, dp_dv: DVec2) -> f64 {
+        let (across, grain) = self.footprints(dp_du, dp_dv);
+        self.texture.albedo(DVec2::new(x_m, y_m), across, grain)
+    }
+
+    /// [`World::albedo_aniso`] of two points at once (`p[k]`, `dp_du[k]`,
+    /// `dp_dv[k]`, metres): the same results, computed interleaved so that
+    /// their long dependency chains overlap (a renderer shades pixel pairs).
+    #[inline]
+    pub fn albedo_aniso_pair(
+        &self,
+        p: [DVec2; 2],
+        dp_du: [DVec2; 2],
+        dp_dv: [DVec2; 2],
+    ) -> [f64; 2] {
+        let (a0, g0) = self.footprints(dp_du[0], dp_dv[0]);
+        let (a1, g1) = self.footprints(dp_du[1], dp_dv[1]);
+        self.texture.albedo_pair(p, [a0, a1], [g0, g1])
+    }
+
+    /// Footprints across the bands and for the grain of [`World::albedo_aniso`].
+    #[inline]
+    fn footprints(&self, dp_du: DVec2, dp_dv: DVec2) -> (f64, f64) {
         let c = self.texture.across();
         let across = c.dot(dp_du).abs().max(c.dot(dp_dv).abs());
-        let grain = dp_du.length().max(dp_dv.length());
-        self.texture.albedo(DVec2::new(x_m, y_m), across, grain)
+        // `sqrt` is monotone and correctly rounded, so the larger length is
+        // the root of the larger squared length: one `sqrt` instead of two.
+        let grain = dp_du.length_squared().max(dp_dv.length_squared()).sqrt();
+        (across, grain)
     }
 
     /// Radiance in `[0, 1]` for a ray direction that misses the terrain:

@@ -27,8 +27,16 @@
 //! axis mapping of `sim::render`: each cell is split along its south-west →
 //! north-east diagonal.
 //!
+//! Rays from one point (a camera centre) can share the origin's set-up:
+//! [`World::ray_origin`](crate::World::ray_origin) computes the grid
+//! coordinates and the fast path's start block once, and
+//! [`World::raycast_from`](crate::World::raycast_from) casts from it with
+//! exactly the same arithmetic as [`World::raycast`](crate::World::raycast).
+//!
 //! Deliberately not done: no SIMD or ray packets, no hits from below the
 //! surface are filtered (a ray starting underground hits the underside).
+//! The block walk's branches are kept (a branch-free x/y step measured 10 %
+//! slower: it puts the step decision on the loop's dependency chain).
 
 use crate::World;
 use glam::DVec3;
@@ -168,6 +176,26 @@ fn slab(o: f64, d: f64, inv: f64, lo: f64, hi: f64, t0: &mut f64, t1: &mut f64) 
     true
 }
 
+/// A ray origin prepared for casting many rays (see [`World::ray_origin`]):
+/// the origin in grid units and, when it lies above a flat start-level
+/// block, that block for the fast path.
+#[derive(Clone, Copy, Debug)]
+pub struct RayOrigin {
+    o: DVec3,
+    finite: bool,
+    flat_start: Option<FlatStart>,
+}
+
+/// The flat start-level block under a ray origin: plane height minus the
+/// origin's height (metres) and the block's extent in grid units, cut to
+/// the world.
+#[derive(Clone, Copy, Debug)]
+struct FlatStart {
+    h_minus_oz: f64,
+    x: [f64; 2],
+    y: [f64; 2],
+}
+
 /// Result of the traversal in grid units.
 pub(crate) struct GridHit {
     pub(crate) t: f64,
@@ -190,10 +218,13 @@ impl World {
     ) -> Option<(f64, f64, f64)> {
         let nx = self.nx;
         let i00 = cy * nx + cx;
-        let h00 = f64::from(self.heights[i00]);
-        let h10 = f64::from(self.heights[i00 + 1]);
-        let h01 = f64::from(self.heights[i00 + nx]);
-        let h11 = f64::from(self.heights[i00 + nx + 1]);
+        // Two bounds checks (one per vertex row) instead of four.
+        let (south, north) = (
+            &self.heights[i00..i00 + 2],
+            &self.heights[i00 + nx..i00 + nx + 2],
+        );
+        let (h00, h10) = (f64::from(south[0]), f64::from(south[1]));
+        let (h01, h11) = (f64::from(north[0]), f64::from(north[1]));
         let lx = o.x - cx as f64;
         let ly = o.y - cy as f64;
         const EPS: f64 = 1e-9;
@@ -230,53 +261,86 @@ impl World {
         best
     }
 
-    /// The hierarchical traversal; returns `t` along the caller's `dir`.
-    pub(crate) fn traverse(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<GridHit> {
-        if !(origin.is_finite() && dir.is_finite() && max_t >= 0.0) || dir == DVec3::ZERO {
-            return None;
-        }
-        let inv_cell = 1.0 / self.cell_m;
+    /// The origin-dependent part of [`World::traverse_from`], shared by every ray
+    /// from one point (a camera centre casts a whole frame from one).
+    pub(crate) fn ray_origin_impl(&self, origin: DVec3) -> RayOrigin {
+        let inv_cell = self.inv_cell_m;
         let o = DVec3::new(origin.x * inv_cell, origin.y * inv_cell, origin.z);
-        let d = DVec3::new(dir.x * inv_cell, dir.y * inv_cell, dir.z);
-        let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
-        let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
-        let inv_dz = if d.z != 0.0 { 1.0 / d.z } else { f64::INFINITY };
-        // Fast path, exact: the ray starts above a flat block (level
-        // START_LEVEL) and meets its plane inside that block. The block is
-        // convex and its surface is the plane, so nothing can be hit earlier.
-        // This is most rays that see the snow in front of the rover.
-        if d.z < 0.0 && START_LEVEL >= 1 && START_LEVEL <= self.levels.len() {
+        let mut flat_start = None;
+        if origin.is_finite() && START_LEVEL >= 1 && START_LEVEL <= self.levels.len() {
             let m = self.meta[START_LEVEL];
             let (px, py) = (o.x * m.inv_size, o.y * m.inv_size);
-            if px >= 0.0 && py >= 0.0 && o.x <= self.ncx as f64 && o.y <= self.ncy as f64 {
+            let [ncx, ncy] = self.grid_extent;
+            if px >= 0.0 && py >= 0.0 && o.x <= ncx && o.y <= ncy {
                 let (bx, by) = ((px as isize).min(m.nbx - 1), (py as isize).min(m.nby - 1));
                 let [lo, hi] = self.levels[START_LEVEL - 1].min_max
                     [by as usize * m.nbx as usize + bx as usize];
                 let h = f64::from(hi);
                 if lo == hi && o.z >= h {
-                    let tp = (h - o.z) * inv_dz;
-                    let (qx, qy) = (o.x + d.x * tp, o.y + d.y * tp);
                     // The block, cut to the world (edge blocks may be partial).
                     let (x0, y0) = (bx as f64 * m.size, by as f64 * m.size);
-                    let (x1, y1) = (
-                        (x0 + m.size).min(self.ncx as f64),
-                        (y0 + m.size).min(self.ncy as f64),
-                    );
-                    if tp <= max_t && qx >= x0 && qx <= x1 && qy >= y0 && qy <= y1 {
-                        return Some(GridHit {
-                            t: tp,
-                            grad: [0.0, 0.0],
-                        });
-                    }
+                    let (x1, y1) = ((x0 + m.size).min(ncx), (y0 + m.size).min(ncy));
+                    flat_start = Some(FlatStart {
+                        h_minus_oz: h - o.z,
+                        x: [x0, x1],
+                        y: [y0, y1],
+                    });
                 }
             }
         }
+        RayOrigin {
+            o,
+            finite: origin.is_finite(),
+            flat_start,
+        }
+    }
+
+    /// The hierarchical traversal from a prepared origin; returns `t` along
+    /// the caller's `dir`.
+    #[inline]
+    pub(crate) fn traverse_from(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        max_t: f64,
+    ) -> Option<GridHit> {
+        // `v - v` is 0 for finite `v` and NaN otherwise: one comparison
+        // tests all three components (same verdict as `dir.is_finite()`).
+        #[allow(clippy::eq_op)] // `v - v` is the point, see above.
+        let dir_finite = (dir.x - dir.x) + (dir.y - dir.y) + (dir.z - dir.z) == 0.0;
+        if !(origin.finite && dir_finite && max_t >= 0.0) || dir == DVec3::ZERO {
+            return None;
+        }
+        let inv_cell = self.inv_cell_m;
+        let o = origin.o;
+        let d = DVec3::new(dir.x * inv_cell, dir.y * inv_cell, dir.z);
+        let inv_dz = if d.z != 0.0 { 1.0 / d.z } else { f64::INFINITY };
+        // Fast path, exact: the ray starts above a flat block (level
+        // START_LEVEL) and meets its plane inside that block. The block is
+        // convex and its surface is the plane, so nothing can be hit earlier.
+        // This is most rays that see the snow in front of the rover.
+        if d.z < 0.0 {
+            if let Some(f) = &origin.flat_start {
+                let tp = f.h_minus_oz * inv_dz;
+                let (qx, qy) = (o.x + d.x * tp, o.y + d.y * tp);
+                if tp <= max_t && qx >= f.x[0] && qx <= f.x[1] && qy >= f.y[0] && qy <= f.y[1] {
+                    return Some(GridHit {
+                        t: tp,
+                        grad: [0.0, 0.0],
+                    });
+                }
+            }
+        }
+        // Only now, as the fast path needs neither (a division each).
+        let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
+        let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
         // Clip to the world box (z range with a small margin, see `z_clip_m`).
         let [zmin, zmax] = self.z_clip_m;
         let mut t0: f64 = 0.0;
         let mut t1: f64 = max_t;
-        if !(slab(o.x, d.x, inv_dx, 0.0, self.ncx as f64, &mut t0, &mut t1)
-            && slab(o.y, d.y, inv_dy, 0.0, self.ncy as f64, &mut t0, &mut t1)
+        let [ncx, ncy] = self.grid_extent;
+        if !(slab(o.x, d.x, inv_dx, 0.0, ncx, &mut t0, &mut t1)
+            && slab(o.y, d.y, inv_dy, 0.0, ncy, &mut t0, &mut t1)
             && slab(o.z, d.z, inv_dz, zmin, zmax, &mut t0, &mut t1))
             || t0 > t1
         {
@@ -340,6 +404,9 @@ impl World {
             // Blocks skipped in a row at this level: climbing right after a
             // descent mostly ping-pongs straight back down near the surface.
             let mut skipped = 0u32;
+            // Ray height at `t`; after a skip it is the previous block's
+            // exit height (same expression, same `t`), so it is carried over.
+            let mut z_a = o.z + d.z * t;
             // Walk along this level (a 2D DDA) until we must descend or climb.
             loop {
                 let mut t_exit = if tx < ty { tx } else { ty };
@@ -357,9 +424,9 @@ impl World {
                 } else {
                     let [lo, hi] = min_max[by as usize * m.nbx as usize + bx as usize];
                     let (lo, hi) = (f64::from(lo), f64::from(hi));
-                    let z_a = o.z + d.z * t;
                     let z_b = o.z + d.z * t_exit;
                     let z_lo = if z_a < z_b { z_a } else { z_b };
+                    z_a = z_b;
                     if z_lo <= hi {
                         if lo == hi {
                             // Flat block: the surface is the plane z = hi here.
@@ -416,6 +483,34 @@ impl World {
         }
     }
 
+    /// The hit's `t` and unit up-facing facet normal, world frame.
+    #[inline]
+    pub(crate) fn raycast_t_normal_impl(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        max_t: f64,
+    ) -> Option<(f64, DVec3)> {
+        self.raycast_t_normal_from_impl(&self.ray_origin_impl(origin), dir, max_t)
+    }
+
+    /// [`World::raycast_t_normal_impl`] from a precomputed origin.
+    #[inline]
+    pub(crate) fn raycast_t_normal_from_impl(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        max_t: f64,
+    ) -> Option<(f64, DVec3)> {
+        let hit = self.traverse_from(origin, dir, max_t)?;
+        let normal = if hit.grad == [0.0, 0.0] {
+            DVec3::Z
+        } else {
+            DVec3::new(-hit.grad[0], -hit.grad[1], 1.0).normalize()
+        };
+        Some((hit.t, normal))
+    }
+
     /// Public wrapper producing world-frame results.
     pub(crate) fn raycast_impl(
         &self,
@@ -423,16 +518,10 @@ impl World {
         dir: DVec3,
         max_t: f64,
     ) -> Option<crate::RayHit> {
-        let hit = self.traverse(origin, dir, max_t)?;
-        let point = origin + dir * hit.t;
-        let normal = if hit.grad == [0.0, 0.0] {
-            DVec3::Z
-        } else {
-            DVec3::new(-hit.grad[0], -hit.grad[1], 1.0).normalize()
-        };
+        let (t, normal) = self.raycast_t_normal_impl(origin, dir, max_t)?;
         Some(crate::RayHit {
-            t: hit.t,
-            point,
+            t,
+            point: origin + dir * t,
             normal,
         })
     }

@@ -31,7 +31,7 @@
 //! Deliberately not done: no 2D sastrugi shapes, no colour, no lighting (the
 //! renderer shades), no texture images.
 
-use crate::noise::{exp_neg_approx, fast_floor, mix64, unit_from_hash};
+use crate::noise::{exp_neg_approx, fast_floor, floor_i64, mix64, unit_from_hash};
 use crate::TextureParams;
 use glam::DVec2;
 
@@ -59,6 +59,9 @@ pub(crate) struct Texture {
     bins: Vec<u32>,
     bin_m: f64,
     period_m: f64,
+    /// `P(1 − 2⁻⁵⁰)` and `−P·2⁻¹⁰⁰⁰` for `P = period_m`, see `wrap_s`.
+    wrap_zero_max_m: f64,
+    wrap_minus_one_max_m: f64,
     /// Grain lattice values minus ½, periodic `GRAIN_TILE × GRAIN_TILE`.
     grain: Box<[f32; GRAIN_TILE * GRAIN_TILE]>,
     /// Meander offset tabulated along `p·a` (linear interpolation).
@@ -67,8 +70,13 @@ pub(crate) struct Texture {
     meander: Vec<f64>,
     /// Pre-filtered band deviations, coarsest last (see `band_lookup`).
     pyramid: Vec<Vec<f32>>,
+    /// `inv_ds0 / 2^j` per pyramid level `j` (tabulated: a division per
+    /// lookup otherwise).
+    inv_ds: Vec<f64>,
     inv_ds0: f64,
     inv_two_ds0: f64,
+    /// `1 / grain_scale_m`.
+    inv_grain_m: f64,
 }
 
 #[inline]
@@ -141,6 +149,8 @@ impl Texture {
             .collect();
         let mut tex = Texture {
             pyramid: Vec::new(),
+            inv_ds: Vec::new(),
+            inv_grain_m: 1.0 / params.grain_scale_m,
             inv_ds0: 0.0,
             inv_two_ds0: 0.0,
             meander_t0: t_lo,
@@ -156,6 +166,8 @@ impl Texture {
             bins,
             bin_m,
             period_m,
+            wrap_zero_max_m: period_m * (1.0 - 2f64.powi(-50)),
+            wrap_minus_one_max_m: -period_m * 2f64.powi(-1000),
             grain: {
                 let gs = mix64(seed ^ 0x6A41_0000_0000_0002);
                 let mut g = Box::new([0.0f32; GRAIN_TILE * GRAIN_TILE]);
@@ -192,23 +204,28 @@ impl Texture {
             }
             ds *= 2.0;
         }
-        self.pyramid = levels;
         self.inv_ds0 = 1.0 / ds0;
         self.inv_two_ds0 = 0.5 / ds0;
+        self.inv_ds = (0..levels.len())
+            .map(|j| self.inv_ds0 / (1u64 << j) as f64)
+            .collect();
+        self.pyramid = levels;
     }
 
     /// Value noise (smoothstep-interpolated lattice), in `[-½, ½]`, at
     /// lattice coordinates `(x, y)`.
     #[inline]
     fn grain_at(&self, x: f64, y: f64) -> f64 {
-        let x0 = fast_floor(x);
-        let y0 = fast_floor(y);
+        // One conversion each for the lattice index and the cell origin
+        // (`floor_i64` matches `fast_floor` exactly, see there).
+        let (ix, iy) = (floor_i64(x), floor_i64(y));
+        let (x0, y0) = (ix as f64, iy as f64);
         let fx = x - x0;
         let fy = y - y0;
         let fx = fx * fx * (3.0 - 2.0 * fx);
         let fy = fy * fy * (3.0 - 2.0 * fy);
         let m = GRAIN_TILE - 1;
-        let (i0, j0) = ((x0 as i64 as usize) & m, (y0 as i64 as usize) & m);
+        let (i0, j0) = ((ix as usize) & m, (iy as usize) & m);
         let (i1, j1) = ((i0 + 1) & m, (j0 + 1) & m);
         let g = |i: usize, j: usize| {
             f64::from(self.grain[(j * GRAIN_TILE + i) & (GRAIN_TILE * GRAIN_TILE - 1)])
@@ -229,8 +246,10 @@ impl Texture {
         let t = p.dot(self.along);
         let x = (t - self.meander_t0) * self.meander_inv_step;
         let tabulated = if x >= 0.0 {
-            let k = x as usize;
-            match self.meander.get(k..k + 2) {
+            // `as i64` is one instruction, `as usize` a dozen; for `x ≥ 0`
+            // both give `floor(x)` (or a value past the table's end).
+            let k = x as i64;
+            match self.meander.get(k as usize..k as usize + 2) {
                 Some(&[a, b]) => Some(a + (b - a) * (x - k as f64)),
                 _ => None,
             }
@@ -286,14 +305,49 @@ impl Texture {
     /// Band coordinate wrapped into `[0, period)`.
     #[inline]
     fn wrapped_s(&self, p: DVec2) -> f64 {
-        let s0 = self.band_coordinate(p);
+        self.wrap_s(self.band_coordinate(p))
+    }
+
+    /// `(s0 − floor(s0/P)·P)` clamped to `[0, P]` (`P` the period), with
+    /// `floor(s0/P)` taken without the division where its value is certain:
+    /// `0` for `0 ≤ s0 ≤ P(1 − 2⁻⁵⁰)` (the rounded quotient stays below 1)
+    /// and `−1` for `−P ≤ s0 ≤ −P·2⁻¹⁰⁰⁰` (it stays in `[−1, 0)`). Those
+    /// two ranges hold nearly every point of a world, and the division is
+    /// a long-latency step of every shaded pixel. Bit-identical to
+    /// [`Texture::wrap_s_reference`] (tested).
+    #[inline]
+    fn wrap_s(&self, s0: f64) -> f64 {
+        let period = self.period_m;
+        let k = if s0 >= 0.0 && s0 <= self.wrap_zero_max_m {
+            0.0
+        } else if s0 >= -period && s0 <= self.wrap_minus_one_max_m {
+            -1.0
+        } else {
+            fast_floor(s0 / period)
+        };
+        (s0 - k * period).clamp(0.0, period)
+    }
+
+    /// The plain formula [`Texture::wrap_s`] must reproduce.
+    #[cfg(test)]
+    pub(crate) fn wrap_s_reference(&self, s0: f64) -> f64 {
         (s0 - fast_floor(s0 / self.period_m) * self.period_m).clamp(0.0, self.period_m)
+    }
+
+    #[cfg(test)]
+    pub(crate) fn wrap_s_for_test(&self, s0: f64) -> f64 {
+        self.wrap_s(s0)
+    }
+
+    #[cfg(test)]
+    pub(crate) fn period_for_test(&self) -> f64 {
+        self.period_m
     }
 
     /// Band deviation looked up in the pre-filtered pyramid: level `j` holds
     /// `band_exact` sampled every `ds0·2^j` for a footprint of `ds0·2^(j+1)`;
     /// levels and samples are blended linearly.
-    #[inline]
+    #[inline(always)]
     fn band_lookup(&self, s: f64, footprint_across_m: f64) -> f64 {
         let x = footprint_across_m * self.inv_two_ds0;
         let top = self.pyramid.len() - 1;
@@ -311,13 +365,15 @@ impl Texture {
         }
         let sample = |level: &[f32], inv_ds: f64| -> f64 {
             let u = s * inv_ds;
-            let k = u as usize;
-            match level.get(k..k + 2) {
+            // `u ≥ 0` (or NaN, or −0): as in `band_coordinate`, the signed
+            // conversion gives the same index as `as usize`, cheaper.
+            let k = (u as i64).max(0);
+            match level.get(k as usize..k as usize + 2) {
                 Some(&[a, b]) => f64::from(a) + f64::from(b - a) * (u - k as f64),
                 _ => level.last().map_or(0.0, |&v| f64::from(v)),
             }
         };
-        let inv0 = self.inv_ds0 / (1u64 << j) as f64;
+        let inv0 = self.inv_ds[j];
         let a = sample(&self.pyramid[j], inv0);
         if frac == 0.0 {
             return a;
@@ -345,8 +401,30 @@ impl Texture {
         self.finish(p, band, footprint_grain_m)
     }
 
-    /// Base albedo + band deviation + pre-filtered grain, clamped to `[0, 1]`.
+    /// [`Texture::albedo`] of two points, stage by stage: the two
+    /// computations are independent, and each is one long chain of
+    /// dependent look-ups and divisions, so interleaving them lets the CPU
+    /// overlap the chains. Each result is bit-identical to `albedo`'s.
     #[inline]
+    pub(crate) fn albedo_pair(
+        &self,
+        p: [DVec2; 2],
+        footprint_across_m: [f64; 2],
+        footprint_grain_m: [f64; 2],
+    ) -> [f64; 2] {
+        let s = [self.wrapped_s(p[0]), self.wrapped_s(p[1])];
+        let band = [
+            self.band_lookup(s[0], footprint_across_m[0].max(0.0)),
+            self.band_lookup(s[1], footprint_across_m[1].max(0.0)),
+        ];
+        [
+            self.finish(p[0], band[0], footprint_grain_m[0]),
+            self.finish(p[1], band[1], footprint_grain_m[1]),
+        ]
+    }
+
+    /// Base albedo + band deviation + pre-filtered grain, clamped to `[0, 1]`.
+    #[inline(always)]
     fn finish(&self, p: DVec2, band: f64, footprint_grain_m: f64) -> f64 {
         let prm = &self.params;
         let mut albedo = prm.base_albedo + band;
@@ -357,7 +435,7 @@ impl Texture {
                 2.0 * std::f64::consts::PI.powi(2) * g_sigma * g_sigma / (period * period),
             );
             if g_att > 1e-4 {
-                let inv = 1.0 / prm.grain_scale_m;
+                let inv = self.inv_grain_m;
                 let g = self.grain_at(p.x * inv, p.y * inv);
                 albedo += 2.0 * prm.grain_amplitude * g * g_att;
             }
