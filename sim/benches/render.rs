@@ -8,46 +8,20 @@
 //! asserts on time.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use glam::DVec3;
-use sim::camera::{Camera, CameraParams};
+use sim::camera::CameraParams;
 use sim::render::{parry_heightfield, render, render_parry, RenderParams};
 use std::hint::black_box;
 use std::time::Duration;
 
 /// The course preset, through the real world loader.
-fn course_world() -> worlds::World {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/presets/course.toml");
-    let spec = sim::config::load_world(&path).expect("course.toml loads");
-    worlds::World::new(spec).expect("valid course")
-}
-
-/// A flat square world of `cells`² cells of 0.25 m with one 3 m hill 12 m
-/// ahead of the camera, which sits 20 m from the west edge looking east.
-fn flat_world(cells: usize) -> worlds::World {
-    let size = cells as f64 * 0.25;
-    worlds::World::new(worlds::WorldSpec {
-        size_m: [size, size],
-        cell_m: 0.25,
-        hills: vec![worlds::Hill {
-            center_m: [32.0, 0.5 * size + 3.0],
-            semi_axes_m: [6.0, 5.0],
-            height_m: 3.0,
-            rotation_rad: 0.3,
-        }],
-        ..worlds::WorldSpec::default()
-    })
-    .expect("valid flat world")
-}
-
 fn benches(c: &mut Criterion) {
     let cp = CameraParams::default();
     let params = RenderParams::default();
 
-    let course = course_world();
+    let course = sim::fixtures::course_world().expect("course loads");
     let hf = parry_heightfield(&course);
     // Trial 1 start: the entrance, looking east along the course.
-    let cam = Camera::from_rover_pose(&cp, DVec3::new(6.1, 30.05, 0.0), 0.0, 0.0, 0.0);
+    let cam = sim::fixtures::course_entrance_camera(&cp);
     let mut g = c.benchmark_group("course_640x480");
     g.sample_size(20).measurement_time(Duration::from_secs(8));
     g.bench_function("render", |b| {
@@ -62,10 +36,8 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("flat_hill_640x480");
     g.sample_size(20).measurement_time(Duration::from_secs(8));
     for cells in [256usize, 4096] {
-        let world = flat_world(cells);
-        let size = cells as f64 * 0.25;
-        let cam =
-            Camera::from_rover_pose(&cp, DVec3::new(20.1, 0.5 * size + 0.05, 0.0), 0.0, 0.0, 0.0);
+        let world = sim::fixtures::flat_hill_world(cells).expect("valid flat world");
+        let cam = sim::fixtures::flat_hill_camera(cells, &cp);
         g.bench_function(format!("render_{cells}"), |b| {
             b.iter(|| black_box(render(&world, &cam, &params, 1)))
         });

@@ -24,39 +24,6 @@ use sim::render::{parry_heightfield, render, render_parry, render_rgb, RenderPar
 use std::hint::black_box;
 use std::time::Instant;
 
-fn course_world() -> worlds::World {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/presets/course.toml");
-    let spec = sim::config::load_world(&path).expect("course.toml loads");
-    worlds::World::new(spec).expect("valid course")
-}
-
-/// The criterion bench's flat world: `cells`² cells of 0.25 m, one 3 m hill
-/// 12 m ahead of the camera, which sits 20 m from the west edge looking east.
-fn flat_world(cells: usize) -> (worlds::World, Camera) {
-    let size = cells as f64 * 0.25;
-    let world = worlds::World::new(worlds::WorldSpec {
-        size_m: [size, size],
-        cell_m: 0.25,
-        hills: vec![worlds::Hill {
-            center_m: [32.0, 0.5 * size + 3.0],
-            semi_axes_m: [6.0, 5.0],
-            height_m: 3.0,
-            rotation_rad: 0.3,
-        }],
-        ..worlds::WorldSpec::default()
-    })
-    .expect("valid flat world");
-    let cam = Camera::from_rover_pose(
-        &CameraParams::default(),
-        DVec3::new(20.1, 0.5 * size + 0.05, 0.0),
-        0.0,
-        0.0,
-        0.0,
-    );
-    (world, cam)
-}
-
 fn fnv1a(hash: &mut u64, bytes: &[u8]) {
     for &b in bytes {
         *hash ^= u64::from(b);
@@ -78,10 +45,10 @@ fn pose(world: &worlds::World, x: f64, y: f64, heading_deg: f64, tilt_rad: f64) 
 
 fn main() {
     let mode = std::env::args().nth(1).unwrap_or_else(|| "ours".into());
-    let world = course_world();
+    let world = sim::fixtures::course_world().expect("course loads");
     let cp = CameraParams::default();
     let params = RenderParams::default();
-    let cam = Camera::from_rover_pose(&cp, DVec3::new(6.1, 30.05, 0.0), 0.0, 0.0, 0.0);
+    let cam = sim::fixtures::course_entrance_camera(&cp);
     match mode.as_str() {
         "ours" => {
             black_box(render(&world, &cam, &params, 1));
@@ -99,7 +66,8 @@ fn main() {
         "flat256" | "flat4096" | "flatworld256" | "flatworld4096" => {
             // The bench's flat worlds; `flatworld*` only builds them.
             let cells = if mode.ends_with("4096") { 4096 } else { 256 };
-            let (flat, cam) = flat_world(cells);
+            let flat = sim::fixtures::flat_hill_world(cells).expect("valid flat world");
+            let cam = sim::fixtures::flat_hill_camera(cells, &cp);
             if mode.starts_with("flat2") || mode.starts_with("flat4") {
                 black_box(render(&flat, &cam, &params, 1));
             }

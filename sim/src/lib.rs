@@ -10,6 +10,7 @@
 pub mod camera;
 pub mod cli;
 pub mod config;
+pub mod fixtures;
 pub mod output;
 pub mod plot;
 pub mod record;

@@ -537,14 +537,6 @@ mod tests {
     use super::*;
     use crate::camera::CameraParams;
 
-    /// The course preset, through the real world loader.
-    fn course_world() -> worlds::World {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/presets/course.toml");
-        let spec = crate::config::load_world(&path).expect("course.toml loads");
-        worlds::World::new(spec).expect("valid course")
-    }
-
     fn posed(
         world: &worlds::World,
         params: &CameraParams,
@@ -566,7 +558,7 @@ mod tests {
 
     #[test]
     fn depth_agrees_with_parry_on_the_course() {
-        let world = course_world();
+        let world = crate::fixtures::course_world().expect("course loads");
         let hf = parry_heightfield(&world);
         let cam_params = CameraParams {
             width_px: 160,
@@ -608,7 +600,7 @@ mod tests {
 
     #[test]
     fn bit_identical_whatever_the_thread_count() {
-        let world = course_world();
+        let world = crate::fixtures::course_world().expect("course loads");
         let cam = posed(&world, &CameraParams::default(), 40.0, 30.0, 10.0);
         let params = RenderParams {
             pixel_noise_std: 3.0,
@@ -678,7 +670,7 @@ mod tests {
 
     #[test]
     fn hood_noise_and_rgb() {
-        let world = course_world();
+        let world = crate::fixtures::course_world().expect("course loads");
         let cp = CameraParams {
             hood: true,
             ..CameraParams::default()
@@ -727,7 +719,7 @@ mod tests {
 
     #[test]
     fn parry_axis_mapping_round_trips() {
-        let world = course_world();
+        let world = crate::fixtures::course_world().expect("course loads");
         let p = DVec3::new(12.5, 40.25, 1.5);
         let back = world_point_from_parry(&world, parry_point(&world, p));
         assert!((back - p).length() < 1e-4);
