@@ -112,9 +112,25 @@ pub fn estimates_csv(rows: &[EstimateRow]) -> String {
 
 /// Accuracy of the estimates the controller used.
 pub fn used_accuracy(rows: &[EstimateRow]) -> Accuracy {
+    accuracy_of(rows, |r| r.slope_rad)
+}
+
+/// Picks one slope estimate (radians) out of an estimate row.
+pub type Pick = fn(&EstimateRow) -> f64;
+
+/// The slope estimators every row carries, by the names `summary.json` and
+/// the study use.
+pub const ESTIMATORS: [(&str, Pick); 3] = [
+    ("paper", |r| r.paper_slope_rad),
+    ("perspective", |r| r.perspective_slope_rad),
+    ("bands", |r| r.bands_slope_rad),
+];
+
+/// Accuracy (degrees) of the estimate `pick` selects, against ground truth.
+pub fn accuracy_of<'a>(rows: impl IntoIterator<Item = &'a EstimateRow>, pick: Pick) -> Accuracy {
     stats::accuracy(
-        rows.iter()
-            .map(|r| (r.truth_rad.to_degrees(), r.slope_rad.to_degrees())),
+        rows.into_iter()
+            .map(|r| (r.truth_rad.to_degrees(), pick(r).to_degrees())),
     )
 }
 
@@ -137,22 +153,10 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
         .count();
     let time_on_level_frac = level as f64 / res.steps.len().max(1) as f64;
     let acc = used_accuracy(&res.estimates);
-    let paper = stats::accuracy(
-        res.estimates
-            .iter()
-            .map(|r| (r.truth_rad.to_degrees(), r.paper_slope_rad.to_degrees())),
-    );
-    let persp = stats::accuracy(res.estimates.iter().map(|r| {
-        (
-            r.truth_rad.to_degrees(),
-            r.perspective_slope_rad.to_degrees(),
-        )
-    }));
-    let bands = stats::accuracy(
-        res.estimates
-            .iter()
-            .map(|r| (r.truth_rad.to_degrees(), r.bands_slope_rad.to_degrees())),
-    );
+    let by_estimator: serde_json::Map<String, serde_json::Value> = ESTIMATORS
+        .iter()
+        .map(|&(name, pick)| (name.to_owned(), json!(accuracy_of(&res.estimates, pick))))
+        .collect();
     let last = res.steps.last().map(|r| r.state);
     json!({
         "scenario": sc.name,
@@ -175,7 +179,7 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
             "heading_deg": s.heading_rad.to_degrees(),
         })),
         "accuracy": acc,
-        "accuracy_by_estimator": { "paper": paper, "perspective": persp, "bands": bands },
+        "accuracy_by_estimator": by_estimator,
     })
 }
 

@@ -19,27 +19,17 @@ use anyhow::{Context, Result};
 use rayon::prelude::*;
 
 use crate::config::Scenario;
-use crate::output;
+use crate::output::{self, Pick, ESTIMATORS};
 use crate::plot::{self, Rgb, Series, Style};
 use crate::run::{self, EstimateRow, RunResult};
-use crate::stats::{self, Accuracy};
+use crate::stats::Accuracy;
 
 /// Number of estimators compared.
-const N_EST: usize = 3;
-/// The estimators, as (name, accessor) pairs.
-type Pick = fn(&EstimateRow) -> f64;
-const ESTIMATORS: [(&str, Pick); N_EST] = [
-    ("paper", |r| r.paper_slope_rad),
-    ("perspective", |r| r.perspective_slope_rad),
-    ("bands", |r| r.bands_slope_rad),
-];
+const N_EST: usize = ESTIMATORS.len();
 const COLORS: [Rgb; N_EST] = [Rgb(220, 40, 40), Rgb(30, 90, 220), Rgb(20, 150, 60)];
 
 fn acc(rows: &[&EstimateRow], pick: Pick) -> Accuracy {
-    stats::accuracy(
-        rows.iter()
-            .map(|r| (r.truth_rad.to_degrees(), pick(r).to_degrees())),
-    )
+    output::accuracy_of(rows.iter().copied(), pick)
 }
 
 /// Accuracy of every estimator on the same rows.
