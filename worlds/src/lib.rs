@@ -737,19 +737,15 @@ impl World {
         self.raycast_impl(origin, dir, max_t)
     }
 
-    /// [`World::raycast`] without the hit point: `(t, normal)` as in
-    /// [`RayHit`] (the renderer's per-pixel call; it needs no point).
-    pub fn raycast_t_normal(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
-        self.raycast_t_normal_impl(origin, dir, max_t)
-    }
-
     /// Prepares `origin` for [`World::raycast_from`]: the work every ray
     /// from one point shares (a camera casts a frame from its centre).
     pub fn ray_origin(&self, origin: DVec3) -> RayOrigin {
         self.ray_origin_impl(origin)
     }
 
-    /// [`World::raycast_t_normal`] from a prepared origin; identical result.
+    /// [`World::raycast`] from a prepared origin, without the hit point:
+    /// `(t, normal)` as in [`RayHit`], identical to `raycast` (the renderer's
+    /// per-pixel call; it needs no point).
     #[inline]
     pub fn raycast_from(&self, origin: &RayOrigin, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
         self.raycast_t_normal_from_impl(origin, dir, max_t)

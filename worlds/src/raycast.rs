@@ -483,18 +483,8 @@ impl World {
         }
     }
 
-    /// The hit's `t` and unit up-facing facet normal, world frame.
-    #[inline]
-    pub(crate) fn raycast_t_normal_impl(
-        &self,
-        origin: DVec3,
-        dir: DVec3,
-        max_t: f64,
-    ) -> Option<(f64, DVec3)> {
-        self.raycast_t_normal_from_impl(&self.ray_origin_impl(origin), dir, max_t)
-    }
-
-    /// [`World::raycast_t_normal_impl`] from a precomputed origin.
+    /// The hit's `t` and unit up-facing facet normal, world frame, from a
+    /// precomputed origin.
     #[inline]
     pub(crate) fn raycast_t_normal_from_impl(
         &self,
@@ -518,7 +508,8 @@ impl World {
         dir: DVec3,
         max_t: f64,
     ) -> Option<crate::RayHit> {
-        let (t, normal) = self.raycast_t_normal_impl(origin, dir, max_t)?;
+        let (t, normal) =
+            self.raycast_t_normal_from_impl(&self.ray_origin_impl(origin), dir, max_t)?;
         Some(crate::RayHit {
             t,
             point: origin + dir * t,
