@@ -1,5 +1,5 @@
 //! The command line: `sim run`, `sim trials`, `sim render`, `sim vision`,
-//! `sim fuzzy`, `sim study` and `sim bench` (DESIGN.md §5).
+//! `sim fuzzy`, `sim study` and `sim bench` (the interfaces in README.md).
 //!
 //! Each subcommand parses its arguments with clap, calls library code and
 //! reports errors with the file, key or line at fault. Progress bars appear

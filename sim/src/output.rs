@@ -1,5 +1,5 @@
 //! Writing a run's outputs: `path.csv`, `estimates.csv`, `summary.json`,
-//! `map.png`, `scatter.png` and an annotated camera frame (DESIGN.md §5).
+//! `map.png`, `scatter.png` and an annotated camera frame (the interfaces in README.md).
 //!
 //! Input: a finished [`RunResult`] and its scenario and world. Angles are
 //! written in degrees (`_deg` columns), distances in metres, times in seconds.
@@ -21,7 +21,7 @@ use crate::plot;
 use crate::run::{EstimateRow, RunResult, StepRow};
 use crate::stats::{self, Accuracy};
 
-/// Terrain under the rover flatter than this counts as level (issue 5).
+/// Terrain under the rover flatter than this counts as level (the trials' level-ground criterion).
 pub const LEVEL_SLOPE_DEG: f64 = 5.0;
 
 /// The header of `path.csv`.

@@ -1,4 +1,4 @@
-//! The accuracy study (issue 6): how the paper's estimator (image angle minus
+//! The accuracy study (the paper's Fig. 5 and beyond): how the paper's estimator (image angle minus
 //! roll), the perspective estimator (bands assumed across the view) and the
 //! known-bands estimator (perspective with the bands' known azimuth and the
 //! measured heading; every variant gets the true azimuth of its texture) err

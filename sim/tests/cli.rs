@@ -1,4 +1,4 @@
-//! The `sim` command line as outside programs use it (DESIGN.md §5): bad
+//! The `sim` command line as outside programs use it (the interfaces in README.md): bad
 //! input gives a clear error naming the file and key and a non-zero exit,
 //! never a panic and never a `summary.json`; `sim vision --json` and
 //! `sim fuzzy` print the documented JSON.
