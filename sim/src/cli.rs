@@ -102,6 +102,9 @@ enum Command {
         #[arg(long, default_value = "scenarios/traverse.toml")]
         scenario: PathBuf,
     },
+    /// Run a campaign (grid and random sweeps over scenario keys, sharded,
+    /// resumable), or merge one: `sim sweep SPEC.toml`, `sim sweep merge DIR`.
+    Sweep(crate::sweep::SweepArgs),
     /// Per-frame and per-step timings (medians), as JSON with --json.
     Bench {
         /// Print JSON.
@@ -174,6 +177,7 @@ pub fn run() -> Result<ExitCode> {
             scenario,
             reps,
         } => cmd_bench(&scenario, json, reps.max(1)),
+        Command::Sweep(a) => crate::sweep::run(a),
     }
 }
 

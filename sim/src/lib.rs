@@ -5,7 +5,7 @@
 //! the rover over the terrain and senses its attitude, [`run`] is the closed
 //! loop, [`truth`] computes ground truth with parry, [`output`], [`plot`] and
 //! [`record`] write CSV/JSON, PNG plots and Rerun recordings, [`study`] is the
-//! accuracy study and [`cli`] the command line. Only this crate does file IO.
+//! accuracy study, [`sweep`] runs campaigns and [`cli`] is the command line. Only this crate does file IO.
 
 pub mod camera;
 pub mod cli;
@@ -20,4 +20,5 @@ pub mod run;
 pub mod seeds;
 pub mod stats;
 pub mod study;
+pub mod sweep;
 pub mod truth;

@@ -1,0 +1,148 @@
+//! Campaigns: grid and Monte-Carlo sweeps over a scenario's keys, sharded
+//! for cluster job arrays, resumable, merged into one table, a report and
+//! plots (`sim sweep SPEC.toml`, `sim sweep merge DIR`; `docs/sweeps.md`).
+//!
+//! [`spec`] reads the campaign file, [`plan`] expands it into runs with
+//! stable ids and splits them into shards, [`scenario`] applies a run's
+//! overrides to the base scenario (the `--set` machinery), [`exec`] runs a
+//! shard through the same entry as `sim run`, [`campaign`] records the plan
+//! in the campaign folder, [`table`] and [`merge`] turn the run folders into
+//! `results.csv` and `report.md`, and [`plots`] draws the PNGs. A run's
+//! results depend only on its scenario and seed, never on the shard, the
+//! thread count or an interruption.
+
+pub mod campaign;
+pub mod exec;
+pub mod merge;
+pub mod plan;
+pub mod plots;
+pub mod scenario;
+pub mod spec;
+pub mod table;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+
+pub use exec::Keep;
+pub use plan::Shard;
+
+/// `sim sweep`: run a campaign, or merge one.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    action: Option<SweepAction>,
+    /// Campaign spec (TOML; keys in docs/sweeps.md).
+    #[arg(required = true)]
+    spec: Option<PathBuf>,
+    /// Campaign folder (default runs/sweeps/<campaign name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Runs at a time on this machine (default: the number of cores).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+    jobs: Option<u16>,
+    /// Run only shard K of N, 1-based (with Slurm:
+    /// --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT and --array=1-N).
+    /// Without it the whole campaign runs and is merged at the end.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    shard: Option<Shard>,
+    /// Files kept per run: summary.json only, also path.csv and
+    /// estimates.csv, or everything `sim run` writes.
+    #[arg(long, value_enum, default_value = "summary")]
+    keep: Keep,
+    /// Also write a Rerun recording per run (off by default).
+    #[arg(long)]
+    rrd: bool,
+    /// Print the plan (id, point, parameters, seed; one run per line) and
+    /// exit without running or writing anything.
+    #[arg(long)]
+    list: bool,
+}
+
+#[derive(clap::Subcommand)]
+enum SweepAction {
+    /// Merge a campaign folder's runs into results.csv, report.md and plots/.
+    Merge {
+        /// Campaign folder.
+        dir: PathBuf,
+        /// Merge even when runs are missing (they appear as `missing`).
+        #[arg(long)]
+        partial: bool,
+    },
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    Shard::parse(s).map_err(|e| format!("{e:#}"))
+}
+
+/// Runs `sim sweep`.
+pub fn run(a: SweepArgs) -> Result<ExitCode> {
+    if let Some(SweepAction::Merge { dir, partial }) = a.action {
+        let r = merge::merge(&dir, partial)?;
+        eprintln!(
+            "merged {} runs ({} completed, {} failed, {} missing) into {}",
+            r.runs,
+            r.done,
+            r.failed,
+            r.missing,
+            dir.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let spec_path = a.spec.context("give a campaign spec (sim sweep SPEC.toml) or `sim sweep merge DIR`")?;
+    let prep = exec::prepare(&spec_path)?;
+    if a.list {
+        let c = &prep.campaign;
+        println!("id,point,{}seed", c.axes.iter().map(|x| format!("{},", table::csv_field(&x.key))).collect::<String>());
+        for (i, r) in c.runs.iter().enumerate() {
+            if a.shard.is_none_or(|s| s.holds(i)) {
+                let vals: String = r
+                    .values
+                    .iter()
+                    .map(|v| format!("{},", table::csv_field(&spec::display_value(&spec::parse_value(v)))))
+                    .collect();
+                println!("{},{},{vals}{}", r.id, r.point, r.seed);
+            }
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(&prep.spec.name));
+    let jobs = a.jobs.map(usize::from).unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    });
+    let opts = exec::Options {
+        out: out.clone(),
+        jobs,
+        shard: a.shard.unwrap_or(Shard::ALL),
+        keep: a.keep,
+        rrd: a.rrd,
+    };
+    let r = exec::execute(&prep, &opts)?;
+    eprintln!(
+        "shard {}/{}: {} runs: {} already done, {} completed, {} failed; {:.1} s wall, runs {:.1} s in all (--jobs {jobs}){}",
+        opts.shard.k,
+        opts.shard.n,
+        r.runs,
+        r.skipped,
+        r.completed,
+        r.failed,
+        r.wall_s,
+        r.runs_wall_s,
+        exec::peak_rss_mib().map(|m| format!(", peak RSS {m:.0} MiB")).unwrap_or_default()
+    );
+    if a.shard.is_none() {
+        let m = merge::merge(&out, false)?;
+        eprintln!(
+            "merged {} runs into {} (results.csv, report.md, plots/)",
+            m.runs,
+            out.display()
+        );
+    } else {
+        eprintln!("when every shard is done: sim sweep merge {}", out.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

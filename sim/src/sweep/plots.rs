@@ -1,0 +1,461 @@
+//! PNG plots of a merged campaign, drawn with plotters' bitmap backend and
+//! the shipped Liberation Sans font (SIL Open Font License 1.1,
+//! `sim/assets/fonts/`), through ab_glyph.
+//!
+//! - [`line_png`]: a quantity against one swept key, one series per level
+//!   of another key, each point with a vertical bar (a Wilson interval or
+//!   ± one standard deviation), the legend outside the data on the right.
+//! - [`heatmap_png`]: a quantity over the levels of two swept keys, one cell
+//!   per pair of levels, its value written in the cell, a viridis colour bar
+//!   (the matplotlib default map; anchors from its published table). Empty
+//!   cells (no completed run) are light grey.
+//!
+//! Inputs are plain numbers and labels; x positions of the line plot are the
+//! levels' values (or indices), and only the levels are ticked. Output is
+//! encoded PNG bytes (RGB8). Drawing is deterministic: same input, same bytes.
+//! Nothing here reads or writes files.
+
+use anyhow::{anyhow, Result};
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+/// The font family name registered with plotters.
+const FAMILY: &str = "sans-serif";
+
+/// Liberation Sans Regular (OFL 1.1).
+static FONT: &[u8] = include_bytes!("../../assets/fonts/LiberationSans-Regular.ttf");
+
+/// Registers the font once per process.
+fn font() -> Result<()> {
+    static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *DONE.get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
+    if ok {
+        Ok(())
+    } else {
+        Err(anyhow!("cannot load the plot font"))
+    }
+}
+
+/// Tableau 10, as the project's other plots.
+const COLORS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// One point of a line series: its value and the ends of its bar.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Point {
+    /// Position on the x axis.
+    pub x: f64,
+    /// Value.
+    pub y: f64,
+    /// Lower end of the bar.
+    pub lo: f64,
+    /// Upper end of the bar.
+    pub hi: f64,
+}
+
+/// One series of a [`LinePlot`].
+#[derive(Clone, Debug)]
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Points, in x order.
+    pub points: Vec<Point>,
+}
+
+/// A quantity against one swept key.
+#[derive(Clone, Debug)]
+pub struct LinePlot {
+    /// Title.
+    pub title: String,
+    /// x axis label.
+    pub x_label: String,
+    /// y axis label.
+    pub y_label: String,
+    /// Ticks: (position, label), one per level.
+    pub ticks: Vec<(f64, String)>,
+    /// Series.
+    pub series: Vec<Series>,
+    /// Fixed y range (None: the data's, padded).
+    pub y_range: Option<(f64, f64)>,
+}
+
+/// A quantity over two swept keys.
+#[derive(Clone, Debug)]
+pub struct HeatMap {
+    /// Title.
+    pub title: String,
+    /// x axis label.
+    pub x_label: String,
+    /// Labels of the x levels (columns).
+    pub x_levels: Vec<String>,
+    /// y axis label.
+    pub y_label: String,
+    /// Labels of the y levels (rows, bottom to top).
+    pub y_levels: Vec<String>,
+    /// Values, row-major: `cells[iy * nx + ix]`.
+    pub cells: Vec<Option<f64>>,
+    /// Text of each cell (lines split by `\n`).
+    pub text: Vec<String>,
+    /// Colour-bar label.
+    pub z_label: String,
+    /// Fixed colour range (None: the data's).
+    pub z_range: Option<(f64, f64)>,
+}
+
+/// A linear axis ticked only at given positions (the levels of a key).
+#[derive(Clone, Debug)]
+struct Ticked {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+
+impl Ranged for Ticked {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        if self.hi == self.lo {
+            return (limit.0 + limit.1) / 2;
+        }
+        let f = (v - self.lo) / (self.hi - self.lo);
+        let len = f64::from(limit.1 - limit.0);
+        if len >= 0.0 {
+            limit.0 + (len * f + 1e-3).floor() as i32
+        } else {
+            limit.0 + (len * f - 1e-3).ceil() as i32
+        }
+    }
+
+    fn key_points<H: KeyPointHint>(&self, _hint: H) -> Vec<f64> {
+        self.ticks.clone()
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+const WIDTH: u32 = 1000;
+const HEIGHT: u32 = 620;
+
+fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
+    anyhow!("plot: {e}")
+}
+
+/// Encodes an RGB8 buffer as PNG.
+fn encode(buf: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
+    crate::plot::rgb_to_png(buf, w, h).map_err(err)
+}
+
+/// A padded range around finite values.
+fn padded(lo: f64, hi: f64) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    if hi > lo {
+        let p = 0.06 * (hi - lo);
+        (lo - p, hi + p)
+    } else {
+        let p = if lo == 0.0 { 1.0 } else { 0.1 * lo.abs() };
+        (lo - p, hi + p)
+    }
+}
+
+/// Draws a [`LinePlot`] as PNG.
+pub fn line_png(p: &LinePlot) -> Result<Vec<u8>> {
+    font()?;
+    let (w, h) = (WIDTH, HEIGHT);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let legend_w = {
+        let longest = p.series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0) as u32;
+        (60 + 8 * longest).clamp(140, 360)
+    };
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let (left, right) = root.split_horizontally(w - legend_w);
+        let xs: Vec<f64> = p.ticks.iter().map(|t| t.0).collect();
+        let (x0, x1) = padded(
+            xs.iter().copied().fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        let (y0, y1) = p.y_range.unwrap_or_else(|| {
+            let (lo, hi) = p
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter())
+                .flat_map(|q| [q.lo, q.hi, q.y])
+                .filter(|v| v.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            padded(lo, hi)
+        });
+        let (y0, y1) = if p.y_range.is_some() { (y0 - 0.03 * (y1 - y0), y1 + 0.03 * (y1 - y0)) } else { (y0, y1) };
+        let ticks = p.ticks.clone();
+        let mut chart = ChartBuilder::on(&left)
+            .caption(&p.title, (FAMILY, 22))
+            .margin(14)
+            .x_label_area_size(52)
+            .y_label_area_size(78)
+            .build_cartesian_2d(Ticked { lo: x0, hi: x1, ticks: xs.clone() }, y0..y1)
+            .map_err(err)?;
+        let fmt = move |v: &f64| -> String {
+            ticks
+                .iter()
+                .min_by(|a, b| (a.0 - v).abs().total_cmp(&(b.0 - v).abs()))
+                .map(|t| t.1.clone())
+                .unwrap_or_default()
+        };
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&p.x_label)
+            .y_desc(&p.y_label)
+            .x_label_formatter(&fmt)
+            .y_labels(8)
+            .label_style((FAMILY, 15))
+            .axis_desc_style((FAMILY, 17))
+            .draw()
+            .map_err(err)?;
+        for (i, s) in p.series.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(s.points.iter().map(|q| (q.x, q.y)), c.stroke_width(2)))
+                .map_err(err)?;
+            chart
+                .draw_series(s.points.iter().map(|q| {
+                    ErrorBar::new_vertical(q.x, q.lo, q.y, q.hi, c.stroke_width(1), 10)
+                }))
+                .map_err(err)?;
+            chart
+                .draw_series(s.points.iter().map(|q| Circle::new((q.x, q.y), 4, c.filled())))
+                .map_err(err)?;
+        }
+        // The legend, outside the axes.
+        let font = (FAMILY, 15).into_font().color(&BLACK);
+        for (i, s) in p.series.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            let y = 70 + 26 * i as i32;
+            right
+                .draw(&PathElement::new(vec![(4, y), (30, y)], c.stroke_width(2)))
+                .map_err(err)?;
+            right.draw(&Circle::new((17, y), 4, c.filled())).map_err(err)?;
+            right
+                .draw(&Text::new(
+                    s.label.clone(),
+                    (38, y),
+                    font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+                ))
+                .map_err(err)?;
+        }
+        root.present().map_err(err)?;
+    }
+    encode(&buf, w, h)
+}
+
+/// Viridis at `t` in [0, 1] (matplotlib's map, linear between 9 anchors).
+pub fn viridis(t: f64) -> RGBColor {
+    const A: [(u8, u8, u8); 9] = [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let f = t * (A.len() - 1) as f64;
+    let i = (f.floor() as usize).min(A.len() - 2);
+    let u = f - i as f64;
+    let mix = |a: u8, b: u8| (f64::from(a) + u * (f64::from(b) - f64::from(a))).round() as u8;
+    RGBColor(mix(A[i].0, A[i + 1].0), mix(A[i].1, A[i + 1].1), mix(A[i].2, A[i + 1].2))
+}
+
+/// Draws a [`HeatMap`] as PNG.
+pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
+    font()?;
+    let (nx, ny) = (m.x_levels.len().max(1), m.y_levels.len().max(1));
+    let (w, h) = (WIDTH, HEIGHT.max(200 + 40 * ny as u32).min(2000));
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let (z0, z1) = m.z_range.unwrap_or_else(|| {
+        let (lo, hi) = m
+            .cells
+            .iter()
+            .flatten()
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        if lo.is_finite() && hi > lo {
+            (lo, hi)
+        } else if lo.is_finite() {
+            (lo - 0.5, hi + 0.5)
+        } else {
+            (0.0, 1.0)
+        }
+    });
+    let norm = |v: f64| (v - z0) / (z1 - z0);
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let bar_w = 150;
+        let (left, right) = root.split_horizontally(w - bar_w);
+        let xl = m.x_levels.clone();
+        let yl = m.y_levels.clone();
+        let centres = |n: usize| (0..n).map(|i| i as f64 + 0.5).collect::<Vec<f64>>();
+        let label_w = 10 + 8 * yl.iter().map(|s| s.chars().count()).max().unwrap_or(1) as u32;
+        let mut chart = ChartBuilder::on(&left)
+            .caption(&m.title, (FAMILY, 22))
+            .margin(14)
+            .x_label_area_size(52)
+            .y_label_area_size(label_w.clamp(60, 220) + 30)
+            .build_cartesian_2d(
+                Ticked { lo: 0.0, hi: nx as f64, ticks: centres(nx) },
+                Ticked { lo: 0.0, hi: ny as f64, ticks: centres(ny) },
+            )
+            .map_err(err)?;
+        let pick = |labels: &[String], v: f64| -> String {
+            let i = v.floor();
+            if i >= 0.0 && (i as usize) < labels.len() { labels[i as usize].clone() } else { String::new() }
+        };
+        let fx = |v: &f64| pick(&xl, *v);
+        let fy = |v: &f64| pick(&yl, *v);
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&m.x_label)
+            .y_desc(&m.y_label)
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .label_style((FAMILY, 15))
+            .axis_desc_style((FAMILY, 17))
+            .draw()
+            .map_err(err)?;
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let k = iy * nx + ix;
+                let v = m.cells.get(k).copied().flatten();
+                let fill = v.map_or(RGBColor(225, 225, 225), |v| viridis(norm(v)));
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(ix as f64, iy as f64), (ix as f64 + 1.0, iy as f64 + 1.0)],
+                        fill.filled(),
+                    )))
+                    .map_err(err)?;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(ix as f64, iy as f64), (ix as f64 + 1.0, iy as f64 + 1.0)],
+                        WHITE.stroke_width(1),
+                    )))
+                    .map_err(err)?;
+                let text = m.text.get(k).cloned().unwrap_or_default();
+                let lines: Vec<&str> = text.lines().collect();
+                let dark = v.is_some_and(|v| norm(v) < 0.6);
+                let col = if dark { WHITE } else { BLACK };
+                let n = lines.len() as f64;
+                for (j, line) in lines.iter().enumerate() {
+                    // Lines stacked about the cell centre, in data units.
+                    let dy = (n - 1.0) / 2.0 - j as f64;
+                    let y = iy as f64 + 0.5 + dy * 0.16 / ny as f64 * 4.0_f64.min(ny as f64);
+                    let size = if j == 0 { 17 } else { 13 };
+                    chart
+                        .draw_series(std::iter::once(Text::new(
+                            (*line).to_owned(),
+                            (ix as f64 + 0.5, y),
+                            (FAMILY, size).into_font().color(&col).pos(Pos::new(HPos::Center, VPos::Center)),
+                        )))
+                        .map_err(err)?;
+                }
+            }
+        }
+        // Colour bar.
+        let (top, bottom) = (60i32, h as i32 - 80);
+        let (bx0, bx1) = (16i32, 40i32);
+        for y in top..bottom {
+            let t = 1.0 - f64::from(y - top) / f64::from(bottom - top - 1);
+            right
+                .draw(&Rectangle::new([(bx0, y), (bx1, y + 1)], viridis(t).filled()))
+                .map_err(err)?;
+        }
+        right
+            .draw(&Rectangle::new([(bx0, top), (bx1, bottom)], BLACK.stroke_width(1)))
+            .map_err(err)?;
+        let font = (FAMILY, 14).into_font().color(&BLACK);
+        for k in 0..=4 {
+            let t = f64::from(k) / 4.0;
+            let y = bottom - ((f64::from(bottom - top)) * t).round() as i32;
+            right
+                .draw(&PathElement::new(vec![(bx1, y), (bx1 + 5, y)], BLACK.stroke_width(1)))
+                .map_err(err)?;
+            right
+                .draw(&Text::new(
+                    super::merge::short(z0 + t * (z1 - z0)),
+                    (bx1 + 8, y),
+                    font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+                ))
+                .map_err(err)?;
+        }
+        right
+            .draw(&Text::new(
+                m.z_label.clone(),
+                (bx0, top - 30),
+                font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+            ))
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    encode(&buf, w, h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plots_are_png_and_deterministic() {
+        let lp = LinePlot {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            ticks: vec![(0.0, "a".into()), (1.0, "b".into())],
+            series: vec![Series {
+                label: "s".into(),
+                points: vec![
+                    Point { x: 0.0, y: 0.5, lo: 0.2, hi: 0.8 },
+                    Point { x: 1.0, y: 0.7, lo: 0.4, hi: 0.9 },
+                ],
+            }],
+            y_range: Some((0.0, 1.0)),
+        };
+        let a = line_png(&lp).unwrap();
+        assert_eq!(&a[1..4], b"PNG");
+        assert_eq!(a, line_png(&lp).unwrap());
+        let hm = HeatMap {
+            title: "h".into(),
+            x_label: "x".into(),
+            x_levels: vec!["1".into(), "2".into()],
+            y_label: "y".into(),
+            y_levels: vec!["p".into()],
+            cells: vec![Some(0.25), None],
+            text: vec!["25%\n1/4".into(), String::new()],
+            z_label: "z".into(),
+            z_range: None,
+        };
+        let b = heatmap_png(&hm).unwrap();
+        assert_eq!(&b[1..4], b"PNG");
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+    }
+}
