@@ -23,7 +23,8 @@
 //! takes no part in inference (an AND over it is 0, an OR ignores it).
 //!
 //! Does not do: hedges, rule weights, other norms or defuzzifiers, more than
-//! one output variable, state (`lock-previous`). Reference: J. Rada-Vilela,
+//! one output variable, state (`lock-previous` is applied by
+//! [`crate::Controller::evaluate_with`]). Reference: J. Rada-Vilela,
 //! *fuzzylite: a fuzzy logic control library*, <https://fuzzylite.com>.
 
 /// A membership function. Parameters in the variable's unit.

@@ -10,7 +10,7 @@
 //! Keys: `description`, `enabled`, `range`, `lock-range`, `term` (Triangle,
 //! Trapezoid, Rectangle, optional trailing height 1.0), `aggregation`
 //! (Maximum), `defuzzifier` (`Centroid [RESOLUTION]`, default 1000), `default`,
-//! `lock-previous` (false), `conjunction` (Minimum), `disjunction` (Maximum),
+//! `lock-previous` (true or false), `conjunction` (Minimum), `disjunction` (Maximum),
 //! `implication` (Minimum), `activation` (General), `rule`. Rules:
 //! `if A then OUT is TERM`, where `A` is built from `VAR is TERM`, `and`,
 //! `or` and parentheses (`and` binds tighter than `or`, as in fuzzylite).
@@ -75,6 +75,9 @@ pub struct FllOutput {
     pub resolution: usize,
     /// `default:` value when no rule fires (default NaN, as fuzzylite).
     pub default: f64,
+    /// `lock-previous:` (default false): when no rule fires, the output keeps
+    /// its previous value (before falling back to `default`), as fuzzylite.
+    pub lock_previous: bool,
     /// `term:` lines.
     pub terms: Vec<Term>,
 }
@@ -443,6 +446,7 @@ pub fn parse(text: &str) -> Result<FllEngine, NavError> {
                         lock_range: false,
                         resolution: 1000,
                         default: f64::NAN,
+                        lock_previous: false,
                         terms: Vec::new(),
                     }))
                 }
@@ -492,11 +496,7 @@ pub fn parse(text: &str) -> Result<FllEngine, NavError> {
                 "lock-range" => v.lock_range = parse_bool(line, key, value)?,
                 "term" => v.terms.push(parse_term(line, value)?),
                 "aggregation" => expect_word(line, key, value, &["Maximum"])?,
-                "lock-previous" => {
-                    if parse_bool(line, key, value)? {
-                        return Err(err(line, "expected 'lock-previous: false' (the controller is stateless)"));
-                    }
-                }
+                "lock-previous" => v.lock_previous = parse_bool(line, key, value)?,
                 "default" => v.default = parse_number(line, "default", value)?,
                 "defuzzifier" => {
                     let w: Vec<&str> = value.split_whitespace().collect();

@@ -47,10 +47,22 @@
 //! evidence the controller adds none. When no rule can fire at all (e.g. an
 //! empty grid), the command is the explicit default, 0 deg/s (hold the
 //! heading). fuzzylite has no notion of a missing input (a NaN input makes its
-//! whole output NaN → default), so the fuzzylite check covers complete inputs.
+//! whole output NaN → default), so the fuzzylite check covers complete inputs
+//! and, for lock-previous, frames on which every input is missing.
 //!
-//! Does not do: any image processing, file IO, state between calls, or more
-//! than the FLL subset described in [`fll`].
+//! **Blind frames** (`lock-previous: true` on the output variable, fuzzylite's
+//! semantics). When no rule fires — every input a rule needs is missing, as
+//! when the bands are seen end-on, the view is untextured or masked out —
+//! the output holds its previous value instead of dropping to the default
+//! 0 deg/s: a rover that was turning keeps turning through the blind
+//! interval instead of locking onto whatever heading it went blind at. The
+//! state this needs is one number, the previous output, kept by the caller
+//! in a [`Memory`] ([`Controller::evaluate_with`]); [`Controller::evaluate`]
+//! stays stateless (a fresh memory: the default).
+//!
+//! Does not do: any image processing, file IO, state between calls other
+//! than the [`Memory`] the caller passes, or more than the FLL subset
+//! described in [`fll`].
 //! References: the paper; fuzzylite 8 (`pyfuzzylite`) for FLL and semantics.
 
 pub mod engine;
@@ -112,6 +124,29 @@ pub struct Decision {
     pub yaw_rate_deg_s: f64,
     /// Rules with activation strength > 0, in rule order.
     pub fired: Vec<FiredRule>,
+    /// True when no rule fired and the output is the previous frame's
+    /// (`lock-previous: true`, see [`Memory`]).
+    pub held: bool,
+}
+
+/// The controller's state between calls: the last output it gave. With
+/// `lock-previous: true` on the output variable (fuzzylite's semantics), a
+/// call on which no rule fires (every input the rules need is missing: a
+/// blind frame) returns this value instead of the `default`; with no
+/// previous value yet, the `default`. This is the only state the controller
+/// keeps; [`Controller::evaluate`] uses a fresh memory (stateless).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Memory {
+    /// The last output, deg/s (NaN before the first call).
+    pub previous_deg_s: f64,
+}
+
+impl Default for Memory {
+    fn default() -> Self {
+        Memory {
+            previous_deg_s: f64::NAN,
+        }
+    }
 }
 
 /// One fired rule.
@@ -179,6 +214,7 @@ struct Output {
     lock_range: bool,
     resolution: usize,
     default: f64,
+    lock_previous: bool,
     terms: Vec<Term>,
 }
 
@@ -607,6 +643,7 @@ impl Controller {
                 lock_range: o.lock_range,
                 resolution: o.resolution,
                 default: o.default,
+                lock_previous: o.lock_previous,
                 terms: o.terms.clone(),
             },
             output_term_mirror,
@@ -764,7 +801,8 @@ impl Controller {
         }
     }
 
-    fn infer(&self, inputs: &[Option<f64>; N_INPUTS], strengths: &mut Vec<f64>) -> f64 {
+    /// The crisp output, or `None` when no rule fires.
+    fn infer(&self, inputs: &[Option<f64>; N_INPUTS], strengths: &mut Vec<f64>) -> Option<f64> {
         let nt = self.input_terms.len();
         let mut mu = [0.0_f64; N_INPUTS * 8];
         let mut heap;
@@ -790,20 +828,42 @@ impl Controller {
             lo,
             hi,
             self.output.resolution,
-        )
-        .unwrap_or(self.output.default);
-        if self.output.lock_range {
+        )?;
+        Some(if self.output.lock_range {
             y.clamp(lo, hi)
         } else {
             y
+        })
+    }
+
+    /// The output when no rule fires: the previous output under
+    /// lock-previous (if there is one), else the default. Returns whether
+    /// the previous value was held.
+    fn fallback(&self, memory: &Memory) -> (f64, bool) {
+        if self.output.lock_previous && memory.previous_deg_s.is_finite() {
+            (memory.previous_deg_s, true)
+        } else {
+            (self.output.default, false)
         }
     }
 
     /// Evaluates the controller on 12 inputs (degrees; `None` or non-finite =
-    /// missing, see the crate doc).
+    /// missing, see the crate doc), without memory: when no rule fires the
+    /// output is the default.
     pub fn evaluate(&self, inputs: &[Option<f64>; N_INPUTS]) -> Decision {
+        self.evaluate_with(inputs, &mut Memory::default())
+    }
+
+    /// Evaluates the controller on 12 inputs with its [`Memory`] of the
+    /// previous call, and updates the memory: under `lock-previous: true`
+    /// a call on which no rule fires holds the previous output.
+    pub fn evaluate_with(&self, inputs: &[Option<f64>; N_INPUTS], memory: &mut Memory) -> Decision {
         let mut strengths = Vec::with_capacity(self.rules.len());
-        let y = self.infer(inputs, &mut strengths);
+        let (y, held) = match self.infer(inputs, &mut strengths) {
+            Some(y) => (y, false),
+            None => self.fallback(memory),
+        };
+        memory.previous_deg_s = y;
         let fired = strengths
             .iter()
             .enumerate()
@@ -817,6 +877,7 @@ impl Controller {
         Decision {
             yaw_rate_deg_s: y,
             fired,
+            held,
         }
     }
 
@@ -824,11 +885,27 @@ impl Controller {
     pub fn yaw_rate_deg_s(&self, inputs: &[Option<f64>; N_INPUTS]) -> f64 {
         let mut strengths = Vec::with_capacity(self.rules.len());
         self.infer(inputs, &mut strengths)
+            .unwrap_or_else(|| self.fallback(&Memory::default()).0)
     }
 
     /// [`Controller::inputs_from_grid`] then [`Controller::evaluate`].
     pub fn evaluate_grid(&self, grid: &SlopeGrid) -> Result<Decision, NavError> {
         Ok(self.evaluate(&self.inputs_from_grid(grid)?))
+    }
+
+    /// [`Controller::inputs_from_grid`] then [`Controller::evaluate_with`].
+    pub fn evaluate_grid_with(
+        &self,
+        grid: &SlopeGrid,
+        memory: &mut Memory,
+    ) -> Result<Decision, NavError> {
+        Ok(self.evaluate_with(&self.inputs_from_grid(grid)?, memory))
+    }
+
+    /// Whether the output holds its previous value when no rule fires
+    /// (`lock-previous:` in the rule base).
+    pub fn lock_previous(&self) -> bool {
+        self.output.lock_previous
     }
 
     /// The output variable's range in deg/s.
@@ -977,7 +1054,7 @@ impl Controller {
         s.push_str("  aggregation: Maximum\n");
         s.push_str(&format!("  defuzzifier: Centroid {}\n", o.resolution));
         s.push_str(&format!("  default: {}\n", num(o.default)));
-        s.push_str("  lock-previous: false\n");
+        s.push_str(&format!("  lock-previous: {}\n", o.lock_previous));
         for t in &o.terms {
             s.push_str(&format!("  term: {}\n", fmt_term(t)));
         }

@@ -497,3 +497,46 @@ proptest! {
         prop_assert!((-20.0..=20.0).contains(&y));
     }
 }
+
+#[test]
+fn blind_frames_hold_the_previous_output() {
+    let c = Controller::paper();
+    assert!(c.lock_previous());
+    let mut m = Memory::default();
+    let blind = [None; N_INPUTS];
+    // Before any output: the default.
+    let d = c.evaluate_with(&blind, &mut m);
+    assert_eq!((d.yaw_rate_deg_s, d.held), (0.0, false));
+    let right = [
+        0.0, 0.0, 10.0, 15.0, 0.0, 0.0, 10.0, 15.0, 0.0, 0.0, 10.0, 15.0,
+    ]
+    .map(Some);
+    let turn = c.evaluate_with(&right, &mut m).yaw_rate_deg_s;
+    assert!(turn > 1.0, "{turn}");
+    for _ in 0..3 {
+        let d = c.evaluate_with(&blind, &mut m);
+        assert_eq!(d.yaw_rate_deg_s, turn);
+        assert!(d.held && d.fired.is_empty());
+    }
+    // Partial evidence that fires a rule is used, not held.
+    let mut some = blind;
+    some[3] = Some(10.0);
+    let d = c.evaluate_with(&some, &mut m);
+    assert!(!d.held && !d.fired.is_empty());
+    // Without memory (stateless call) a blind frame gives the default.
+    assert_eq!(c.evaluate(&blind).yaw_rate_deg_s, 0.0);
+    assert_eq!(c.yaw_rate_deg_s(&blind), 0.0);
+    // The export carries lock-previous and loads back the same.
+    let fll = c.to_fll();
+    assert!(fll.contains("lock-previous: true"));
+    let back = Controller::from_fll_expanded(&fll).expect("export loads");
+    assert!(back.lock_previous());
+    // lock-previous: false gives the default on a blind frame.
+    let off =
+        Controller::from_fll(&PAPER_FLL.replace("lock-previous: true", "lock-previous: false"))
+            .expect("loads");
+    let mut m = Memory::default();
+    off.evaluate_with(&right, &mut m);
+    let d = off.evaluate_with(&blind, &mut m);
+    assert_eq!((d.yaw_rate_deg_s, d.held), (0.0, false));
+}

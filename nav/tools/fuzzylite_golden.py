@@ -7,9 +7,16 @@ evaluates it with pyfuzzylite on a few hundred random and edge input rows and
 writes nav/tests/data/fuzzylite_golden.csv (12 inputs, fuzzylite's output).
 The Rust test `fuzzylite_agrees` checks nav against that file.
 
+It also writes nav/tests/data/fuzzylite_sequence.csv: a sequence of frames
+evaluated one after another on one engine, mixing complete rows with blind
+rows (every input NaN, so no rule fires). With `lock-previous: true` fuzzylite
+holds the previous output on a blind row (the default before any output); the
+Rust test `fuzzylite_holds_on_blind_frames` checks nav's Memory against it.
+
 Setup (once):  python3 -m venv /tmp/fzvenv && /tmp/fzvenv/bin/pip install pyfuzzylite==8.0.6
 Run:           /tmp/fzvenv/bin/python nav/tools/fuzzylite_golden.py
-Only complete inputs (no NaN): fuzzylite has no notion of a missing input.
+Only complete or all-NaN inputs: fuzzylite has no notion of a missing input
+(nav's partial-missing semantics are checked by nav's own tests).
 """
 import csv
 import pathlib
@@ -66,6 +73,32 @@ def main():
         for xi, yi in zip(x, y):
             w.writerow([repr(float(v)) for v in xi] + [repr(float(yi))])
     print(f"fuzzylite {fl.__version__}: wrote {len(y)} rows; output range {y.min():.3f}..{y.max():.3f}")
+    write_sequence(fll_path, np.random.default_rng(20080520))
+
+
+def write_sequence(fll_path, rng):
+    engine = fl.FllImporter().from_string(fll_path.read_text())
+    out_var = engine.output_variables[0]
+    assert out_var.lock_previous, "expected lock-previous: true in the export"
+    names = [v.name for v in engine.input_variables]
+    seq = [np.full(12, np.nan)]  # blind before any output: the default
+    for _ in range(40):
+        seq.append(rng.uniform(-25.0, 25.0, size=12))
+        for _ in range(int(rng.integers(0, 3))):
+            seq.append(np.full(12, np.nan))
+    n_blind = 0
+    with open(DATA / "fuzzylite_sequence.csv", "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(names + [out_var.name])
+        for xi in seq:
+            for j, v in enumerate(engine.input_variables):
+                v.value = xi[j]
+            engine.process()
+            yi = float(np.atleast_1d(out_var.value)[-1])
+            assert np.isfinite(yi)
+            n_blind += bool(np.isnan(xi).all())
+            w.writerow([repr(float(v)) for v in xi] + [repr(yi)])
+    print(f"sequence: {len(seq)} frames, {n_blind} blind")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ use clap::{Parser, Subcommand};
 use rayon::prelude::*;
 use serde_json::json;
 
-use crate::config::{self, Scenario};
+use crate::config::{self, Override, Scenario};
 use crate::record::{self, RecordingObserver, Sinks};
 use crate::run::{self, FrameRecord, Observer, RunResult, StepRow};
 use crate::{output, render};
@@ -44,6 +44,16 @@ enum Command {
         /// Skip the Rerun recordings.
         #[arg(long)]
         no_rrd: bool,
+        /// Override a scenario key in all six trials (repeatable): a dotted
+        /// key and a TOML value, e.g. `--set vision.estimator=truth`.
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
+        set: Vec<Override>,
+        /// Run the six trials under every estimator (truth, paper,
+        /// perspective, bands; no recordings) and write DIR/matrix.md,
+        /// DIR/matrix.csv (one row per trial and behaviour, one column per
+        /// estimator) and DIR/map_<estimator>.png.
+        #[arg(long)]
+        matrix: bool,
     },
     /// Render the rover camera frame at the scenario's start pose (or the
     /// pose given) to a PNG.
@@ -86,8 +96,9 @@ enum Command {
     /// Evaluate or export the fuzzy controller.
     Fuzzy {
         /// Twelve comma-separated slopes in degrees (far row first, left to
-        /// right), or `-` to read one row per line from stdin. An empty
-        /// field or `nan` is a missing input.
+        /// right), or `-` to read one row per line from stdin (successive
+        /// frames: a row on which no rule fires holds the previous output).
+        /// An empty field or `nan` is a missing input.
         #[arg(long, allow_hyphen_values = true)]
         inputs: Option<String>,
         /// Print the controller in this language (`fll`).
@@ -135,6 +146,17 @@ struct RunArgs {
     /// Stream to a running viewer (default rerun+http://127.0.0.1:9876/proxy).
     #[arg(long, num_args = 0..=1, default_missing_value = record::DEFAULT_CONNECT_URL)]
     connect: Option<String>,
+    /// Override a scenario key (repeatable): a dotted key and a TOML value
+    /// (text that is not valid TOML is taken as a string), e.g.
+    /// `--set vision.estimator=truth --set seed=7 --set start.heading_deg=-45`.
+    /// Unknown keys and wrong types fail as they would in the file;
+    /// summary.json lists the overrides.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
+    set: Vec<Override>,
+}
+
+fn parse_override(s: &str) -> Result<Override, String> {
+    Override::parse(s).map_err(|e| format!("{e:#}"))
 }
 
 /// Runs the command line; `Ok` carries the exit code.
@@ -146,7 +168,9 @@ pub fn run() -> Result<ExitCode> {
             dir,
             scenarios,
             no_rrd,
-        } => cmd_trials(dir, &scenarios, no_rrd),
+            set,
+            matrix,
+        } => cmd_trials(dir, &scenarios, no_rrd, &set, matrix),
         Command::Render {
             scenario,
             out,
@@ -179,7 +203,12 @@ pub fn run() -> Result<ExitCode> {
 
 /// Loads a scenario and builds its world.
 pub fn load(path: &Path) -> Result<(Scenario, worlds::World)> {
-    let sc = config::load_scenario(path)?;
+    load_with(path, &[])
+}
+
+/// Loads a scenario with `--set` overrides and builds its world.
+pub fn load_with(path: &Path, overrides: &[Override]) -> Result<(Scenario, worlds::World)> {
+    let sc = config::load_scenario_with(path, overrides)?;
     let world = worlds::World::new(sc.world.clone())
         .with_context(|| format!("{}: invalid world", sc.world_path.display()))?;
     Ok((sc, world))
@@ -208,6 +237,9 @@ impl Progress {
 }
 
 impl Observer for Progress {
+    fn wants_frame(&self, _t_s: f64) -> bool {
+        false
+    }
     fn on_step(&mut self, row: &StepRow) {
         if let Some(b) = &self.bar {
             let t = row.t_s as u64;
@@ -223,10 +255,17 @@ impl Observer for Progress {
 /// `frame.png` (Fig. 4c).
 struct FrameGrab {
     target_t_s: f64,
+    /// Frames further than this from the target are not wanted, seconds.
+    window_s: f64,
     best: Option<output::AnnotatedFrame>,
 }
 
 impl Observer for FrameGrab {
+    fn wants_frame(&self, t_s: f64) -> bool {
+        // The first frame (so a run that ends early still has one), then
+        // the frames around the middle of the run.
+        self.best.is_none() || (t_s - self.target_t_s).abs() <= self.window_s
+    }
     fn on_frame(&mut self, f: &FrameRecord<'_>) {
         let closer = self
             .best
@@ -248,6 +287,9 @@ impl Observer for FrameGrab {
 /// Fans one run's events out to several observers.
 struct Fan<'a>(Vec<&'a mut dyn Observer>);
 impl Observer for Fan<'_> {
+    fn wants_frame(&self, t_s: f64) -> bool {
+        self.0.iter().any(|o| o.wants_frame(t_s))
+    }
     fn on_step(&mut self, row: &StepRow) {
         for o in &mut self.0 {
             o.on_step(row);
@@ -281,6 +323,7 @@ pub fn run_into(
     };
     let mut grab = FrameGrab {
         target_t_s: 0.5 * sc.duration_s,
+        window_s: 1.0 / sc.control.rate_hz,
         best: None,
     };
     let mut obs: Vec<&mut dyn Observer> = vec![&mut grab];
@@ -309,7 +352,7 @@ pub fn run_into(
 }
 
 fn cmd_run(a: RunArgs) -> Result<ExitCode> {
-    let (sc, world) = load(&a.scenario)?;
+    let (sc, world) = load_with(&a.scenario, &a.set)?;
     let dir = a
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
@@ -328,16 +371,47 @@ fn cmd_run(a: RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn cmd_trials(dir: Option<PathBuf>, scenarios: &Path, no_rrd: bool) -> Result<ExitCode> {
-    let dir = dir.unwrap_or_else(|| PathBuf::from("runs/trials"));
-    let loaded: Vec<(Scenario, worlds::World)> = (1..=6)
-        .map(|i| load(&scenarios.join(format!("trial{i}.toml"))))
-        .collect::<Result<_>>()?;
-    let started = Instant::now();
-    let results: Vec<Result<(RunResult, serde_json::Value)>> = loaded
+/// The six trials of one estimator, run.
+struct SixTrials {
+    /// Per trial: name, result, summary.
+    runs: Vec<(String, RunResult, serde_json::Value)>,
+    /// The world of trial 1 (all six share it on the shipped course).
+    world: worlds::World,
+}
+
+impl SixTrials {
+    fn tracks(&self) -> Vec<crate::behaviour::Track> {
+        self.runs
+            .iter()
+            .map(|(_, r, _)| {
+                crate::behaviour::Track::from_steps(&r.steps, r.outcome == run::Outcome::TippedOver)
+            })
+            .collect()
+    }
+}
+
+/// Loads trial1..6 with `overrides` (all before anything is written).
+fn load_six(scenarios: &Path, overrides: &[Override]) -> Result<Vec<(Scenario, worlds::World)>> {
+    (1..=6)
+        .map(|i| load_with(&scenarios.join(format!("trial{i}.toml")), overrides))
+        .collect()
+}
+
+/// Runs loaded trial sets in parallel, set `k` into `dirs[k]/<trial name>`.
+fn run_sets(
+    sets: Vec<Vec<(Scenario, worlds::World)>>,
+    dirs: &[PathBuf],
+    no_rrd: bool,
+) -> Result<Vec<SixTrials>> {
+    let jobs: Vec<(usize, &Scenario, &worlds::World)> = sets
+        .iter()
+        .enumerate()
+        .flat_map(|(k, six)| six.iter().map(move |(sc, w)| (k, sc, w)))
+        .collect();
+    let results: Vec<Result<(RunResult, serde_json::Value)>> = jobs
         .par_iter()
-        .map(|(sc, world)| {
-            let d = dir.join(&sc.name);
+        .map(|&(k, sc, world)| {
+            let d = dirs[k].join(&sc.name);
             let sinks = Sinks {
                 rrd: (!no_rrd).then(|| d.join("recording.rrd")),
                 ..Default::default()
@@ -345,40 +419,162 @@ fn cmd_trials(dir: Option<PathBuf>, scenarios: &Path, no_rrd: bool) -> Result<Ex
             run_into(sc, world, &d, &sinks, false)
         })
         .collect();
-    let wall_s = started.elapsed().as_secs_f64();
-    let mut ok = Vec::new();
-    for (r, (sc, _)) in results.into_iter().zip(&loaded) {
-        ok.push((sc.name.clone(), r?));
+    let mut out: Vec<SixTrials> = Vec::new();
+    let mut results = results.into_iter();
+    for six in sets {
+        let mut runs = Vec::new();
+        let mut world = None;
+        for (sc, w) in six {
+            let (r, s) = results.next().context("missing trial result")??;
+            runs.push((sc.name.clone(), r, s));
+            world.get_or_insert(w);
+        }
+        out.push(SixTrials {
+            runs,
+            world: world.context("no trials")?,
+        });
     }
-    let runs: Vec<(&str, &RunResult)> = ok.iter().map(|(n, (r, _))| (n.as_str(), r)).collect();
-    let map = output::map_png(&loaded[0].1, &runs, "Trials 1-6 over the course (Fig. 4a)")?;
+    Ok(out)
+}
+
+fn cmd_trials(
+    dir: Option<PathBuf>,
+    scenarios: &Path,
+    no_rrd: bool,
+    overrides: &[Override],
+    matrix: bool,
+) -> Result<ExitCode> {
+    let dir = dir.unwrap_or_else(|| PathBuf::from("runs/trials"));
+    if matrix {
+        return cmd_matrix(&dir, scenarios, overrides);
+    }
+    let loaded = load_six(scenarios, overrides)?;
+    let started = Instant::now();
+    let six = run_sets(vec![loaded], std::slice::from_ref(&dir), no_rrd)?
+        .pop()
+        .context("no trials")?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let runs: Vec<(&str, &RunResult)> = six.runs.iter().map(|(n, r, _)| (n.as_str(), r)).collect();
+    let map = output::map_png(&six.world, &runs, "Trials 1-6 over the course (Fig. 4a)")?;
     output::write_atomic(&dir.join("map.png"), &map)?;
-    let sim_total: f64 = ok.iter().map(|(_, (r, _))| r.sim_time_s).sum();
+    let sim_total: f64 = six.runs.iter().map(|(_, r, _)| r.sim_time_s).sum();
     println!(
-        "{:<8} {:<12} {:>8} {:>10} {:>10} {:>8}",
-        "trial", "outcome", "time_s", "distance_m", "max_roll", "level"
+        "{:<8} {:<12} {:>8} {:>10} {:>10} {:>8} {:>9}",
+        "trial", "outcome", "time_s", "distance_m", "max_roll", "level", "flips/10s"
     );
+    let tracks = six.tracks();
     let mut table = Vec::new();
-    for (name, (_, s)) in &ok {
+    for ((name, _, s), t) in six.runs.iter().zip(&tracks) {
         println!(
-            "{:<8} {:<12} {:>8.1} {:>10.1} {:>10.1} {:>7.0}%",
+            "{:<8} {:<12} {:>8.1} {:>10.1} {:>10.1} {:>7.0}% {:>9.2}",
             name,
             s["outcome"].as_str().unwrap_or("?"),
             s["sim_time_s"].as_f64().unwrap_or(f64::NAN),
             s["distance_m"].as_f64().unwrap_or(f64::NAN),
             s["max_abs_roll_deg"].as_f64().unwrap_or(f64::NAN),
-            100.0 * s["time_on_level_frac"].as_f64().unwrap_or(f64::NAN)
+            100.0 * s["time_on_level_frac"].as_f64().unwrap_or(f64::NAN),
+            crate::behaviour::chatter_per_10s(t),
         );
         table.push(s.clone());
+    }
+    let checks = crate::behaviour::evaluate(&tracks, &six.world);
+    println!(
+        "\n{:<6} {:<48} {:<6} {:>10}  {}",
+        "trial", "behaviour", "", "value", "unit"
+    );
+    for c in &checks {
+        println!(
+            "{:<6} {:<48} {:<6} {:>10.3}  {} ({})",
+            c.trial,
+            c.behaviour,
+            if c.pass { "pass" } else { "FAIL" },
+            c.value,
+            c.unit,
+            c.threshold
+        );
     }
     println!(
         "six trials: {sim_total:.0} s simulated in {wall_s:.1} s wall (real-time factor {:.1})",
         sim_total / wall_s
     );
-    let text =
-        serde_json::to_string_pretty(&json!({ "trials": table })).context("encode trials")? + "\n";
+    let checks_json: Vec<serde_json::Value> = checks.iter().map(check_json).collect();
+    let text = serde_json::to_string_pretty(&json!({ "trials": table, "behaviours": checks_json }))
+        .context("encode trials")?
+        + "\n";
     output::write_atomic(&dir.join("trials.json"), text.as_bytes())?;
     eprintln!("map in {}", dir.join("map.png").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn check_json(c: &crate::behaviour::Check) -> serde_json::Value {
+    json!({
+        "trial": c.trial,
+        "behaviour": c.behaviour,
+        "pass": c.pass,
+        "value": c.value,
+        "unit": c.unit,
+        "threshold": c.threshold,
+        "n": c.n,
+    })
+}
+
+/// `sim trials DIR --matrix`: the six trials under every estimator; writes
+/// DIR/matrix.md, DIR/matrix.csv, DIR/map_<estimator>.png and each run in
+/// DIR/<estimator>/<trial>/ (no recordings).
+fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -> Result<ExitCode> {
+    let estimators = crate::config::Estimator::ALL;
+    let mut sets = Vec::new();
+    for e in estimators {
+        let mut ovs = overrides.to_vec();
+        ovs.push(Override {
+            key: "vision.estimator".into(),
+            value: toml::Value::String(e.name().into()),
+        });
+        sets.push(load_six(scenarios, &ovs)?);
+    }
+    // Remove stale tables first: a directory with matrix.md holds a
+    // complete matrix.
+    output::begin(dir)?;
+    for f in ["matrix.md", "matrix.csv"] {
+        let p = dir.join(f);
+        if p.exists() {
+            std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
+        }
+    }
+    let dirs: Vec<PathBuf> = estimators.iter().map(|e| dir.join(e.name())).collect();
+    let started = Instant::now();
+    let all = run_sets(sets, &dirs, true)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let mut columns = Vec::new();
+    for (e, six) in estimators.iter().zip(&all) {
+        let runs: Vec<(&str, &RunResult)> =
+            six.runs.iter().map(|(n, r, _)| (n.as_str(), r)).collect();
+        let map = output::map_png(
+            &six.world,
+            &runs,
+            &format!("Trials 1-6, estimator {}", e.name()),
+        )?;
+        output::write_atomic(&dir.join(format!("map_{}.png", e.name())), &map)?;
+        let tracks = six.tracks();
+        let chatter: Vec<f64> = tracks
+            .iter()
+            .map(crate::behaviour::chatter_per_10s)
+            .collect();
+        columns.push((crate::behaviour::evaluate(&tracks, &six.world), chatter));
+    }
+    let (md, csv) = output::matrix_tables(&estimators.map(|e| e.name()), &columns);
+    output::write_atomic(&dir.join("matrix.csv"), csv.as_bytes())?;
+    output::write_atomic(&dir.join("matrix.md"), md.as_bytes())?;
+    print!("{md}");
+    let sim_total: f64 = all
+        .iter()
+        .flat_map(|s| s.runs.iter().map(|(_, r, _)| r.sim_time_s))
+        .sum();
+    println!(
+        "matrix: {} runs, {sim_total:.0} s simulated in {wall_s:.1} s wall",
+        all.len() * 6
+    );
+    eprintln!("matrix in {}", dir.join("matrix.md").display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -588,6 +784,7 @@ fn parse_inputs(line: &str, where_: &str) -> Result<[Option<f64>; 12]> {
 fn decision_json(d: &nav::Decision) -> serde_json::Value {
     json!({
         "output": d.yaw_rate_deg_s,
+        "held": d.held,
         "fired": d.fired.iter().map(|f| json!({"rule": f.index, "text": f.text, "strength": f.strength})).collect::<Vec<_>>(),
     })
 }
@@ -606,13 +803,16 @@ fn cmd_fuzzy(inputs: Option<&str>, export: Option<&str>) -> Result<ExitCode> {
         (Some("-"), None) => {
             let stdin = std::io::stdin();
             let mut out = std::io::stdout().lock();
+            // Rows are successive frames: the controller's memory (its last
+            // output, held on a row where no rule fires) carries over.
+            let mut memory = nav::Memory::default();
             for (i, line) in stdin.lock().lines().enumerate() {
                 let line = line.context("cannot read stdin")?;
                 if line.trim().is_empty() {
                     continue;
                 }
                 let v = parse_inputs(&line, &format!("stdin line {}", i + 1))?;
-                writeln!(out, "{}", decision_json(&c.evaluate(&v)))?;
+                writeln!(out, "{}", decision_json(&c.evaluate_with(&v, &mut memory)))?;
             }
         }
         (Some(s), None) => {

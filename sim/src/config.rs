@@ -11,6 +11,13 @@
 //! Unknown keys are rejected; every error names the file and the key (TOML
 //! syntax errors give line and column). Degrees are converted to radians here,
 //! at the edge. This module does not run anything: it only reads and checks.
+//!
+//! Command-line overrides ([`Override`], `--set KEY=VALUE`): `KEY` is a dotted
+//! scenario key (`vision.estimator`, `start.heading_deg`), `VALUE` is parsed
+//! as a TOML value and taken as a string when it is not one. Overrides are
+//! written into the parsed TOML table of the scenario file before the typed
+//! deserialisation, so an unknown key or a wrong type fails exactly as it
+//! would in the file, and the error names the key.
 
 use std::path::{Path, PathBuf};
 
@@ -52,6 +59,87 @@ pub struct Scenario {
     pub truth: TruthParams,
     /// Optional scripted drive replacing the fuzzy controller.
     pub drive: Option<DriveParams>,
+    /// The `--set` overrides applied on top of the file, in order.
+    pub overrides: Vec<Override>,
+}
+
+/// One `--set KEY=VALUE` override of a scenario key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Override {
+    /// Dotted key path, e.g. `vision.estimator`.
+    pub key: String,
+    /// The value: `VALUE` parsed as TOML, or the raw text as a string.
+    pub value: toml::Value,
+}
+
+impl Override {
+    /// Parses `KEY=VALUE`. `KEY` is one or more dot-separated bare TOML keys
+    /// (letters, digits, `_`, `-`); `VALUE` is a TOML value (`3`, `-90.5`,
+    /// `true`, `"text"`, `[1, 2]`) or, when it is not valid TOML, the text
+    /// itself as a string (`truth`, `../worlds/flat.toml`).
+    pub fn parse(text: &str) -> Result<Override> {
+        let Some((key, value)) = text.split_once('=') else {
+            bail!("--set {text:?}: expected KEY=VALUE");
+        };
+        let key = key.trim();
+        let bare = |seg: &str| {
+            !seg.is_empty()
+                && seg
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        };
+        if !key.split('.').all(bare) {
+            bail!(
+                "--set {text:?}: `{key}` is not a dotted key (bare TOML keys joined by '.', e.g. vision.estimator)"
+            );
+        }
+        let value = value.trim();
+        let parsed = if value.contains(['\n', '\r']) {
+            None
+        } else {
+            toml::from_str::<toml::Table>(&format!("v = {value}"))
+                .ok()
+                .filter(|t| t.len() == 1)
+                .and_then(|mut t| t.remove("v"))
+        };
+        Ok(Override {
+            key: key.to_owned(),
+            value: parsed.unwrap_or_else(|| toml::Value::String(value.to_owned())),
+        })
+    }
+
+    /// `KEY=VALUE` with the value in TOML syntax.
+    pub fn to_text(&self) -> String {
+        format!("{}={}", self.key, self.value)
+    }
+
+    /// Writes the value into `table` at the dotted key, creating tables on
+    /// the way; fails when the path crosses a key that is not a table.
+    fn apply(&self, table: &mut toml::Table) -> Result<()> {
+        let mut segs: Vec<&str> = self.key.split('.').collect();
+        let last = segs.pop().unwrap_or_default();
+        let mut t = table;
+        let mut path = String::new();
+        for seg in segs {
+            if !path.is_empty() {
+                path.push('.');
+            }
+            path.push_str(seg);
+            let entry = t
+                .entry(seg.to_owned())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            t = match entry {
+                toml::Value::Table(inner) => inner,
+                other => bail!(
+                    "--set {}: `{path}` is a {}, not a table",
+                    self.to_text(),
+                    other.type_str()
+                ),
+            };
+        }
+        t.insert(last.to_owned(), self.value.clone());
+        Ok(())
+    }
 }
 
 /// Where and how the rover starts.
@@ -130,7 +218,9 @@ impl Default for SensorParams {
     }
 }
 
-/// Which slope estimator turns image angles into slopes.
+/// Which slope estimator turns image angles into slopes (`[vision]
+/// estimator`). To add one: a variant here, its name in [`Estimator::name`]
+/// and [`Estimator::ALL`], and its slope in `run::estimate_rows`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Estimator {
@@ -142,6 +232,30 @@ pub enum Estimator {
     /// Camera geometry with bands of a known azimuth
     /// (`vision.striation_azimuth_deg`) and the measured heading.
     Bands,
+    /// Privileged perception, the baseline: every cell below
+    /// `skip_top_rows` gets the ground-truth slope (as `truth_deg`) of the
+    /// terrain seen through the cell centre; no vision runs.
+    Truth,
+}
+
+impl Estimator {
+    /// Every estimator, in the order tables list them.
+    pub const ALL: [Estimator; 4] = [
+        Estimator::Truth,
+        Estimator::Paper,
+        Estimator::Perspective,
+        Estimator::Bands,
+    ];
+
+    /// The name used in scenario files, `summary.json` and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Estimator::Paper => "paper",
+            Estimator::Perspective => "perspective",
+            Estimator::Bands => "bands",
+            Estimator::Truth => "truth",
+        }
+    }
 }
 
 /// Vision settings exposed in scenarios.
@@ -370,9 +484,47 @@ fn non_negative(file: &Path, key: &str, value: f64) -> Result<f64> {
     }
 }
 
+/// Reads the scenario file, applies `overrides` to its TOML table and
+/// deserialises the result. Without overrides the file is deserialised
+/// directly (errors then show the line). With overrides, an error that one
+/// override causes on its own names that override.
+fn read_scenario(path: &Path, overrides: &[Override]) -> Result<RawScenario> {
+    if overrides.is_empty() {
+        return read_toml(path);
+    }
+    let table: toml::Table = read_toml(path)?;
+    let merged = |ovs: &[Override]| -> Result<toml::Table> {
+        let mut t = table.clone();
+        for o in ovs {
+            o.apply(&mut t)
+                .with_context(|| format!("{}", path.display()))?;
+        }
+        Ok(t)
+    };
+    let all = merged(overrides)?;
+    match RawScenario::deserialize(all) {
+        Ok(raw) => Ok(raw),
+        Err(e) => {
+            let msg = e.to_string().trim_end().replace('\n', " ");
+            for o in overrides {
+                if RawScenario::deserialize(merged(std::slice::from_ref(o))?).is_err() {
+                    bail!("{}: --set {}: {msg}", path.display(), o.to_text());
+                }
+            }
+            bail!("{} with the --set overrides: {msg}", path.display())
+        }
+    }
+}
+
 /// Reads and validates a scenario file and the world it names.
 pub fn load_scenario(path: &Path) -> Result<Scenario> {
-    let raw: RawScenario = read_toml(path)?;
+    load_scenario_with(path, &[])
+}
+
+/// [`load_scenario`] with `--set` overrides applied on top of the file (see
+/// [`Override`]); every check below then applies to the overridden values.
+pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenario> {
+    let raw: RawScenario = read_scenario(path, overrides)?;
     let f = path;
     let name = match raw.name {
         Some(n) if !n.trim().is_empty() => n,
@@ -549,6 +701,7 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
         control: raw.control,
         truth: raw.truth,
         drive,
+        overrides: overrides.to_vec(),
     })
 }
 
@@ -742,5 +895,61 @@ mod tests {
         assert!(e.contains("sensor.yaw_noise_std_deg"), "{e}");
         let e = err_of(WORLD, "world = \"w.toml\"\nduration_s = 10\n[start\n");
         assert!(e.contains("s.toml") && e.contains("line"), "{e}");
+    }
+
+    fn with_sets(sets: &[&str]) -> Result<Scenario> {
+        let d = tmpdir("sets");
+        write(&d, "w.toml", WORLD);
+        let s = write(&d, "s.toml", SC);
+        let ovs: Vec<Override> = sets.iter().map(|t| Override::parse(t).unwrap()).collect();
+        load_scenario_with(&s, &ovs)
+    }
+
+    #[test]
+    fn override_values_parse_as_toml_or_strings() {
+        let o = Override::parse("seed=7").unwrap();
+        assert_eq!((o.key.as_str(), o.value.as_integer()), ("seed", Some(7)));
+        let o = Override::parse("start.heading_deg=-90.5").unwrap();
+        assert_eq!(o.value.as_float(), Some(-90.5));
+        let o = Override::parse("vision.estimator=truth").unwrap();
+        assert_eq!(o.value.as_str(), Some("truth"));
+        let o = Override::parse("world=../a/b.toml").unwrap();
+        assert_eq!(o.value.as_str(), Some("../a/b.toml"));
+        let o = Override::parse("name=\"x y\"").unwrap();
+        assert_eq!(o.value.as_str(), Some("x y"));
+        assert!(Override::parse("seed").is_err());
+        assert!(Override::parse("=3").is_err());
+        assert!(Override::parse("vision..estimator=3").is_err());
+    }
+
+    #[test]
+    fn overrides_apply_before_deserialisation() {
+        let sc = with_sets(&[
+            "seed=9",
+            "start.heading_deg=-45",
+            "sensor.roll_noise_std_deg=0",
+            "vision.estimator=perspective",
+            "seed=11",
+        ])
+        .unwrap();
+        assert_eq!(sc.seed, 11, "the last override of a key wins");
+        assert!((sc.start.heading_rad + 45f64.to_radians()).abs() < 1e-12);
+        assert_eq!(sc.sensor.roll_noise_std_deg, 0.0);
+        assert_eq!(sc.vision.estimator, Estimator::Perspective);
+        assert_eq!(sc.overrides.len(), 5);
+        // Bad keys, types and values fail as in a file and name the key.
+        for (set, key) in [
+            ("bogus=1", "bogus"),
+            ("vision.bogus=1", "vision.bogus"),
+            ("seed=abc", "seed"),
+            ("vision.estimator=nonsense", "vision.estimator"),
+            ("start.x_m=1000", "start"),
+            ("duration_s=-1", "duration_s"),
+            ("seed.inner=1", "seed"),
+            ("sensor.roll_noise_std_deg=-1", "sensor.roll_noise_std_deg"),
+        ] {
+            let e = format!("{:#}", with_sets(&["seed=2", set]).unwrap_err());
+            assert!(e.contains(key) && e.contains("s.toml"), "{set}: {e}");
+        }
     }
 }

@@ -7,6 +7,7 @@
 //! [`record`] write CSV/JSON, PNG plots and Rerun recordings, [`study`] is the
 //! accuracy study and [`cli`] the command line. Only this crate does file IO.
 
+pub mod behaviour;
 pub mod camera;
 pub mod cli;
 pub mod config;

@@ -168,11 +168,7 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
         "time_on_level_frac": time_on_level_frac,
         "frames": res.frames,
         "seed": sc.seed,
-        "estimator": match sc.vision.estimator {
-            crate::config::Estimator::Paper => "paper",
-            crate::config::Estimator::Perspective => "perspective",
-            crate::config::Estimator::Bands => "bands",
-        },
+        "estimator": sc.vision.estimator.name(),
         "final_pose": last.map(|s| json!({
             "x_m": s.position_in_world.x,
             "y_m": s.position_in_world.y,
@@ -180,6 +176,10 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
         })),
         "accuracy": acc,
         "accuracy_by_estimator": by_estimator,
+        "overrides": sc.overrides.iter().map(|o| json!({
+            "key": o.key,
+            "value": o.value,
+        })).collect::<Vec<_>>(),
     })
 }
 
@@ -285,6 +285,16 @@ pub fn term_rgb(term: &str) -> [u8; 3] {
     }
 }
 
+/// The image angle to draw a row's line at: its line angle, or level for a
+/// row without one (the `truth` estimator runs no vision).
+pub fn display_angle_rad(r: &EstimateRow) -> f64 {
+    if r.image_angle_rad.is_finite() {
+        r.image_angle_rad
+    } else {
+        0.0
+    }
+}
+
 /// A camera frame annotated like the paper's Fig. 4c: each estimate's line
 /// through its centre, coloured by the fuzzy set of the slope the controller
 /// used, and a caption with time, roll and the command.
@@ -310,7 +320,8 @@ pub fn annotated_frame_png(f: &AnnotatedFrame) -> Result<Vec<u8>> {
     let controller = nav::Controller::paper();
     let half = 0.42 * f64::from(w) / f.grid_cols.max(1) as f64;
     for r in &f.rows {
-        let (s, c) = r.image_angle_rad.sin_cos();
+        // Truth-mode rows have no image line: drawn level, coloured by set.
+        let (s, c) = display_angle_rad(r).sin_cos();
         let (du, dv) = (c * half, -s * half);
         let [cr, cg, cb] = term_rgb(controller.input_term(r.slope_rad.to_degrees()));
         plot::draw_line_rgb(
@@ -372,4 +383,68 @@ pub fn write_run(
         dir: dir.to_path_buf(),
         summary,
     })
+}
+
+/// The estimator × behaviour matrix as Markdown and CSV: one row per trial
+/// and behaviour, one column per estimator, each cell `pass` or `FAIL` with
+/// the key number; then one row of command sign changes per 10 s per trial.
+/// `columns[k]` holds estimator `names[k]`'s checks (all in the same order)
+/// and its chatter per trial.
+pub fn matrix_tables(
+    names: &[&str],
+    columns: &[(Vec<crate::behaviour::Check>, Vec<f64>)],
+) -> (String, String) {
+    let mut md = String::from("| trial | behaviour | unit | threshold |");
+    let mut csv = String::from("trial,behaviour,unit,threshold");
+    for n in names {
+        let _ = write!(md, " {n} |");
+        let _ = write!(csv, ",{n}");
+    }
+    md.push_str("\n| --- | --- | --- | --- |");
+    for _ in names {
+        md.push_str(" --- |");
+    }
+    md.push('\n');
+    csv.push('\n');
+    let rows = columns.first().map(|c| c.0.len()).unwrap_or(0);
+    for i in 0..rows {
+        let c0 = &columns[0].0[i];
+        let _ = write!(
+            md,
+            "| {} | {} | {} | {} |",
+            c0.trial, c0.behaviour, c0.unit, c0.threshold
+        );
+        let _ = write!(
+            csv,
+            "{},{},{},{}",
+            c0.trial,
+            c0.behaviour,
+            c0.unit,
+            c0.threshold.replace(',', ";")
+        );
+        for (checks, _) in columns {
+            let c = &checks[i];
+            let cell = format!("{} {:.2}", if c.pass { "pass" } else { "FAIL" }, c.value);
+            let _ = write!(md, " {cell} |");
+            let _ = write!(csv, ",{cell}");
+        }
+        md.push('\n');
+        csv.push('\n');
+    }
+    let trials = columns.first().map(|c| c.1.len()).unwrap_or(0);
+    for t in 0..trials {
+        let _ = write!(
+            md,
+            "| {} | command sign changes | per 10 s | (measured) |",
+            t + 1
+        );
+        let _ = write!(csv, "{},command sign changes,per 10 s,(measured)", t + 1);
+        for (_, chatter) in columns {
+            let _ = write!(md, " {:.2} |", chatter[t]);
+            let _ = write!(csv, ",{:.2}", chatter[t]);
+        }
+        md.push('\n');
+        csv.push('\n');
+    }
+    (md, csv)
 }

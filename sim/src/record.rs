@@ -295,7 +295,7 @@ impl Recorder {
         let mut colors = Vec::with_capacity(fr.rows.len());
         let cell_w = f64::from(k.width_px) / fr.grid_cols.max(1) as f64;
         for r in fr.rows {
-            let (s, c) = r.image_angle_rad.sin_cos();
+            let (s, c) = crate::output::display_angle_rad(r).sin_cos();
             let half = 0.4 * cell_w;
             let (du, dv) = (c * half, -s * half);
             strips.push(vec![

@@ -7,7 +7,10 @@
 //! turns the angles into slopes in the global frame (paper mode: angle minus
 //! measured roll; perspective mode: the tilted stripe's vanishing point), each
 //! estimate gets its ground truth, and the controller (or a scripted drive)
-//! issues a yaw-rate command that holds until the next frame. Outputs: a
+//! issues a yaw-rate command that holds until the next frame. Under the
+//! `truth` estimator (privileged perception) no vision runs: every cell below
+//! `skip_top_rows` gets the ground truth at its centre, and frames are
+//! rendered only for observers that want them. Outputs: a
 //! [`RunResult`] with one row per step and one per estimate.
 //!
 //! Observers ([`Observer`]) see every step and frame but cannot change the
@@ -121,11 +124,23 @@ pub trait Observer {
     fn on_step(&mut self, _row: &StepRow) {}
     /// Called after each processed frame.
     fn on_frame(&mut self, _frame: &FrameRecord<'_>) {}
+    /// Whether this observer wants the camera frame processed at `t_s`.
+    /// Under the `truth` estimator no frame is needed for the run itself,
+    /// so one is rendered (and [`Observer::on_frame`] called) only when an
+    /// observer wants it; under every other estimator all frames are
+    /// rendered and observed. The answer never changes the run.
+    fn wants_frame(&self, _t_s: f64) -> bool {
+        true
+    }
 }
 
 /// An observer that does nothing.
 pub struct NoObserver;
-impl Observer for NoObserver {}
+impl Observer for NoObserver {
+    fn wants_frame(&self, _t_s: f64) -> bool {
+        false
+    }
+}
 
 /// The result of one run.
 #[derive(Clone, Debug)]
@@ -189,12 +204,15 @@ pub fn simulate(
             y_m: sc.start.y_m,
         },
     )?;
+    let truth_mode = sc.vision.estimator == Estimator::Truth;
     let n_steps = (sc.duration_s / sc.dt_s).round().max(1.0) as usize;
     let steps_per_frame = ((1.0 / sc.control.rate_hz) / sc.dt_s).round().max(1.0) as usize;
 
     let mut steps = Vec::with_capacity(n_steps + 1);
     let mut estimates = Vec::new();
     let mut cmd = 0.0;
+    // The controller's one piece of state: its last output (lock-previous).
+    let mut memory = nav::Memory::default();
     let mut measured = sensor.read(&state);
     let mut distance_m = 0.0;
     let mut frames = 0usize;
@@ -217,34 +235,53 @@ pub fn simulate(
                 state.roll_rad,
                 state.pitch_rad,
             );
-            let frame = crate::render::render(
-                world,
-                &camera,
-                &crate::render::RenderParams::from_camera(&sc.camera),
-                crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
-            );
-            let est = vision::estimate(&frame.gray, &vparams);
-            let rows = estimate_rows(sc, &camera, &est, &measured, &truth, t_s, frames);
+            // The truth oracle needs no pixels: render only for observers.
+            let frame = (!truth_mode || observer.wants_frame(t_s)).then(|| {
+                crate::render::render(
+                    world,
+                    &camera,
+                    &crate::render::RenderParams::from_camera(&sc.camera),
+                    crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
+                )
+            });
+            let (est, rows) = match (&frame, truth_mode) {
+                (Some(f), false) => {
+                    let est = vision::estimate(&f.gray, &vparams);
+                    let rows = estimate_rows(sc, &camera, &est, &measured, &truth, t_s, frames);
+                    (est, rows)
+                }
+                _ => (
+                    vision::FrameEstimate {
+                        width: sc.camera.width_px,
+                        height: sc.camera.height_px,
+                        mask_thresholds: [0, 255],
+                        cells: Vec::new(),
+                    },
+                    truth_rows(sc, &camera, &truth, t_s, frames),
+                ),
+            };
             let decision = match &sc.drive {
                 None => {
                     let grid = slope_grid(sc, &rows);
-                    let d = controller.evaluate_grid(&grid)?;
+                    let d = controller.evaluate_grid_with(&grid, &mut memory)?;
                     cmd = d.yaw_rate_deg_s.to_radians();
                     Some(d)
                 }
                 Some(_) => None,
             };
-            observer.on_frame(&FrameRecord {
-                index: frames,
-                t_s,
-                camera: &camera,
-                frame: &frame,
-                estimate: &est,
-                rows: &rows,
-                decision: decision.as_ref(),
-                grid_cols: sc.vision.grid_cols,
-                roll_measured_rad: measured.roll_rad,
-            });
+            if let Some(frame) = &frame {
+                observer.on_frame(&FrameRecord {
+                    index: frames,
+                    t_s,
+                    camera: &camera,
+                    frame,
+                    estimate: &est,
+                    rows: &rows,
+                    decision: decision.as_ref(),
+                    grid_cols: sc.vision.grid_cols,
+                    roll_measured_rad: measured.roll_rad,
+                });
+            }
             estimates.extend_from_slice(&rows);
             frames += 1;
         }
@@ -380,6 +417,8 @@ fn estimate_rows(
                 Estimator::Paper => paper,
                 Estimator::Perspective => persp,
                 Estimator::Bands => bands,
+                // Truth rows come from `truth_rows`; never reached.
+                Estimator::Truth => f64::NAN,
             };
             let (truth_rad, range_m) = truth
                 .slope_at_pixel(camera, c.u_px, c.v_px)
@@ -402,6 +441,57 @@ fn estimate_rows(
             }
         })
         .collect()
+}
+
+/// The `truth` estimator's rows: one per grid cell below `skip_top_rows`
+/// whose centre ray hits the terrain, with the ground-truth slope there (the
+/// construction of [`GroundTruth::slope_at_pixel`], as `truth_deg`) as the
+/// slope the controller uses. No image line: `image_angle_rad` and the
+/// vision estimates are NaN, confidence 1.
+fn truth_rows(
+    sc: &Scenario,
+    camera: &Camera,
+    truth: &GroundTruth,
+    t_s: f64,
+    frame: usize,
+) -> Vec<EstimateRow> {
+    let grid = vision::GridParams {
+        rows: sc.vision.grid_rows,
+        cols: sc.vision.grid_cols,
+    };
+    let layout = vision::grid::CellLayout::new(
+        sc.camera.width_px as usize,
+        sc.camera.height_px as usize,
+        &grid,
+    );
+    let mut out = Vec::new();
+    for row in sc.vision.skip_top_rows..sc.vision.grid_rows {
+        for col in 0..sc.vision.grid_cols {
+            let r = layout.rect(row * sc.vision.grid_cols + col);
+            let u_px = 0.5 * (r.x0 + r.x1) as f64;
+            let v_px = 0.5 * (r.y0 + r.y1) as f64;
+            let Some((truth_rad, range_m)) = truth.slope_at_pixel(camera, u_px, v_px) else {
+                continue;
+            };
+            out.push(EstimateRow {
+                t_s,
+                frame,
+                row,
+                col,
+                u_px,
+                v_px,
+                image_angle_rad: f64::NAN,
+                slope_rad: truth_rad,
+                paper_slope_rad: f64::NAN,
+                perspective_slope_rad: f64::NAN,
+                bands_slope_rad: f64::NAN,
+                truth_rad,
+                range_m,
+                confidence: 1.0,
+            });
+        }
+    }
+    out
 }
 
 /// The controller's input grid from a frame's rows (degrees; missing cells

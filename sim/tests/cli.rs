@@ -292,3 +292,104 @@ fn fuzzy_inputs_and_export() {
     assert!(text.contains("Engine:") && text.contains("RuleBlock:"));
     assert!(text.matches("rule:").count() >= 14);
 }
+
+/// `sim run --set`: overrides reach the run and are listed in summary.json;
+/// a bad key, value or estimator name exits non-zero, names the key and
+/// leaves no summary.json.
+#[test]
+fn run_set_overrides() {
+    let d = tmp("set");
+    std::fs::write(d.join("w.toml"), WORLD).unwrap();
+    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    let run = |tag: &str, sets: &[&str]| {
+        let out = d.join(tag);
+        let mut args = vec![
+            "run".to_owned(),
+            d.join("s.toml").display().to_string(),
+            "--out".to_owned(),
+            out.display().to_string(),
+            "--no-rrd".to_owned(),
+        ];
+        for s in sets {
+            args.push("--set".to_owned());
+            args.push((*s).to_owned());
+        }
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        (sim(&a), out)
+    };
+    let (o, out) = run(
+        "good",
+        &[
+            "seed=5",
+            "start.heading_deg=-30",
+            "vision.estimator=perspective",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["seed"], 5);
+    assert_eq!(s["estimator"], "perspective");
+    let ov = s["overrides"].as_array().unwrap();
+    assert_eq!(ov.len(), 3);
+    assert_eq!(ov[1]["key"], "start.heading_deg");
+    assert_eq!(ov[1]["value"], -30);
+    let path = std::fs::read_to_string(out.join("path.csv")).unwrap();
+    let h0: f64 = path
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(4)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((h0 + 30.0).abs() < 1e-9, "start heading {h0}");
+    for (tag, set, key) in [
+        ("unknown", "vision.bogus=1", "vision.bogus"),
+        ("unknown_top", "speed=3", "speed"),
+        ("type", "seed=\"x\"", "seed"),
+        ("estimator", "vision.estimator=nonsense", "vision.estimator"),
+        (
+            "negative",
+            "sensor.roll_noise_std_deg=-1",
+            "sensor.roll_noise_std_deg",
+        ),
+        ("not_table", "seed.x=1", "seed"),
+        ("no_equals", "seed", "seed"),
+    ] {
+        let (o, out) = run(tag, &[set]);
+        let e = stderr(&o);
+        assert!(!o.status.success(), "{tag}: succeeded");
+        assert_ne!(o.status.code(), Some(101), "{tag}: panicked: {e}");
+        assert!(!e.contains("panicked"), "{tag}: {e}");
+        assert!(e.contains(key), "{tag}: error does not name {key:?}: {e}");
+        assert!(
+            !out.join("summary.json").exists(),
+            "{tag}: left a summary.json"
+        );
+        assert!(!out.join("path.csv").exists(), "{tag}: wrote path.csv");
+    }
+}
+
+/// `sim trials --set` with a bad key fails before any trial runs.
+#[test]
+fn trials_set_bad_key_writes_nothing() {
+    let d = tmp("trials_set");
+    let out = d.join("out");
+    let o = sim(&[
+        "trials",
+        out.to_str().unwrap(),
+        "--no-rrd",
+        "--set",
+        "vision.estimator=nonsense",
+    ]);
+    let e = stderr(&o);
+    assert!(!o.status.success());
+    assert_ne!(o.status.code(), Some(101), "panicked: {e}");
+    assert!(
+        e.contains("vision.estimator") && e.contains("trial1.toml"),
+        "{e}"
+    );
+    assert!(!out.exists(), "wrote {}", out.display());
+}

@@ -29,7 +29,22 @@ pub fn out_dir(tag: &str) -> PathBuf {
 /// Runs `scenario` (a path relative to the repo root) into `dir`, with or
 /// without a Rerun recording, exactly as `sim run` does.
 pub fn run_scenario(scenario: &str, dir: &Path, record: bool) -> serde_json::Value {
-    let (sc, world) = sim::cli::load(&repo_root().join(scenario)).expect("scenario loads");
+    run_scenario_with(scenario, dir, record, &[])
+}
+
+/// [`run_scenario`] with `--set KEY=VALUE` overrides, as `sim run --set`.
+pub fn run_scenario_with(
+    scenario: &str,
+    dir: &Path,
+    record: bool,
+    overrides: &[&str],
+) -> serde_json::Value {
+    let ovs: Vec<sim::config::Override> = overrides
+        .iter()
+        .map(|o| sim::config::Override::parse(o).expect("override parses"))
+        .collect();
+    let (sc, world) =
+        sim::cli::load_with(&repo_root().join(scenario), &ovs).expect("scenario loads");
     let sinks = sim::record::Sinks {
         rrd: record.then(|| dir.join("recording.rrd")),
         ..Default::default()
@@ -82,5 +97,23 @@ impl Csv {
         self.cols
             .get(name)
             .unwrap_or_else(|| panic!("no column {name}"))
+    }
+}
+
+/// The track of a run directory's `path.csv` (and whether `summary.json`
+/// says it tipped over), for `sim::behaviour`.
+pub fn track_of(dir: &Path, summary: &serde_json::Value) -> sim::behaviour::Track {
+    let c = Csv::read(&dir.join("path.csv"));
+    sim::behaviour::Track {
+        t_s: c.col("t_s").to_vec(),
+        x_m: c.col("x_m").to_vec(),
+        y_m: c.col("y_m").to_vec(),
+        z_m: c.col("z_m").to_vec(),
+        heading_deg: c.col("heading_deg").to_vec(),
+        roll_deg: c.col("roll_deg").to_vec(),
+        pitch_deg: c.col("pitch_deg").to_vec(),
+        terrain_slope_deg: c.col("terrain_slope_deg").to_vec(),
+        cmd_deg_s: c.col("yaw_rate_cmd_deg_s").to_vec(),
+        tipped: summary["outcome"] == "tipped_over",
     }
 }

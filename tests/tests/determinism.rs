@@ -8,7 +8,16 @@ use std::path::Path;
 use tests::{out_dir, repo_root};
 
 fn run(dir: &Path, threads: usize, record: bool) -> (Vec<u8>, Vec<u8>) {
-    let (mut sc, world) = sim::cli::load(&repo_root().join("scenarios/trial4.toml")).unwrap();
+    run_with(dir, threads, record, &[])
+}
+
+fn run_with(dir: &Path, threads: usize, record: bool, sets: &[&str]) -> (Vec<u8>, Vec<u8>) {
+    let ovs: Vec<sim::config::Override> = sets
+        .iter()
+        .map(|s| sim::config::Override::parse(s).unwrap())
+        .collect();
+    let (mut sc, world) =
+        sim::cli::load_with(&repo_root().join("scenarios/trial4.toml"), &ovs).unwrap();
     sc.duration_s = 15.0;
     let sinks = sim::record::Sinks {
         rrd: record.then(|| dir.join("recording.rrd")),
@@ -42,4 +51,29 @@ fn same_bits_across_threads_and_logging() {
         "estimates.csv differs between runs"
     );
     assert!(base.join("t1_log/recording.rrd").metadata().unwrap().len() > 0);
+}
+
+/// The truth oracle renders frames only for observers: with the recording
+/// (every frame rendered) and without (almost none), the run is the same.
+#[test]
+fn truth_runs_do_not_depend_on_observers() {
+    let base = out_dir("determinism-truth");
+    let sets = ["vision.estimator=truth"];
+    let a = run_with(&base.join("log"), 2, true, &sets);
+    let b = run_with(&base.join("nolog"), 1, false, &sets);
+    let rows = a.1.iter().filter(|&&c| c == b'\n').count();
+    assert!(rows > 1000, "only {rows} truth estimates");
+    assert!(
+        a.0 == b.0,
+        "path.csv differs with and without the recording"
+    );
+    assert!(
+        a.1 == b.1,
+        "estimates.csv differs with and without the recording"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(base.join("nolog/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(s["estimator"], "truth");
+    assert_eq!(s["overrides"][0]["key"], "vision.estimator");
 }
