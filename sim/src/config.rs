@@ -516,6 +516,13 @@ fn read_scenario(path: &Path, overrides: &[Override]) -> Result<RawScenario> {
     }
 }
 
+/// Whether `overrides` fit the scenario file: every key exists and every
+/// value has the right type (the deserialisation of [`load_scenario_with`],
+/// without its range checks and without reading the world).
+pub fn check_overrides(path: &Path, overrides: &[Override]) -> Result<()> {
+    read_scenario(path, overrides).map(|_| ())
+}
+
 /// Reads and validates a scenario file and the world it names.
 pub fn load_scenario(path: &Path) -> Result<Scenario> {
     load_scenario_with(path, &[])

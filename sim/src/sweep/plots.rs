@@ -150,6 +150,42 @@ impl Ranged for Ticked {
 const WIDTH: u32 = 1000;
 const HEIGHT: u32 = 620;
 
+/// Supersampling: plots are drawn at S times the size and averaged down,
+/// which smooths lines and halves the text's per-glyph rounding.
+const S: u32 = 2;
+
+/// `n` output pixels in drawing pixels.
+const fn px(n: i32) -> i32 {
+    n * S as i32
+}
+
+/// A font size in drawing pixels.
+fn fs(n: i32) -> (&'static str, i32) {
+    (FAMILY, px(n))
+}
+
+/// Averages S × S blocks of an RGB8 buffer of `w × h` output pixels.
+fn downsample(big: &[u8], w: u32, h: u32) -> Vec<u8> {
+    let (w, h, s) = (w as usize, h as usize, S as usize);
+    let bw = w * s;
+    let mut out = vec![0u8; w * h * 3];
+    for y in 0..h {
+        for x in 0..w {
+            for c in 0..3 {
+                let mut sum = 0u32;
+                for dy in 0..s {
+                    for dx in 0..s {
+                        sum += u32::from(big[((y * s + dy) * bw + x * s + dx) * 3 + c]);
+                    }
+                }
+                let n = (s * s) as u32;
+                out[(y * w + x) * 3 + c] = ((sum + n / 2) / n) as u8;
+            }
+        }
+    }
+    out
+}
+
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plot: {e}")
 }
@@ -164,7 +200,8 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
         return (0.0, 1.0);
     }
-    if hi > lo {
+    let scale = lo.abs().max(hi.abs()).max(1e-300);
+    if hi - lo > 1e-9 * scale {
         let p = 0.06 * (hi - lo);
         (lo - p, hi + p)
     } else {
@@ -177,15 +214,15 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
 pub fn line_png(p: &LinePlot) -> Result<Vec<u8>> {
     font()?;
     let (w, h) = (WIDTH, HEIGHT);
-    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let mut buf = vec![255u8; (w * h * S * S * 3) as usize];
     let legend_w = {
         let longest = p.series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0) as u32;
-        (60 + 8 * longest).clamp(140, 360)
+        (60 + 8 * longest).clamp(140, 360) * S
     };
     {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut buf, (w * S, h * S)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let (left, right) = root.split_horizontally(w - legend_w);
+        let (left, right) = root.split_horizontally(w * S - legend_w);
         let xs: Vec<f64> = p.ticks.iter().map(|t| t.0).collect();
         let (x0, x1) = padded(
             xs.iter().copied().fold(f64::INFINITY, f64::min),
@@ -204,10 +241,10 @@ pub fn line_png(p: &LinePlot) -> Result<Vec<u8>> {
         let (y0, y1) = if p.y_range.is_some() { (y0 - 0.03 * (y1 - y0), y1 + 0.03 * (y1 - y0)) } else { (y0, y1) };
         let ticks = p.ticks.clone();
         let mut chart = ChartBuilder::on(&left)
-            .caption(&p.title, (FAMILY, 22))
-            .margin(14)
-            .x_label_area_size(52)
-            .y_label_area_size(78)
+            .caption(&p.title, fs(22))
+            .margin(px(14))
+            .x_label_area_size(px(52))
+            .y_label_area_size(px(78))
             .build_cartesian_2d(Ticked { lo: x0, hi: x1, ticks: xs.clone() }, y0..y1)
             .map_err(err)?;
         let fmt = move |v: &f64| -> String {
@@ -217,51 +254,55 @@ pub fn line_png(p: &LinePlot) -> Result<Vec<u8>> {
                 .map(|t| t.1.clone())
                 .unwrap_or_default()
         };
+        // y ticks with as many decimals as their spacing needs.
+        let decimals = (-((y1 - y0) / 8.0).log10()).ceil().clamp(0.0, 8.0) as usize;
+        let fy = move |v: &f64| format!("{v:.decimals$}");
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc(&p.x_label)
             .y_desc(&p.y_label)
             .x_label_formatter(&fmt)
+            .y_label_formatter(&fy)
             .y_labels(8)
-            .label_style((FAMILY, 15))
-            .axis_desc_style((FAMILY, 17))
+            .label_style(fs(15))
+            .axis_desc_style(fs(17))
             .draw()
             .map_err(err)?;
         for (i, s) in p.series.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
             chart
-                .draw_series(LineSeries::new(s.points.iter().map(|q| (q.x, q.y)), c.stroke_width(2)))
+                .draw_series(LineSeries::new(s.points.iter().map(|q| (q.x, q.y)), c.stroke_width(px(2) as u32)))
                 .map_err(err)?;
             chart
                 .draw_series(s.points.iter().map(|q| {
-                    ErrorBar::new_vertical(q.x, q.lo, q.y, q.hi, c.stroke_width(1), 10)
+                    ErrorBar::new_vertical(q.x, q.lo, q.y, q.hi, c.stroke_width(px(1) as u32), px(10) as u32)
                 }))
                 .map_err(err)?;
             chart
-                .draw_series(s.points.iter().map(|q| Circle::new((q.x, q.y), 4, c.filled())))
+                .draw_series(s.points.iter().map(|q| Circle::new((q.x, q.y), px(4), c.filled())))
                 .map_err(err)?;
         }
         // The legend, outside the axes.
-        let font = (FAMILY, 15).into_font().color(&BLACK);
+        let font = fs(15).into_font().color(&BLACK);
         for (i, s) in p.series.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
-            let y = 70 + 26 * i as i32;
+            let y = px(70 + 26 * i as i32);
             right
-                .draw(&PathElement::new(vec![(4, y), (30, y)], c.stroke_width(2)))
+                .draw(&PathElement::new(vec![(px(4), y), (px(30), y)], c.stroke_width(px(2) as u32)))
                 .map_err(err)?;
-            right.draw(&Circle::new((17, y), 4, c.filled())).map_err(err)?;
+            right.draw(&Circle::new((px(17), y), px(4), c.filled())).map_err(err)?;
             right
                 .draw(&Text::new(
                     s.label.clone(),
-                    (38, y),
+                    (px(38), y),
                     font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
                 ))
                 .map_err(err)?;
         }
         root.present().map_err(err)?;
     }
-    encode(&buf, w, h)
+    encode(&downsample(&buf, w, h), w, h)
 }
 
 /// Viridis at `t` in [0, 1] (matplotlib's map, linear between 9 anchors).
@@ -290,7 +331,7 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
     font()?;
     let (nx, ny) = (m.x_levels.len().max(1), m.y_levels.len().max(1));
     let (w, h) = (WIDTH, HEIGHT.max(200 + 40 * ny as u32).min(2000));
-    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let mut buf = vec![255u8; (w * h * S * S * 3) as usize];
     let (z0, z1) = m.z_range.unwrap_or_else(|| {
         let (lo, hi) = m
             .cells
@@ -298,29 +339,31 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
             .flatten()
             .filter(|v| v.is_finite())
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-        if lo.is_finite() && hi > lo {
+        let scale = lo.abs().max(hi.abs()).max(1e-300);
+        if lo.is_finite() && hi - lo > 1e-9 * scale {
             (lo, hi)
         } else if lo.is_finite() {
-            (lo - 0.5, hi + 0.5)
+            let d = if lo == 0.0 { 0.5 } else { 0.05 * lo.abs() };
+            (lo - d, hi + d)
         } else {
             (0.0, 1.0)
         }
     });
     let norm = |v: f64| (v - z0) / (z1 - z0);
     {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut buf, (w * S, h * S)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let bar_w = 150;
-        let (left, right) = root.split_horizontally(w - bar_w);
+        let bar_w = 150 * S;
+        let (left, right) = root.split_horizontally(w * S - bar_w);
         let xl = m.x_levels.clone();
         let yl = m.y_levels.clone();
         let centres = |n: usize| (0..n).map(|i| i as f64 + 0.5).collect::<Vec<f64>>();
         let label_w = 10 + 8 * yl.iter().map(|s| s.chars().count()).max().unwrap_or(1) as u32;
         let mut chart = ChartBuilder::on(&left)
-            .caption(&m.title, (FAMILY, 22))
-            .margin(14)
-            .x_label_area_size(52)
-            .y_label_area_size(label_w.clamp(60, 220) + 30)
+            .caption(&m.title, fs(22))
+            .margin(px(14))
+            .x_label_area_size(px(52))
+            .y_label_area_size((label_w.clamp(60, 220) + 30) * S)
             .build_cartesian_2d(
                 Ticked { lo: 0.0, hi: nx as f64, ticks: centres(nx) },
                 Ticked { lo: 0.0, hi: ny as f64, ticks: centres(ny) },
@@ -339,8 +382,8 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
             .y_desc(&m.y_label)
             .x_label_formatter(&fx)
             .y_label_formatter(&fy)
-            .label_style((FAMILY, 15))
-            .axis_desc_style((FAMILY, 17))
+            .label_style(fs(15))
+            .axis_desc_style(fs(17))
             .draw()
             .map_err(err)?;
         for iy in 0..ny {
@@ -357,7 +400,7 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
                 chart
                     .draw_series(std::iter::once(Rectangle::new(
                         [(ix as f64, iy as f64), (ix as f64 + 1.0, iy as f64 + 1.0)],
-                        WHITE.stroke_width(1),
+                        WHITE.stroke_width(px(1) as u32),
                     )))
                     .map_err(err)?;
                 let text = m.text.get(k).cloned().unwrap_or_default();
@@ -368,21 +411,22 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
                 for (j, line) in lines.iter().enumerate() {
                     // Lines stacked about the cell centre, in data units.
                     let dy = (n - 1.0) / 2.0 - j as f64;
-                    let y = iy as f64 + 0.5 + dy * 0.16 / ny as f64 * 4.0_f64.min(ny as f64);
+                    let cell_px = (f64::from(h) - 110.0) / ny as f64;
+                    let y = iy as f64 + 0.5 + dy * 20.0 / cell_px;
                     let size = if j == 0 { 17 } else { 13 };
                     chart
                         .draw_series(std::iter::once(Text::new(
                             (*line).to_owned(),
                             (ix as f64 + 0.5, y),
-                            (FAMILY, size).into_font().color(&col).pos(Pos::new(HPos::Center, VPos::Center)),
+                            fs(size).into_font().color(&col).pos(Pos::new(HPos::Center, VPos::Center)),
                         )))
                         .map_err(err)?;
                 }
             }
         }
         // Colour bar.
-        let (top, bottom) = (60i32, h as i32 - 80);
-        let (bx0, bx1) = (16i32, 40i32);
+        let (top, bottom) = (px(60), px(h as i32 - 80));
+        let (bx0, bx1) = (px(16), px(40));
         for y in top..bottom {
             let t = 1.0 - f64::from(y - top) / f64::from(bottom - top - 1);
             right
@@ -390,19 +434,19 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
                 .map_err(err)?;
         }
         right
-            .draw(&Rectangle::new([(bx0, top), (bx1, bottom)], BLACK.stroke_width(1)))
+            .draw(&Rectangle::new([(bx0, top), (bx1, bottom)], BLACK.stroke_width(px(1) as u32)))
             .map_err(err)?;
-        let font = (FAMILY, 14).into_font().color(&BLACK);
+        let font = fs(14).into_font().color(&BLACK);
         for k in 0..=4 {
             let t = f64::from(k) / 4.0;
             let y = bottom - ((f64::from(bottom - top)) * t).round() as i32;
             right
-                .draw(&PathElement::new(vec![(bx1, y), (bx1 + 5, y)], BLACK.stroke_width(1)))
+                .draw(&PathElement::new(vec![(bx1, y), (bx1 + px(5), y)], BLACK.stroke_width(px(1) as u32)))
                 .map_err(err)?;
             right
                 .draw(&Text::new(
                     super::merge::short(z0 + t * (z1 - z0)),
-                    (bx1 + 8, y),
+                    (bx1 + px(8), y),
                     font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
                 ))
                 .map_err(err)?;
@@ -410,13 +454,13 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
         right
             .draw(&Text::new(
                 m.z_label.clone(),
-                (bx0, top - 30),
+                (bx0, top - px(30)),
                 font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
             ))
             .map_err(err)?;
         root.present().map_err(err)?;
     }
-    encode(&buf, w, h)
+    encode(&downsample(&buf, w, h), w, h)
 }
 
 #[cfg(test)]
