@@ -197,3 +197,45 @@ fn bad_specs_and_shards_are_refused_before_anything_is_written() {
     }
     eprintln!("{} bad inputs refused", cases.len());
 }
+
+#[test]
+fn slurm_array_campaign() {
+    let have = |c: &str| {
+        Command::new("sh")
+            .args(["-c", &format!("command -v {c}")])
+            .stdout(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    let missing: Vec<&str> = ["slurmctld", "slurmd", "sbatch", "munged", "mungekey"]
+        .into_iter()
+        .filter(|c| !have(c))
+        .collect();
+    if !missing.is_empty() {
+        eprintln!(
+            "SKIPPED slurm_array_campaign: {} not installed (tools/slurm_smoke.sh installs slurm-wlm and munge)",
+            missing.join(", ")
+        );
+        return;
+    }
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+    let o = Command::new("bash")
+        .arg(repo.join("tools/slurm_smoke.sh"))
+        .arg("--no-install")
+        .env("SIM", env!("CARGO_BIN_EXE_sim"))
+        .output()
+        .expect("run tools/slurm_smoke.sh");
+    let out = String::from_utf8_lossy(&o.stdout);
+    match o.status.code() {
+        Some(0) => {
+            assert!(out.contains("merged byte-identical"), "{out}");
+            eprintln!("{}", out.lines().last().unwrap_or_default());
+        }
+        Some(77) => eprintln!("SKIPPED slurm_array_campaign: {out}"),
+        _ => panic!(
+            "tools/slurm_smoke.sh failed ({:?}):\n{out}\n{}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr)
+        ),
+    }
+}
