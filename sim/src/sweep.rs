@@ -91,17 +91,30 @@ pub fn run(a: SweepArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    let spec_path = a.spec.context("give a campaign spec (sim sweep SPEC.toml) or `sim sweep merge DIR`")?;
+    let spec_path = a
+        .spec
+        .context("give a campaign spec (sim sweep SPEC.toml) or `sim sweep merge DIR`")?;
     let prep = exec::prepare(&spec_path)?;
     if a.list {
         let c = &prep.campaign;
-        println!("id,point,{}seed", c.axes.iter().map(|x| format!("{},", table::csv_field(&x.key))).collect::<String>());
+        println!(
+            "id,point,{}seed",
+            c.axes
+                .iter()
+                .map(|x| format!("{},", table::csv_field(&x.key)))
+                .collect::<String>()
+        );
         for (i, r) in c.runs.iter().enumerate() {
             if a.shard.is_none_or(|s| s.holds(i)) {
                 let vals: String = r
                     .values
                     .iter()
-                    .map(|v| format!("{},", table::csv_field(&spec::display_value(&spec::parse_value(v)))))
+                    .map(|v| {
+                        format!(
+                            "{},",
+                            table::csv_field(&spec::display_value(&spec::parse_value(v)))
+                        )
+                    })
                     .collect();
                 println!("{},{},{vals}{}", r.id, r.point, r.seed);
             }
@@ -111,9 +124,10 @@ pub fn run(a: SweepArgs) -> Result<ExitCode> {
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(&prep.spec.name));
-    let jobs = a.jobs.map(usize::from).unwrap_or_else(|| {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    });
+    let jobs = a
+        .jobs
+        .map(usize::from)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let opts = exec::Options {
         out: out.clone(),
         jobs,
@@ -142,7 +156,10 @@ pub fn run(a: SweepArgs) -> Result<ExitCode> {
             out.display()
         );
     } else {
-        eprintln!("when every shard is done: sim sweep merge {}", out.display());
+        eprintln!(
+            "when every shard is done: sim sweep merge {}",
+            out.display()
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

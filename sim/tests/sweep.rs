@@ -15,13 +15,22 @@ fn sim() -> Command {
 
 fn run(args: &[&str]) -> Output {
     let o = sim().args(args).output().expect("run sim");
-    assert_ne!(o.status.code(), Some(101), "sim panicked: {}", String::from_utf8_lossy(&o.stderr));
+    assert_ne!(
+        o.status.code(),
+        Some(101),
+        "sim panicked: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     o
 }
 
 fn ok(args: &[&str]) -> Output {
     let o = run(args);
-    assert!(o.status.success(), "sim {args:?} failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "sim {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     o
 }
 
@@ -51,17 +60,28 @@ fn setup(tag: &str, spec: &str) -> PathBuf {
 fn merged(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let mut m = BTreeMap::new();
     for name in ["results.csv", "report.md"] {
-        m.insert(name.to_owned(), std::fs::read(dir.join(name)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(name).display())));
+        m.insert(
+            name.to_owned(),
+            std::fs::read(dir.join(name))
+                .unwrap_or_else(|e| panic!("{}: {e}", dir.join(name).display())),
+        );
     }
     for e in std::fs::read_dir(dir.join("plots")).unwrap() {
         let p = e.unwrap().path();
-        m.insert(format!("plots/{}", p.file_name().unwrap().to_string_lossy()), std::fs::read(&p).unwrap());
+        m.insert(
+            format!("plots/{}", p.file_name().unwrap().to_string_lossy()),
+            std::fs::read(&p).unwrap(),
+        );
     }
     m
 }
 
 fn same(a: &BTreeMap<String, Vec<u8>>, b: &BTreeMap<String, Vec<u8>>, what: &str) -> usize {
-    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>(), "{what}: different files");
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "{what}: different files"
+    );
     for (k, v) in a {
         assert!(v == &b[k], "{what}: {k} differs");
     }
@@ -70,7 +90,13 @@ fn same(a: &BTreeMap<String, Vec<u8>>, b: &BTreeMap<String, Vec<u8>>, what: &str
 
 fn summaries(dir: &Path) -> usize {
     std::fs::read_dir(dir.join("runs"))
-        .map(|rd| rd.filter(|e| e.as_ref().is_ok_and(|e| e.path().join("summary.json").exists())).count())
+        .map(|rd| {
+            rd.filter(|e| {
+                e.as_ref()
+                    .is_ok_and(|e| e.path().join("summary.json").exists())
+            })
+            .count()
+        })
         .unwrap_or(0)
 }
 
@@ -89,27 +115,56 @@ fn shards_jobs_resume_and_gnu_parallel_merge_byte_identical() {
     assert_eq!(rows.len(), 12, "{csv}");
     let errors = rows.iter().filter(|r| r.contains(",error,")).count();
     assert_eq!(errors, 4, "runs at x = 40 m fail: {csv}");
-    assert!(rows.iter().filter(|r| r.contains(",error,")).all(|r| r.contains("outside the world")), "{csv}");
+    assert!(
+        rows.iter()
+            .filter(|r| r.contains(",error,"))
+            .all(|r| r.contains("outside the world")),
+        "{csv}"
+    );
     let done = rows.iter().filter(|r| r.contains(",completed,")).count();
     assert_eq!(done, 8, "{csv}");
     assert_eq!(summaries(&a), 8);
     let header = csv.lines().next().unwrap();
-    for col in ["id", "start.x_m", "vision.estimator", "seed", "outcome", "success", "error", "distance_m", "accuracy.error_std_deg"] {
-        assert!(header.split(',').any(|h| h == col), "no column {col}: {header}");
+    for col in [
+        "id",
+        "start.x_m",
+        "vision.estimator",
+        "seed",
+        "outcome",
+        "success",
+        "error",
+        "distance_m",
+        "accuracy.error_std_deg",
+    ] {
+        assert!(
+            header.split(',').any(|h| h == col),
+            "no column {col}: {header}"
+        );
     }
     // Every run keeps only summary.json.
     for e in std::fs::read_dir(a.join("runs")).unwrap() {
         let p = e.unwrap().path();
         if p.join("summary.json").exists() {
-            let files: Vec<String> = std::fs::read_dir(&p).unwrap().map(|f| f.unwrap().file_name().to_string_lossy().into_owned()).collect();
+            let files: Vec<String> = std::fs::read_dir(&p)
+                .unwrap()
+                .map(|f| f.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
             assert_eq!(files, ["summary.json"], "{}", p.display());
         }
     }
     let report = String::from_utf8(reference["report.md"].clone()).unwrap();
-    assert!(report.contains("## By point") && report.contains("## Failed runs") && report.contains("95 %"), "{report}");
+    assert!(
+        report.contains("## By point")
+            && report.contains("## Failed runs")
+            && report.contains("95 %"),
+        "{report}"
+    );
     let pngs = reference.keys().filter(|k| k.ends_with(".png")).count();
     assert!(pngs >= 4, "{pngs} plots");
-    assert!(reference.iter().filter(|(k, _)| k.ends_with(".png")).all(|(_, v)| v.starts_with(b"\x89PNG")));
+    assert!(reference
+        .iter()
+        .filter(|(k, _)| k.ends_with(".png"))
+        .all(|(_, v)| v.starts_with(b"\x89PNG")));
     // The shard-local table has every run of the (single) shard.
     let shard_csv = std::fs::read_to_string(a.join("results-1-of-1.csv")).unwrap();
     assert_eq!(shard_csv.lines().count(), 13, "{shard_csv}");
@@ -117,7 +172,16 @@ fn shards_jobs_resume_and_gnu_parallel_merge_byte_identical() {
     // B: three shards, different --jobs, then merge.
     let b = d.join("b");
     for (k, j) in [("1/3", "1"), ("2/3", "2"), ("3/3", "1")] {
-        ok(&["sweep", s, "--out", b.to_str().unwrap(), "--shard", k, "--jobs", j]);
+        ok(&[
+            "sweep",
+            s,
+            "--out",
+            b.to_str().unwrap(),
+            "--shard",
+            k,
+            "--jobs",
+            j,
+        ]);
     }
     // Merging before all shards are done would have been refused; now it works.
     ok(&["sweep", "merge", b.to_str().unwrap()]);
@@ -138,24 +202,66 @@ fn shards_jobs_resume_and_gnu_parallel_merge_byte_identical() {
     child.kill().unwrap();
     child.wait().unwrap();
     let before = summaries(&c);
-    assert!((2..8).contains(&before), "killed with {before} of 8 runs done");
-    assert!(!c.join("results.csv").exists(), "a killed campaign must not look merged");
+    assert!(
+        (2..8).contains(&before),
+        "killed with {before} of 8 runs done"
+    );
+    assert!(
+        !c.join("results.csv").exists(),
+        "a killed campaign must not look merged"
+    );
     let o = run(&["sweep", "merge", c.to_str().unwrap()]);
-    assert!(!o.status.success(), "merging an incomplete campaign must fail");
+    assert!(
+        !o.status.success(),
+        "merging an incomplete campaign must fail"
+    );
     assert!(String::from_utf8_lossy(&o.stderr).contains("--partial"));
     let o = ok(&["sweep", s, "--out", c.to_str().unwrap(), "--jobs", "2"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains(&format!("{before} already done")), "{err}");
-    same(&reference, &merged(&c), "killed and resumed vs uninterrupted");
+    same(
+        &reference,
+        &merged(&c),
+        "killed and resumed vs uninterrupted",
+    );
 
     // D: GNU parallel, four shards, two at a time.
-    if Command::new("parallel").arg("--version").stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok_and(|s| s.success()) {
+    if Command::new("parallel")
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+    {
         let dd = d.join("d");
         let o = Command::new("parallel")
-            .args(["--halt", "now,fail=1", "-j", "2", env!("CARGO_BIN_EXE_sim"), "sweep", s, "--out", dd.to_str().unwrap(), "--jobs", "1", "--shard", "{}/4", ":::", "1", "2", "3", "4"])
+            .args([
+                "--halt",
+                "now,fail=1",
+                "-j",
+                "2",
+                env!("CARGO_BIN_EXE_sim"),
+                "sweep",
+                s,
+                "--out",
+                dd.to_str().unwrap(),
+                "--jobs",
+                "1",
+                "--shard",
+                "{}/4",
+                ":::",
+                "1",
+                "2",
+                "3",
+                "4",
+            ])
             .output()
             .unwrap();
-        assert!(o.status.success(), "GNU parallel: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "GNU parallel: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         ok(&["sweep", "merge", dd.to_str().unwrap()]);
         same(&reference, &merged(&dd), "GNU parallel shards vs unsharded");
         eprintln!("GNU parallel: 4 shards merged byte-identical");
@@ -164,8 +270,17 @@ fn shards_jobs_resume_and_gnu_parallel_merge_byte_identical() {
     }
 
     // A spec whose plan changed cannot reuse the folder.
-    std::fs::write(d.join("c2.toml"), SPEC.replace("seeds = [1, 2]", "seeds = [1, 3]")).unwrap();
-    let o = run(&["sweep", d.join("c2.toml").to_str().unwrap(), "--out", a.to_str().unwrap()]);
+    std::fs::write(
+        d.join("c2.toml"),
+        SPEC.replace("seeds = [1, 2]", "seeds = [1, 3]"),
+    )
+    .unwrap();
+    let o = run(&[
+        "sweep",
+        d.join("c2.toml").to_str().unwrap(),
+        "--out",
+        a.to_str().unwrap(),
+    ]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("another campaign"));
 }
 
@@ -185,7 +300,12 @@ fn bad_specs_and_shards_are_refused_before_anything_is_written() {
     for (tag, spec, extra, must) in &cases {
         let d = setup(tag, spec);
         let out = d.join("out");
-        let mut args = vec!["sweep", d.join("c.toml").to_str().unwrap().to_owned().leak() as &str, "--out", out.to_str().unwrap().to_owned().leak()];
+        let mut args = vec![
+            "sweep",
+            d.join("c.toml").to_str().unwrap().to_owned().leak() as &str,
+            "--out",
+            out.to_str().unwrap().to_owned().leak(),
+        ];
         args.extend_from_slice(extra);
         let o = run(&args);
         let e = String::from_utf8_lossy(&o.stderr);

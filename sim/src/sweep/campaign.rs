@@ -151,7 +151,9 @@ impl Campaign {
         }
         let mut h = super::plan::hash_text(&fp);
         for bytes in inputs {
-            h = crate::seeds::splitmix64(h ^ super::plan::hash_text(&String::from_utf8_lossy(bytes)));
+            h = crate::seeds::splitmix64(
+                h ^ super::plan::hash_text(&String::from_utf8_lossy(bytes)),
+            );
         }
         let seeds = match spec.seeds {
             Seeds::Base => "the base scenario's seed".to_owned(),
@@ -198,8 +200,8 @@ impl Campaign {
                 dir.display()
             )
         })?;
-        let c: Campaign =
-            serde_json::from_str(&text).with_context(|| format!("{}: not a campaign file", p.display()))?;
+        let c: Campaign = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a campaign file", p.display()))?;
         if c.format != FORMAT {
             bail!(
                 "{}: campaign format {} (this sim reads format {FORMAT})",

@@ -26,9 +26,9 @@ use rayon::prelude::*;
 
 use super::campaign::{write_unique_atomic, Campaign};
 use super::plan::{self, Plan, Shard};
+use super::scenario;
 use super::spec::{self, Spec};
 use super::table::{self, Status};
-use super::scenario;
 
 /// Which files of a run are kept.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -89,7 +89,12 @@ fn world_files(spec: &Spec) -> Result<Vec<PathBuf>> {
         .with_context(|| format!("cannot read {}", spec.scenario.display()))?;
     let t: toml::Table = toml::from_str(&text).unwrap_or_default();
     let mut names: Vec<toml::Value> = t.get("world").cloned().into_iter().collect();
-    names.extend(spec.set.iter().filter(|(k, _)| k == "world").map(|(_, v)| v.clone()));
+    names.extend(
+        spec.set
+            .iter()
+            .filter(|(k, _)| k == "world")
+            .map(|(_, v)| v.clone()),
+    );
     for (k, vals) in &spec.grid {
         if k == "world" {
             names.extend(vals.iter().cloned());
@@ -132,7 +137,11 @@ pub fn prepare(spec_path: &Path) -> Result<Prepared> {
                 "{}: the overrides of point {} ({}) do not fit the base scenario",
                 spec.path.display(),
                 r.point,
-                if vals.is_empty() { "[set] only".to_owned() } else { vals.join(", ") }
+                if vals.is_empty() {
+                    "[set] only".to_owned()
+                } else {
+                    vals.join(", ")
+                }
             )
         })?;
     }
@@ -173,7 +182,13 @@ fn prune(dir: &Path, keep: Keep) -> Result<()> {
     let drop: &[&str] = match keep {
         Keep::All => &[],
         Keep::Csv => &["map.png", "scatter.png", "frame.png"],
-        Keep::Summary => &["map.png", "scatter.png", "frame.png", "path.csv", "estimates.csv"],
+        Keep::Summary => &[
+            "map.png",
+            "scatter.png",
+            "frame.png",
+            "path.csv",
+            "estimates.csv",
+        ],
     };
     for name in drop {
         let p = dir.join(name);
@@ -225,8 +240,8 @@ fn run_one(
 /// The error record of a failed run.
 fn write_error(dir: &Path, id: &str, message: &str) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let text = serde_json::to_string_pretty(&serde_json::json!({ "id": id, "error": message }))?
-        + "\n";
+    let text =
+        serde_json::to_string_pretty(&serde_json::json!({ "id": id, "error": message }))? + "\n";
     write_unique_atomic(&dir.join("error.json"), text.as_bytes())
 }
 
@@ -280,7 +295,9 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
         let r = &prep.plan.runs[i];
         let dir = runs_dir.join(&r.id);
         match status_of(&dir) {
-            Ok(st @ Status::Done(_)) => csv.push_str(&table::row(c, &c.runs[i], &st, &conds, &metrics)),
+            Ok(st @ Status::Done(_)) => {
+                csv.push_str(&table::row(c, &c.runs[i], &st, &conds, &metrics))
+            }
             _ => pending.push(i),
         }
     }

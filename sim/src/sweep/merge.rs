@@ -52,9 +52,8 @@ pub fn mean_std(values: &[f64]) -> (usize, Option<f64>, Option<f64>) {
         return (0, None, None);
     }
     let m = v.iter().sum::<f64>() / n as f64;
-    let s = (n > 1).then(|| {
-        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64).sqrt()
-    });
+    let s =
+        (n > 1).then(|| (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64).sqrt());
     (n, Some(m), s)
 }
 
@@ -114,9 +113,11 @@ fn axis_levels(c: &Campaign, j: usize, a: &Axis, bins: usize) -> Levels {
             .collect();
         let (lo, hi) = match (a.kind.as_str(), a.params) {
             ("uniform", Some([lo, hi])) => (lo, hi),
-            _ => xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
-                (l.min(x), h.max(x))
-            }),
+            _ => xs
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                    (l.min(x), h.max(x))
+                }),
         };
         let nb = bins.max(1);
         let w = if hi > lo { (hi - lo) / nb as f64 } else { 1.0 };
@@ -127,7 +128,12 @@ fn axis_levels(c: &Campaign, j: usize, a: &Axis, bins: usize) -> Levels {
         let labels = (0..nb)
             .map(|b| {
                 let (a0, a1) = (lo + w * b as f64, lo + w * (b + 1) as f64);
-                format!("[{}, {}{}", short(a0), short(a1), if b + 1 == nb { "]" } else { ")" })
+                format!(
+                    "[{}, {}{}",
+                    short(a0),
+                    short(a1),
+                    if b + 1 == nb { "]" } else { ")" }
+                )
             })
             .collect();
         let positions = (0..nb).map(|b| lo + w * (b as f64 + 0.5)).collect();
@@ -148,7 +154,13 @@ fn axis_levels(c: &Campaign, j: usize, a: &Axis, bins: usize) -> Levels {
     let positions = vals
         .iter()
         .enumerate()
-        .map(|(i, v)| if numeric { spec::as_f64(v).unwrap_or(i as f64) } else { i as f64 })
+        .map(|(i, v)| {
+            if numeric {
+                spec::as_f64(v).unwrap_or(i as f64)
+            } else {
+                i as f64
+            }
+        })
         .collect();
     let labels = a.levels.iter().map(|l| a.show(l)).collect();
     let of_run = c
@@ -267,7 +279,13 @@ pub struct MergeReport {
 /// File-name form of a key: letters, digits, `.`, `-`, `_`.
 fn file_key(k: &str) -> String {
     k.chars()
-        .map(|c| if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_') {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect()
 }
 
@@ -280,7 +298,9 @@ fn stat_cells(g: &GroupStats, out: &mut Vec<String>) {
     });
     out.push(format!("{}/{}", g.successes, g.done));
     out.push(match (g.rate(), wilson95(g.successes, g.done)) {
-        (Some(r), Some((lo, hi))) => format!("{:.0} % [{:.0}, {:.0}]", 100.0 * r, 100.0 * lo, 100.0 * hi),
+        (Some(r), Some((lo, hi))) => {
+            format!("{:.0} % [{:.0}, {:.0}]", 100.0 * r, 100.0 * lo, 100.0 * hi)
+        }
         _ => "—".into(),
     });
     for &(n, m, s) in &g.metrics {
@@ -348,7 +368,12 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
         .collect();
     let columns = table::metric_columns(summaries.iter().copied());
     if !summaries.is_empty() {
-        for m in c.report.metrics.iter().chain(c.report.plot.iter().filter(|p| *p != "success")) {
+        for m in c
+            .report
+            .metrics
+            .iter()
+            .chain(c.report.plot.iter().filter(|p| *p != "success"))
+        {
             if !columns.contains(m) {
                 bail!(
                     "{}: `report`: `{m}` is not a field of any summary.json (numbers there: {})",
@@ -372,7 +397,9 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                 .metrics
                 .iter()
                 .map(|m| match s {
-                    Status::Done(v) => spec::lookup(v, m).and_then(|x| x.as_f64()).unwrap_or(f64::NAN),
+                    Status::Done(v) => spec::lookup(v, m)
+                        .and_then(|x| x.as_f64())
+                        .unwrap_or(f64::NAN),
                     _ => f64::NAN,
                 })
                 .collect()
@@ -395,7 +422,9 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
     let plots_dir = dir.join("plots");
     std::fs::create_dir_all(&plots_dir)
         .with_context(|| format!("cannot create {}", plots_dir.display()))?;
-    for e in std::fs::read_dir(&plots_dir).with_context(|| format!("cannot list {}", plots_dir.display()))? {
+    for e in std::fs::read_dir(&plots_dir)
+        .with_context(|| format!("cannot list {}", plots_dir.display()))?
+    {
         let p = e?.path();
         if p.extension().is_some_and(|x| x == "png") {
             std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
@@ -431,11 +460,16 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
         merged
     } else {
         let mut m2 = merged;
-        m2.campaign.report.metrics.extend(extra_plot.iter().cloned());
+        m2.campaign
+            .report
+            .metrics
+            .extend(extra_plot.iter().cloned());
         for (i, s) in m2.status.iter().enumerate() {
             for e in &extra_plot {
                 m2.values[i].push(match s {
-                    Status::Done(v) => spec::lookup(v, e).and_then(|x| x.as_f64()).unwrap_or(f64::NAN),
+                    Status::Done(v) => spec::lookup(v, e)
+                        .and_then(|x| x.as_f64())
+                        .unwrap_or(f64::NAN),
                     _ => f64::NAN,
                 });
             }
@@ -445,7 +479,13 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
     let quantities: Vec<(Quantity, String)> = quantities
         .into_iter()
         .chain(extra_plot.iter().map(|e| {
-            let i = merged.campaign.report.metrics.iter().position(|m| m == e).unwrap_or(0);
+            let i = merged
+                .campaign
+                .report
+                .metrics
+                .iter()
+                .position(|m| m == e)
+                .unwrap_or(0);
             (Quantity::Metric(i), e.clone())
         }))
         .collect();
@@ -453,7 +493,13 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
 
     let mut files = Vec::new();
     let mut plot_links: Vec<(String, String)> = Vec::new();
-    let label_of = |q: &str| if q == "success" { "success rate".to_owned() } else { q.to_owned() };
+    let label_of = |q: &str| {
+        if q == "success" {
+            "success rate".to_owned()
+        } else {
+            q.to_owned()
+        }
+    };
     if merged.status.iter().any(|s| matches!(s, Status::Done(_))) {
         for (q, qname) in &quantities {
             for (a, la) in lv.iter().enumerate() {
@@ -468,7 +514,10 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                     let mut pts = Vec::new();
                     for (al, &x) in la.positions.iter().enumerate() {
                         let members: Vec<usize> = (0..n)
-                            .filter(|&i| la.of_run[i] == al && bl.is_none_or(|bl| lv[b.unwrap_or(0)].of_run[i] == bl))
+                            .filter(|&i| {
+                                la.of_run[i] == al
+                                    && bl.is_none_or(|bl| lv[b.unwrap_or(0)].of_run[i] == bl)
+                            })
                             .collect();
                         if let Some((y, lo, hi)) = merged.stats(&members).quantity(*q) {
                             pts.push(plots::Point { x, y, lo, hi });
@@ -477,7 +526,9 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                     if !pts.is_empty() {
                         series.push(plots::Series {
                             label: match (b, bl) {
-                                (Some(b), Some(bl)) => format!("{} = {}", lv[b].key, lv[b].labels[bl]),
+                                (Some(b), Some(bl)) => {
+                                    format!("{} = {}", lv[b].key, lv[b].labels[bl])
+                                }
                                 _ => "all runs".into(),
                             },
                             points: pts,
@@ -487,12 +538,21 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                 if series.is_empty() {
                     continue;
                 }
-                let bars = if *q == Quantity::Success { "Wilson 95 % interval" } else { "± 1 std" };
+                let bars = if *q == Quantity::Success {
+                    "Wilson 95 % interval"
+                } else {
+                    "± 1 std"
+                };
                 let png = plots::line_png(&plots::LinePlot {
                     title: format!("{}: {} against {}", c.name, label_of(qname), la.key),
                     x_label: la.key.clone(),
                     y_label: format!("{} ({bars})", label_of(qname)),
-                    ticks: la.positions.iter().copied().zip(la.labels.iter().cloned()).collect(),
+                    ticks: la
+                        .positions
+                        .iter()
+                        .copied()
+                        .zip(la.labels.iter().cloned())
+                        .collect(),
                     series,
                     y_range: (*q == Quantity::Success).then_some((0.0, 1.0)),
                 })?;
@@ -517,8 +577,18 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                     if let Some((v, _, _)) = g.quantity(*q) {
                         cells[key[1] * nx + key[0]] = Some(v);
                         text[key[1] * nx + key[0]] = match q {
-                            Quantity::Success => format!("{:.0}%\n{}/{}", 100.0 * v, g.successes, g.done),
-                            Quantity::Metric(_) => format!("{}\nn={}", short(v), g.metrics[match q { Quantity::Metric(i) => *i, _ => 0 }].0),
+                            Quantity::Success => {
+                                format!("{:.0}%\n{}/{}", 100.0 * v, g.successes, g.done)
+                            }
+                            Quantity::Metric(_) => format!(
+                                "{}\nn={}",
+                                short(v),
+                                g.metrics[match q {
+                                    Quantity::Metric(i) => *i,
+                                    _ => 0,
+                                }]
+                                .0
+                            ),
                         };
                     }
                 }
@@ -537,7 +607,12 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                 write_unique_atomic(&plots_dir.join(&name), &png)?;
                 files.push(plots_dir.join(&name));
                 plot_links.push((
-                    format!("{} over `{}` × `{}`", label_of(qname), lv[ax].key, lv[ay].key),
+                    format!(
+                        "{} over `{}` × `{}`",
+                        label_of(qname),
+                        lv[ax].key,
+                        lv[ay].key
+                    ),
                     name,
                 ));
             }
@@ -545,18 +620,22 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
     }
 
     // report.md
-    let done = merged.status.iter().filter(|s| matches!(s, Status::Done(_))).count();
-    let failed = merged.status.iter().filter(|s| matches!(s, Status::Failed(_))).count();
+    let done = merged
+        .status
+        .iter()
+        .filter(|s| matches!(s, Status::Done(_)))
+        .count();
+    let failed = merged
+        .status
+        .iter()
+        .filter(|s| matches!(s, Status::Failed(_)))
+        .count();
     let mut md = String::new();
     let _ = writeln!(md, "# Campaign `{}`\n", c.name);
     let _ = writeln!(
         md,
         "Base scenario `{}`, spec `{}`: {} runs ({} points, {}).",
-        c.scenario,
-        c.spec,
-        n,
-        c.points,
-        c.seeds
+        c.scenario, c.spec, n, c.points, c.seeds
     );
     if !c.set.is_empty() {
         let s: Vec<String> = c.set.iter().map(|[k, v]| format!("`{k} = {v}`")).collect();
@@ -568,7 +647,10 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
         if missing.is_empty() { String::new() } else { format!(", {} missing (partial merge)", missing.len()) },
         c.report.success.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(" and ")
     );
-    let metric_heads: Vec<String> = c.report.metrics[..tabulated].iter().map(|m| format!("`{m}`")).collect();
+    let metric_heads: Vec<String> = c.report.metrics[..tabulated]
+        .iter()
+        .map(|m| format!("`{m}`"))
+        .collect();
     let stats_heads = |keys: &[String]| -> String {
         let mut h: Vec<String> = keys.iter().map(|k| format!("`{k}`")).collect();
         h.extend(["runs", "failed", "successes", "rate [95 % CI]"].map(String::from));
@@ -602,8 +684,11 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
         } else {
             md.push_str(&stats_heads(&keys));
             for (key, members) in &groups {
-                let mut cells: Vec<String> =
-                    key.iter().enumerate().map(|(a, &l)| lv[a].labels[l].clone()).collect();
+                let mut cells: Vec<String> = key
+                    .iter()
+                    .enumerate()
+                    .map(|(a, &l)| lv[a].labels[l].clone())
+                    .collect();
                 stat_cells(&trim(merged.stats(members)), &mut cells);
                 md.push_str(&md_row(&cells));
             }
@@ -637,7 +722,9 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
         h.extend(lv.iter().map(|l| format!("`{}`", l.key)));
         h.extend(["seed".into(), "error".into()]);
         md.push_str(&md_row(&h));
-        md.push_str(&md_row(&h.iter().map(|_| "---".to_owned()).collect::<Vec<_>>()));
+        md.push_str(&md_row(
+            &h.iter().map(|_| "---".to_owned()).collect::<Vec<_>>(),
+        ));
         for (i, e) in failures {
             let r = &c.runs[i];
             let mut cells = vec![format!("`{}`", r.id)];
@@ -684,9 +771,15 @@ mod tests {
         // Newcombe (1998), Statistics in Medicine 17, Table I: 81/263 ->
         // 0.2553-0.3662; 15/148 -> 0.0624-0.1605; 0/20 -> 0-0.1611.
         let (lo, hi) = wilson95(81, 263).unwrap();
-        assert!((lo - 0.2553).abs() < 5e-4 && (hi - 0.3662).abs() < 5e-4, "{lo} {hi}");
+        assert!(
+            (lo - 0.2553).abs() < 5e-4 && (hi - 0.3662).abs() < 5e-4,
+            "{lo} {hi}"
+        );
         let (lo, hi) = wilson95(15, 148).unwrap();
-        assert!((lo - 0.0624).abs() < 5e-4 && (hi - 0.1605).abs() < 5e-4, "{lo} {hi}");
+        assert!(
+            (lo - 0.0624).abs() < 5e-4 && (hi - 0.1605).abs() < 5e-4,
+            "{lo} {hi}"
+        );
         let (lo, hi) = wilson95(0, 20).unwrap();
         assert!(lo == 0.0 && (hi - 0.1611).abs() < 5e-4, "{lo} {hi}");
         assert!(wilson95(0, 0).is_none());

@@ -81,9 +81,18 @@ pub fn hash_text(text: &str) -> u64 {
 const SEED_MASK: u64 = (1 << 53) - 1;
 
 /// The canonical text of a point's parameters (without the seed).
-fn point_text(set: &[(String, toml::Value)], keys: &[String], values: &[toml::Value], sample: Option<usize>) -> String {
+fn point_text(
+    set: &[(String, toml::Value)],
+    keys: &[String],
+    values: &[toml::Value],
+    sample: Option<usize>,
+) -> String {
     let mut t = String::new();
-    for (k, v) in set.iter().map(|(k, v)| (k, v)).chain(keys.iter().zip(values)) {
+    for (k, v) in set
+        .iter()
+        .map(|(k, v)| (k, v))
+        .chain(keys.iter().zip(values))
+    {
         t.push_str(k);
         t.push('=');
         t.push_str(&v.to_string());
@@ -97,11 +106,12 @@ fn point_text(set: &[(String, toml::Value)], keys: &[String], values: &[toml::Va
 
 /// Draws sample `i` of a distribution for `key`.
 fn draw(seed: u64, key: &str, i: usize, d: &Dist) -> toml::Value {
-    let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(seed, &format!("sweep_random:{key}"), i as u64));
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(stream_seed(seed, &format!("sweep_random:{key}"), i as u64));
     match d {
-        Dist::Uniform { lo, hi } => {
-            toml::Value::Float(rand_distr::Uniform::new(*lo, *hi).map_or(*lo, |u| u.sample(&mut rng)))
-        }
+        Dist::Uniform { lo, hi } => toml::Value::Float(
+            rand_distr::Uniform::new(*lo, *hi).map_or(*lo, |u| u.sample(&mut rng)),
+        ),
         Dist::Normal { mean, std } => toml::Value::Float(
             rand_distr::Normal::new(*mean, *std).map_or(*mean, |n| n.sample(&mut rng)),
         ),
@@ -228,7 +238,11 @@ mod tests {
         let d = std::env::temp_dir().join(format!("sim-sweep-plan-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
         std::fs::write(d.join("base.toml"), "").unwrap();
-        spec::parse(&d.join("p.toml"), &format!("scenario = \"base.toml\"\n{text}")).unwrap()
+        spec::parse(
+            &d.join("p.toml"),
+            &format!("scenario = \"base.toml\"\n{text}"),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -236,12 +250,24 @@ mod tests {
         let s = spec_of("seeds = [1, 2]\n[grid]\na = [1, 2, 3]\nb = [\"x\", \"y\"]\n");
         let p = expand(&s, 7).unwrap();
         assert_eq!((p.points, p.runs.len()), (6, 12));
-        let firsts: Vec<String> = p.runs.iter().step_by(2).map(|r| format!("{}{}", r.values[0], r.values[1])).collect();
-        assert_eq!(firsts, ["1\"x\"", "1\"y\"", "2\"x\"", "2\"y\"", "3\"x\"", "3\"y\""]);
+        let firsts: Vec<String> = p
+            .runs
+            .iter()
+            .step_by(2)
+            .map(|r| format!("{}{}", r.values[0], r.values[1]))
+            .collect();
+        assert_eq!(
+            firsts,
+            ["1\"x\"", "1\"y\"", "2\"x\"", "2\"y\"", "3\"x\"", "3\"y\""]
+        );
         assert_eq!(p.runs[0].seed, 1);
         assert_eq!(p.runs[1].seed, 2);
         // Ids do not depend on the order of the lists, only on parameters.
-        let q = expand(&spec_of("seeds = [1, 2]\n[grid]\na = [3, 2, 1]\nb = [\"y\", \"x\"]\n"), 7).unwrap();
+        let q = expand(
+            &spec_of("seeds = [1, 2]\n[grid]\na = [3, 2, 1]\nb = [\"y\", \"x\"]\n"),
+            7,
+        )
+        .unwrap();
         let mut a: Vec<&str> = p.runs.iter().map(|r| r.id.as_str()).collect();
         let mut b: Vec<&str> = q.runs.iter().map(|r| r.id.as_str()).collect();
         assert_ne!(a, b);
@@ -258,9 +284,18 @@ mod tests {
     fn random_draws_are_seeded_per_key_and_extend() {
         let a = expand(&spec_of("[random]\nsamples = 50\nseed = 4\nu = { uniform = [2, 3] }\nn = { normal = [10, 2] }\nc = { choice = [\"p\", \"q\", \"r\"] }\n"), 1).unwrap();
         assert_eq!(a.runs.len(), 50);
-        let us: Vec<f64> = a.runs.iter().map(|r| r.values[0].as_float().unwrap()).collect();
+        let us: Vec<f64> = a
+            .runs
+            .iter()
+            .map(|r| r.values[0].as_float().unwrap())
+            .collect();
         assert!(us.iter().all(|u| (2.0..3.0).contains(u)));
-        let mean_n = a.runs.iter().map(|r| r.values[1].as_float().unwrap()).sum::<f64>() / 50.0;
+        let mean_n = a
+            .runs
+            .iter()
+            .map(|r| r.values[1].as_float().unwrap())
+            .sum::<f64>()
+            / 50.0;
         assert!((mean_n - 10.0).abs() < 1.5, "{mean_n}");
         let cs: HashSet<String> = a.runs.iter().map(|r| r.values[2].to_string()).collect();
         assert_eq!(cs.len(), 3);
@@ -270,7 +305,11 @@ mod tests {
             assert_eq!(x.values[0], y.values[0]);
             assert_eq!(x.values[1], y.values[2]);
         }
-        let c = expand(&spec_of("[random]\nsamples = 50\nseed = 5\nu = { uniform = [2, 3] }\n"), 1).unwrap();
+        let c = expand(
+            &spec_of("[random]\nsamples = 50\nseed = 5\nu = { uniform = [2, 3] }\n"),
+            1,
+        )
+        .unwrap();
         assert_ne!(a.runs[0].values[0], c.runs[0].values[0]);
     }
 

@@ -29,7 +29,8 @@ static FONT: &[u8] = include_bytes!("../../assets/fonts/LiberationSans-Regular.t
 /// Registers the font once per process.
 fn font() -> Result<()> {
     static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    let ok = *DONE.get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
+    let ok = *DONE
+        .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
     if ok {
         Ok(())
     } else {
@@ -216,7 +217,12 @@ pub fn line_png(p: &LinePlot) -> Result<Vec<u8>> {
     let (w, h) = (WIDTH, HEIGHT);
     let mut buf = vec![255u8; (w * h * S * S * 3) as usize];
     let legend_w = {
-        let longest = p.series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0) as u32;
+        let longest = p
+            .series
+            .iter()
+            .map(|s| s.label.chars().count())
+            .max()
+            .unwrap_or(0) as u32;
         (60 + 8 * longest).clamp(140, 360) * S
     };
     {
@@ -235,17 +241,30 @@ pub fn line_png(p: &LinePlot) -> Result<Vec<u8>> {
                 .flat_map(|s| s.points.iter())
                 .flat_map(|q| [q.lo, q.hi, q.y])
                 .filter(|v| v.is_finite())
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                });
             padded(lo, hi)
         });
-        let (y0, y1) = if p.y_range.is_some() { (y0 - 0.03 * (y1 - y0), y1 + 0.03 * (y1 - y0)) } else { (y0, y1) };
+        let (y0, y1) = if p.y_range.is_some() {
+            (y0 - 0.03 * (y1 - y0), y1 + 0.03 * (y1 - y0))
+        } else {
+            (y0, y1)
+        };
         let ticks = p.ticks.clone();
         let mut chart = ChartBuilder::on(&left)
             .caption(&p.title, fs(22))
             .margin(px(14))
             .x_label_area_size(px(52))
             .y_label_area_size(px(78))
-            .build_cartesian_2d(Ticked { lo: x0, hi: x1, ticks: xs.clone() }, y0..y1)
+            .build_cartesian_2d(
+                Ticked {
+                    lo: x0,
+                    hi: x1,
+                    ticks: xs.clone(),
+                },
+                y0..y1,
+            )
             .map_err(err)?;
         let fmt = move |v: &f64| -> String {
             ticks
@@ -272,15 +291,29 @@ pub fn line_png(p: &LinePlot) -> Result<Vec<u8>> {
         for (i, s) in p.series.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
             chart
-                .draw_series(LineSeries::new(s.points.iter().map(|q| (q.x, q.y)), c.stroke_width(px(2) as u32)))
+                .draw_series(LineSeries::new(
+                    s.points.iter().map(|q| (q.x, q.y)),
+                    c.stroke_width(px(2) as u32),
+                ))
                 .map_err(err)?;
             chart
                 .draw_series(s.points.iter().map(|q| {
-                    ErrorBar::new_vertical(q.x, q.lo, q.y, q.hi, c.stroke_width(px(1) as u32), px(10) as u32)
+                    ErrorBar::new_vertical(
+                        q.x,
+                        q.lo,
+                        q.y,
+                        q.hi,
+                        c.stroke_width(px(1) as u32),
+                        px(10) as u32,
+                    )
                 }))
                 .map_err(err)?;
             chart
-                .draw_series(s.points.iter().map(|q| Circle::new((q.x, q.y), px(4), c.filled())))
+                .draw_series(
+                    s.points
+                        .iter()
+                        .map(|q| Circle::new((q.x, q.y), px(4), c.filled())),
+                )
                 .map_err(err)?;
         }
         // The legend, outside the axes.
@@ -289,9 +322,14 @@ pub fn line_png(p: &LinePlot) -> Result<Vec<u8>> {
             let c = COLORS[i % COLORS.len()];
             let y = px(70 + 26 * i as i32);
             right
-                .draw(&PathElement::new(vec![(px(4), y), (px(30), y)], c.stroke_width(px(2) as u32)))
+                .draw(&PathElement::new(
+                    vec![(px(4), y), (px(30), y)],
+                    c.stroke_width(px(2) as u32),
+                ))
                 .map_err(err)?;
-            right.draw(&Circle::new((px(17), y), px(4), c.filled())).map_err(err)?;
+            right
+                .draw(&Circle::new((px(17), y), px(4), c.filled()))
+                .map_err(err)?;
             right
                 .draw(&Text::new(
                     s.label.clone(),
@@ -318,12 +356,20 @@ pub fn viridis(t: f64) -> RGBColor {
         (170, 220, 50),
         (253, 231, 37),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let f = t * (A.len() - 1) as f64;
     let i = (f.floor() as usize).min(A.len() - 2);
     let u = f - i as f64;
     let mix = |a: u8, b: u8| (f64::from(a) + u * (f64::from(b) - f64::from(a))).round() as u8;
-    RGBColor(mix(A[i].0, A[i + 1].0), mix(A[i].1, A[i + 1].1), mix(A[i].2, A[i + 1].2))
+    RGBColor(
+        mix(A[i].0, A[i + 1].0),
+        mix(A[i].1, A[i + 1].1),
+        mix(A[i].2, A[i + 1].2),
+    )
 }
 
 /// Draws a [`HeatMap`] as PNG.
@@ -338,7 +384,9 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
             .iter()
             .flatten()
             .filter(|v| v.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
         let scale = lo.abs().max(hi.abs()).max(1e-300);
         if lo.is_finite() && hi - lo > 1e-9 * scale {
             (lo, hi)
@@ -365,13 +413,25 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
             .x_label_area_size(px(52))
             .y_label_area_size((label_w.clamp(60, 220) + 30) * S)
             .build_cartesian_2d(
-                Ticked { lo: 0.0, hi: nx as f64, ticks: centres(nx) },
-                Ticked { lo: 0.0, hi: ny as f64, ticks: centres(ny) },
+                Ticked {
+                    lo: 0.0,
+                    hi: nx as f64,
+                    ticks: centres(nx),
+                },
+                Ticked {
+                    lo: 0.0,
+                    hi: ny as f64,
+                    ticks: centres(ny),
+                },
             )
             .map_err(err)?;
         let pick = |labels: &[String], v: f64| -> String {
             let i = v.floor();
-            if i >= 0.0 && (i as usize) < labels.len() { labels[i as usize].clone() } else { String::new() }
+            if i >= 0.0 && (i as usize) < labels.len() {
+                labels[i as usize].clone()
+            } else {
+                String::new()
+            }
         };
         let fx = |v: &f64| pick(&xl, *v);
         let fy = |v: &f64| pick(&yl, *v);
@@ -418,7 +478,10 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
                         .draw_series(std::iter::once(Text::new(
                             (*line).to_owned(),
                             (ix as f64 + 0.5, y),
-                            fs(size).into_font().color(&col).pos(Pos::new(HPos::Center, VPos::Center)),
+                            fs(size)
+                                .into_font()
+                                .color(&col)
+                                .pos(Pos::new(HPos::Center, VPos::Center)),
                         )))
                         .map_err(err)?;
                 }
@@ -430,18 +493,27 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
         for y in top..bottom {
             let t = 1.0 - f64::from(y - top) / f64::from(bottom - top - 1);
             right
-                .draw(&Rectangle::new([(bx0, y), (bx1, y + 1)], viridis(t).filled()))
+                .draw(&Rectangle::new(
+                    [(bx0, y), (bx1, y + 1)],
+                    viridis(t).filled(),
+                ))
                 .map_err(err)?;
         }
         right
-            .draw(&Rectangle::new([(bx0, top), (bx1, bottom)], BLACK.stroke_width(px(1) as u32)))
+            .draw(&Rectangle::new(
+                [(bx0, top), (bx1, bottom)],
+                BLACK.stroke_width(px(1) as u32),
+            ))
             .map_err(err)?;
         let font = fs(14).into_font().color(&BLACK);
         for k in 0..=4 {
             let t = f64::from(k) / 4.0;
             let y = bottom - ((f64::from(bottom - top)) * t).round() as i32;
             right
-                .draw(&PathElement::new(vec![(bx1, y), (bx1 + px(5), y)], BLACK.stroke_width(px(1) as u32)))
+                .draw(&PathElement::new(
+                    vec![(bx1, y), (bx1 + px(5), y)],
+                    BLACK.stroke_width(px(1) as u32),
+                ))
                 .map_err(err)?;
             right
                 .draw(&Text::new(
@@ -477,8 +549,18 @@ mod tests {
             series: vec![Series {
                 label: "s".into(),
                 points: vec![
-                    Point { x: 0.0, y: 0.5, lo: 0.2, hi: 0.8 },
-                    Point { x: 1.0, y: 0.7, lo: 0.4, hi: 0.9 },
+                    Point {
+                        x: 0.0,
+                        y: 0.5,
+                        lo: 0.2,
+                        hi: 0.8,
+                    },
+                    Point {
+                        x: 1.0,
+                        y: 0.7,
+                        lo: 0.4,
+                        hi: 0.9,
+                    },
                 ],
             }],
             y_range: Some((0.0, 1.0)),

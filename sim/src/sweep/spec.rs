@@ -176,7 +176,9 @@ impl Condition {
             .iter()
             .filter_map(|&(s, op)| text.find(s).map(|p| (p, s, op)))
             .min_by_key(|&(p, s, _)| (p, std::cmp::Reverse(s.len())))
-            .ok_or_else(|| anyhow!("{text:?}: expected FIELD OP VALUE with OP one of == != < <= > >="))?;
+            .ok_or_else(|| {
+                anyhow!("{text:?}: expected FIELD OP VALUE with OP one of == != < <= > >=")
+            })?;
         let field = text[..pos].trim();
         let rhs = text[pos + sym.len()..].trim();
         if !is_dotted_key(field) {
@@ -394,8 +396,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
             .unwrap_or_else(|| "campaign".into()),
         Some(toml::Value::String(s))
             if !s.is_empty()
-                && s
-                    .chars()
+                && s.chars()
                     .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.')) =>
         {
             s.clone()
@@ -447,7 +448,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
     let mut grid_labels = Vec::new();
     if let Some(t) = table_of("grid")? {
         let mut leaves = Vec::new();
-        let labelled = |v: &toml::Value| matches!(v, toml::Value::Table(t) if t.contains_key("values"));
+        let labelled =
+            |v: &toml::Value| matches!(v, toml::Value::Table(t) if t.contains_key("values"));
         flatten("", t, &labelled, &mut leaves);
         if leaves.is_empty() {
             bail!(
@@ -470,7 +472,12 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
                         None => None,
                         Some(l) => Some(strings(f, &format!("grid.{k}.labels"), l)?),
                     };
-                    (t.get("values").cloned().unwrap_or(toml::Value::Boolean(false)), labels)
+                    (
+                        t.get("values")
+                            .cloned()
+                            .unwrap_or(toml::Value::Boolean(false)),
+                        labels,
+                    )
                 }
                 other => (other, None),
             };
@@ -503,7 +510,10 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
                 }
                 for (i, a) in l.iter().enumerate() {
                     if l[..i].contains(a) || a.is_empty() {
-                        bail!("{}: `grid.{k}.labels`: label {a:?} is empty or given twice", f.display());
+                        bail!(
+                            "{}: `grid.{k}.labels`: label {a:?} is empty or given twice",
+                            f.display()
+                        );
                     }
                 }
             }
@@ -538,7 +548,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
             );
         }
         for &(t2, k2) in &keys[..i] {
-            let nested = |a: &str, b: &str| b.len() > a.len() && b.starts_with(a) && b.as_bytes()[a.len()] == b'.';
+            let nested = |a: &str, b: &str| {
+                b.len() > a.len() && b.starts_with(a) && b.as_bytes()[a.len()] == b'.'
+            };
             if k == k2 || nested(k, k2) || nested(k2, k) {
                 bail!(
                     "{}: `{table}.{k}` and `{t2}.{k2}` set the same scenario key",
@@ -814,7 +826,11 @@ fn parse_report(
     let swept: Vec<&str> = grid
         .iter()
         .map(|(k, _)| k.as_str())
-        .chain(random.iter().flat_map(|r| r.draws.iter().map(|(k, _)| k.as_str())))
+        .chain(
+            random
+                .iter()
+                .flat_map(|r| r.draws.iter().map(|(k, _)| k.as_str())),
+        )
         .collect();
     if let Some(v) = t.get("heatmap") {
         let h = strings(f, "report.heatmap", v)?;
@@ -878,7 +894,13 @@ mod tests {
         assert_eq!(s.set, vec![("duration_s".into(), toml::Value::Integer(4))]);
         let r = s.random.as_ref().unwrap();
         assert_eq!(r.draws.len(), 2);
-        assert_eq!(r.draws[1].1, Dist::Normal { mean: 0.0, std: 0.5 });
+        assert_eq!(
+            r.draws[1].1,
+            Dist::Normal {
+                mean: 0.0,
+                std: 0.5
+            }
+        );
         assert_eq!(s.seeds, Seeds::Range { first: 3, last: 5 });
         assert_eq!(s.n_points(), 2 * 3 * 2 * 4);
         assert_eq!(s.n_runs(), 2 * 3 * 2 * 4 * 3);
@@ -886,8 +908,14 @@ mod tests {
         assert_eq!(s.conditions().len(), 2);
         let l = spec(&format!("{HEAD}[grid]\n\"drive.waypoints_m\" = {{ values = [[[1, 2]], [[3, 4]]], labels = [\"east\", \"north\"] }}\n")).unwrap();
         assert_eq!(l.grid[0].1.len(), 2);
-        assert_eq!(l.grid_labels[0].as_deref(), Some(&["east".to_owned(), "north".to_owned()][..]));
-        assert!(err(&format!("{HEAD}[grid]\na = {{ values = [1, 2], labels = [\"x\"] }}\n")).contains("grid.a.labels"));
+        assert_eq!(
+            l.grid_labels[0].as_deref(),
+            Some(&["east".to_owned(), "north".to_owned()][..])
+        );
+        assert!(err(&format!(
+            "{HEAD}[grid]\na = {{ values = [1, 2], labels = [\"x\"] }}\n"
+        ))
+        .contains("grid.a.labels"));
     }
 
     #[test]
@@ -897,8 +925,14 @@ mod tests {
             ("scenario = \"nope.toml\"\n", "nope.toml"),
             (&format!("{HEAD}bogus = 1\n") as &str, "bogus"),
             (&format!("{HEAD}[grid]\n"), "grid"),
-            (&format!("{HEAD}[grid]\n\"start.x_m\" = []\n"), "grid.start.x_m"),
-            (&format!("{HEAD}[grid]\n\"start.x_m\" = 3\n"), "grid.start.x_m"),
+            (
+                &format!("{HEAD}[grid]\n\"start.x_m\" = []\n"),
+                "grid.start.x_m",
+            ),
+            (
+                &format!("{HEAD}[grid]\n\"start.x_m\" = 3\n"),
+                "grid.start.x_m",
+            ),
             (&format!("{HEAD}[grid]\n\"start.x_m\" = [1, 1]\n"), "twice"),
             (&format!("{HEAD}[grid]\n\"start..x\" = [1]\n"), "start..x"),
             (&format!("{HEAD}[grid]\nseed = [1, 2]\n"), "grid.seed"),
@@ -926,15 +960,36 @@ mod tests {
                 &format!("{HEAD}[random]\nsamples = 3\nseed = 1\nx = {{ uniform = [0, \"a\"] }}\n"),
                 "random.x.uniform[1]",
             ),
-            (&format!("{HEAD}[random]\nseed = 1\nx = {{ uniform = [0, 1] }}\n"), "random.samples"),
-            (&format!("{HEAD}[random]\nsamples = 2\nx = {{ uniform = [0, 1] }}\n"), "random.seed"),
-            (&format!("{HEAD}[random]\nsamples = 2\nseed = 1\n"), "random"),
-            (&format!("{HEAD}[random]\nsamples = 2\nseed = 1\nx = 3\n"), "random.x"),
+            (
+                &format!("{HEAD}[random]\nseed = 1\nx = {{ uniform = [0, 1] }}\n"),
+                "random.samples",
+            ),
+            (
+                &format!("{HEAD}[random]\nsamples = 2\nx = {{ uniform = [0, 1] }}\n"),
+                "random.seed",
+            ),
+            (
+                &format!("{HEAD}[random]\nsamples = 2\nseed = 1\n"),
+                "random",
+            ),
+            (
+                &format!("{HEAD}[random]\nsamples = 2\nseed = 1\nx = 3\n"),
+                "random.x",
+            ),
             (&format!("{HEAD}seeds = [5, 1]\n"), "seeds"),
-            (&format!("{HEAD}seeds = [1, 2]\nruns_per_point = 3\n"), "runs_per_point"),
+            (
+                &format!("{HEAD}seeds = [1, 2]\nruns_per_point = 3\n"),
+                "runs_per_point",
+            ),
             (&format!("{HEAD}runs_per_point = 0\n"), "runs_per_point"),
-            (&format!("{HEAD}[report]\nsuccess = \"outcome ~ x\"\n"), "report.success"),
-            (&format!("{HEAD}[report]\nsuccess = \"distance_m > far\"\n"), "report.success"),
+            (
+                &format!("{HEAD}[report]\nsuccess = \"outcome ~ x\"\n"),
+                "report.success",
+            ),
+            (
+                &format!("{HEAD}[report]\nsuccess = \"distance_m > far\"\n"),
+                "report.success",
+            ),
             (&format!("{HEAD}[report]\nbogus = 1\n"), "report.bogus"),
             (
                 &format!("{HEAD}[grid]\na = [1, 2]\n[report]\nheatmap = [\"a\", \"b\"]\n"),

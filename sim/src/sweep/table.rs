@@ -101,7 +101,9 @@ pub fn scalar_paths(v: &serde_json::Value) -> Vec<String> {
 
 /// The metric columns of a merged table: [`CORE`], then every other scalar
 /// path of the summaries, sorted.
-pub fn metric_columns<'a>(summaries: impl IntoIterator<Item = &'a serde_json::Value>) -> Vec<String> {
+pub fn metric_columns<'a>(
+    summaries: impl IntoIterator<Item = &'a serde_json::Value>,
+) -> Vec<String> {
     let mut extra = std::collections::BTreeSet::new();
     for s in summaries {
         for p in scalar_paths(s) {
@@ -111,10 +113,7 @@ pub fn metric_columns<'a>(summaries: impl IntoIterator<Item = &'a serde_json::Va
             }
         }
     }
-    CORE.iter()
-        .map(|s| (*s).to_owned())
-        .chain(extra)
-        .collect()
+    CORE.iter().map(|s| (*s).to_owned()).chain(extra).collect()
 }
 
 /// The header line (with newline).
@@ -126,7 +125,11 @@ pub fn header(c: &Campaign, metrics: &[String]) -> String {
     cols.extend(c.axes.iter().map(|a| a.key.clone()));
     cols.extend(["seed", "outcome", "success", "error"].map(String::from));
     cols.extend(metrics.iter().cloned());
-    let mut s = cols.iter().map(|c| csv_field(c)).collect::<Vec<_>>().join(",");
+    let mut s = cols
+        .iter()
+        .map(|c| csv_field(c))
+        .collect::<Vec<_>>()
+        .join(",");
     s.push('\n');
     s
 }
@@ -137,7 +140,13 @@ pub fn success(summary: &serde_json::Value, conds: &[Condition]) -> bool {
 }
 
 /// One row (with newline).
-pub fn row(c: &Campaign, run: &Run, status: &Status, conds: &[Condition], metrics: &[String]) -> String {
+pub fn row(
+    c: &Campaign,
+    run: &Run,
+    status: &Status,
+    conds: &[Condition],
+    metrics: &[String],
+) -> String {
     let mut f: Vec<String> = vec![run.id.clone(), run.point.to_string()];
     if c.runs.iter().any(|r| r.sample.is_some()) {
         f.push(run.sample.map(|s| s.to_string()).unwrap_or_default());
@@ -184,7 +193,8 @@ mod tests {
         assert_eq!(csv_field("a,b"), "\"a,b\"");
         assert_eq!(csv_field("say \"x\""), "\"say \"\"x\"\"\"");
         assert_eq!(csv_field("plain"), "plain");
-        let v = serde_json::json!({"a": 0.1, "b": 3, "c": null, "d": "s", "e": {"f": true, "g": [1]}});
+        let v =
+            serde_json::json!({"a": 0.1, "b": 3, "c": null, "d": "s", "e": {"f": true, "g": [1]}});
         assert_eq!(scalar_text(v.get("a")), "0.1");
         assert_eq!(scalar_text(v.get("b")), "3");
         assert_eq!(scalar_text(v.get("c")), "");
