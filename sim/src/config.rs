@@ -685,7 +685,7 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
         }
     };
 
-    Ok(Scenario {
+    let sc = Scenario {
         name,
         path: path.to_path_buf(),
         world_path,
@@ -702,7 +702,9 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
         truth: raw.truth,
         drive,
         overrides: overrides.to_vec(),
-    })
+    };
+    crate::limits::check(&sc)?;
+    Ok(sc)
 }
 
 /// Reads and validates a world file (and its heightmap, if any).

@@ -12,6 +12,7 @@ pub mod camera;
 pub mod cli;
 pub mod config;
 pub mod fixtures;
+pub mod limits;
 pub mod output;
 pub mod plot;
 pub mod record;

@@ -1,0 +1,182 @@
+//! Ranges that mean something: a parsed scenario that is well-formed but
+//! physically meaningless, or too large to run on one machine, is refused
+//! here with an error that names the file and the key(s).
+//!
+//! Input: a [`Scenario`] that [`crate::config`] has already parsed and
+//! checked for types, finiteness and signs. Output: `Ok(())` or the first
+//! limit it breaks. The limits (also listed in `scenarios/README.md`):
+//!
+//! - at most [`MAX_STEPS`] simulation steps (`duration_s / dt_s`): the run
+//!   keeps one row per step, so more is a typo, not an experiment;
+//! - `rover.speed_m_s` at most [`MAX_SPEED_M_S`] (a fast snowmobile is
+//!   ~30 m/s) and `rover.max_yaw_rate_deg_s` at most [`MAX_YAW_RATE_DEG_S`];
+//! - a camera that can see the ground: on level ground the lowest image row
+//!   must look below the horizon (`camera.pitch_down_deg` + half the vertical
+//!   field of view > 0) and the camera must not look past straight down;
+//! - noise smaller than the signal it disturbs: `camera.pixel_noise_std`
+//!   at most 255 gray levels, attitude noise at most 90°;
+//! - `camera.height_m` at most [`MAX_CAMERA_HEIGHT_M`].
+//!
+//! Does not: read files, or judge whether a scenario is a good experiment.
+
+use anyhow::{bail, Result};
+
+use crate::config::Scenario;
+
+/// Largest number of simulation steps a run may have.
+pub const MAX_STEPS: f64 = 1e8;
+/// Largest rover speed, m/s.
+pub const MAX_SPEED_M_S: f64 = 50.0;
+/// Largest yaw rate limit, deg/s.
+pub const MAX_YAW_RATE_DEG_S: f64 = 720.0;
+/// Largest camera mount height, metres.
+pub const MAX_CAMERA_HEIGHT_M: f64 = 100.0;
+/// Largest pixel noise standard deviation, gray levels.
+pub const MAX_PIXEL_NOISE_STD: f64 = 255.0;
+/// Largest attitude-sensor noise standard deviation, degrees.
+pub const MAX_ATTITUDE_NOISE_STD_DEG: f64 = 90.0;
+
+/// Checks the limits above; errors name `file` and the key(s).
+pub fn check(sc: &Scenario) -> Result<()> {
+    let f = sc.path.display();
+    let steps = sc.duration_s / sc.dt_s;
+    if steps > MAX_STEPS {
+        bail!(
+            "{f}: `duration_s` ({}) / `dt_s` ({}) is {steps:.3e} steps; at most {MAX_STEPS:.0e} are allowed",
+            sc.duration_s,
+            sc.dt_s
+        );
+    }
+    if sc.rover.speed_m_s > MAX_SPEED_M_S {
+        bail!(
+            "{f}: `rover.speed_m_s` ({}) is above {MAX_SPEED_M_S} m/s",
+            sc.rover.speed_m_s
+        );
+    }
+    if sc.rover.max_yaw_rate_deg_s > MAX_YAW_RATE_DEG_S {
+        bail!(
+            "{f}: `rover.max_yaw_rate_deg_s` ({}) is above {MAX_YAW_RATE_DEG_S} deg/s",
+            sc.rover.max_yaw_rate_deg_s
+        );
+    }
+    let c = &sc.camera;
+    let k = crate::camera::Intrinsics::from_hfov(c.width_px, c.height_px, c.hfov_deg);
+    let half_vfov_deg = (0.5 * f64::from(c.height_px) / k.fy_px).atan().to_degrees();
+    if c.pitch_down_deg + half_vfov_deg <= 0.0 {
+        bail!(
+            "{f}: `camera.pitch_down_deg` ({}) with a vertical field of view of {:.1} deg: the camera sees no ground (every row looks above the horizon)",
+            c.pitch_down_deg,
+            2.0 * half_vfov_deg
+        );
+    }
+    if c.pitch_down_deg > 90.0 {
+        bail!(
+            "{f}: `camera.pitch_down_deg` ({}) looks past straight down (at most 90)",
+            c.pitch_down_deg
+        );
+    }
+    if c.height_m > MAX_CAMERA_HEIGHT_M {
+        bail!(
+            "{f}: `camera.height_m` ({}) is above {MAX_CAMERA_HEIGHT_M} m",
+            c.height_m
+        );
+    }
+    if c.pixel_noise_std > MAX_PIXEL_NOISE_STD {
+        bail!(
+            "{f}: `camera.pixel_noise_std` ({}) is larger than the whole gray range (at most {MAX_PIXEL_NOISE_STD})",
+            c.pixel_noise_std
+        );
+    }
+    let s = &sc.sensor;
+    for (key, v) in [
+        ("sensor.roll_noise_std_deg", s.roll_noise_std_deg),
+        ("sensor.pitch_noise_std_deg", s.pitch_noise_std_deg),
+        ("sensor.yaw_noise_std_deg", s.yaw_noise_std_deg),
+    ] {
+        if v > MAX_ATTITUDE_NOISE_STD_DEG {
+            bail!("{f}: `{key}` ({v}) is above {MAX_ATTITUDE_NOISE_STD_DEG} deg: the noise would swamp any attitude");
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    const WORLD: &str = "size_m = [20.0, 10.0]\ncell_m = 0.5\n";
+    /// Loads a scenario made of `top` (top-level keys, replacing the
+    /// default `duration_s = 10` when it sets one) and `tables`.
+    fn load(top: &str, tables: &str, tag: &str) -> anyhow::Result<crate::config::Scenario> {
+        let d: PathBuf =
+            std::env::temp_dir().join(format!("sim-limits-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("w.toml"), WORLD).unwrap();
+        let duration = if top.contains("duration_s") {
+            ""
+        } else {
+            "duration_s = 10\n"
+        };
+        let s = d.join("s.toml");
+        let text = format!(
+            "world = \"w.toml\"\nseed = 3\n{duration}{top}[start]\nx_m = 1\ny_m = 5\nheading_deg = 0\n{tables}"
+        );
+        std::fs::write(&s, text).unwrap();
+        crate::config::load_scenario(&s)
+    }
+
+    #[test]
+    fn meaningless_scenarios_are_refused_with_their_keys() {
+        assert!(load("", "", "ok").is_ok());
+        for (tag, extra, keys) in [
+            ("steps", "duration_s = 1e12\n", &["duration_s", "dt_s"][..]),
+            ("dt", "dt_s = 1e-9\n", &["duration_s", "dt_s"][..]),
+            (
+                "speed",
+                "[rover]\nspeed_m_s = 1e30\n",
+                &["rover.speed_m_s"][..],
+            ),
+            (
+                "yaw",
+                "[rover]\nmax_yaw_rate_deg_s = 1e5\n",
+                &["rover.max_yaw_rate_deg_s"][..],
+            ),
+            (
+                "sky",
+                "[camera]\npitch_down_deg = -40\n",
+                &["camera.pitch_down_deg", "no ground"][..],
+            ),
+            (
+                "down",
+                "[camera]\npitch_down_deg = 120\n",
+                &["camera.pitch_down_deg"][..],
+            ),
+            (
+                "high",
+                "[camera]\nheight_m = 1e4\n",
+                &["camera.height_m"][..],
+            ),
+            (
+                "pixels",
+                "[camera]\npixel_noise_std = 1000\n",
+                &["camera.pixel_noise_std"][..],
+            ),
+            (
+                "roll",
+                "[sensor]\nroll_noise_std_deg = 400\n",
+                &["sensor.roll_noise_std_deg"][..],
+            ),
+        ] {
+            let (top, tables) = if extra.starts_with('[') {
+                ("", extra)
+            } else {
+                (extra, "")
+            };
+            let e = format!("{:#}", load(top, tables, tag).expect_err(tag));
+            assert!(e.contains("s.toml"), "{tag}: {e}");
+            for k in keys {
+                assert!(e.contains(k), "{tag}: `{k}` not in: {e}");
+            }
+        }
+    }
+}
