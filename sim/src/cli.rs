@@ -94,13 +94,16 @@ enum Command {
         #[arg(long)]
         export: Option<String>,
     },
-    /// The accuracy study of the paper, perspective and known-bands estimators: text and plots.
+    /// The accuracy study of the paper, perspective, known-bands and vanishing estimators, and the heading study: text and plots.
     Study {
         /// Output directory (default runs/study).
         dir: Option<PathBuf>,
         /// Base scenario (default scenarios/traverse.toml).
         #[arg(long, default_value = "scenarios/traverse.toml")]
         scenario: PathBuf,
+        /// Winding drive of the heading study (default scenarios/winding.toml).
+        #[arg(long, default_value = "scenarios/winding.toml")]
+        winding: PathBuf,
     },
     /// Per-frame and per-step timings (medians), as JSON with --json.
     Bench {
@@ -162,9 +165,14 @@ pub fn run() -> Result<ExitCode> {
             stages,
         } => cmd_vision(&images, json, overlay.as_deref(), stages.as_deref()),
         Command::Fuzzy { inputs, export } => cmd_fuzzy(inputs.as_deref(), export.as_deref()),
-        Command::Study { dir, scenario } => {
+        Command::Study {
+            dir,
+            scenario,
+            winding,
+        } => {
             crate::study::run_study(
                 &scenario,
+                &winding,
                 &dir.unwrap_or_else(|| PathBuf::from("runs/study")),
             )?;
             Ok(ExitCode::SUCCESS)

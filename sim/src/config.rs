@@ -142,6 +142,10 @@ pub enum Estimator {
     /// Camera geometry with bands of a known azimuth
     /// (`vision.striation_azimuth_deg`) and the measured heading.
     Bands,
+    /// Camera geometry with the bands' azimuth found in the frame itself:
+    /// the vanishing point of the cells' lines on the horizon that the
+    /// measured roll and pitch place (never `striation_azimuth_deg`).
+    Vanishing,
 }
 
 /// Vision settings exposed in scenarios.
@@ -169,6 +173,10 @@ pub struct VisionConfig {
     /// of assuming the bands run across the view; `None` (the default): no
     /// `bands` estimates.
     pub striation_azimuth_deg: Option<f64>,
+    /// Frames over which the `vanishing` estimator fuses its fitted band
+    /// azimuth, carried between frames by the measured heading (1 = each
+    /// frame on its own).
+    pub vanishing_window_frames: usize,
 }
 
 impl Default for VisionConfig {
@@ -180,6 +188,7 @@ impl Default for VisionConfig {
             min_confidence: Some(0.5),
             skip_top_rows: 1,
             striation_azimuth_deg: None,
+            vanishing_window_frames: 5,
         }
     }
 }
@@ -484,6 +493,13 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
         bail!(
             "{}: `vision.estimator = \"bands\"` needs `vision.striation_azimuth_deg`",
             f.display()
+        );
+    }
+    if v.vanishing_window_frames == 0 || v.vanishing_window_frames > 1000 {
+        bail!(
+            "{}: `vision.vanishing_window_frames` must be in 1..=1000, got {}",
+            f.display(),
+            v.vanishing_window_frames
         );
     }
     positive(f, "control.rate_hz", raw.control.rate_hz)?;

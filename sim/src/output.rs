@@ -28,7 +28,7 @@ pub const LEVEL_SLOPE_DEG: f64 = 5.0;
 pub const PATH_HEADER: &str = "t_s,x_m,y_m,z_m,heading_deg,roll_deg,pitch_deg,yaw_rate_cmd_deg_s,yaw_rate_deg_s,roll_meas_deg,pitch_meas_deg,terrain_slope_deg";
 
 /// The header of `estimates.csv`.
-pub const ESTIMATES_HEADER: &str = "t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence,paper_slope_deg,perspective_slope_deg,range_m,bands_slope_deg";
+pub const ESTIMATES_HEADER: &str = "t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence,paper_slope_deg,perspective_slope_deg,range_m,bands_slope_deg,vanishing_slope_deg";
 
 /// Removes a stale `summary.json` so an interrupted run never looks complete.
 pub fn begin(dir: &Path) -> Result<()> {
@@ -104,6 +104,7 @@ pub fn estimates_csv(rows: &[EstimateRow]) -> String {
             r.perspective_slope_rad.to_degrees(),
             r.range_m,
             r.bands_slope_rad.to_degrees(),
+            r.vanishing_slope_rad.to_degrees(),
         ];
         nums_line(&mut s, &vals);
     }
@@ -120,10 +121,11 @@ pub type Pick = fn(&EstimateRow) -> f64;
 
 /// The slope estimators every row carries, by the names `summary.json` and
 /// the study use.
-pub const ESTIMATORS: [(&str, Pick); 3] = [
+pub const ESTIMATORS: [(&str, Pick); 4] = [
     ("paper", |r| r.paper_slope_rad),
     ("perspective", |r| r.perspective_slope_rad),
     ("bands", |r| r.bands_slope_rad),
+    ("vanishing", |r| r.vanishing_slope_rad),
 ];
 
 /// Accuracy (degrees) of the estimate `pick` selects, against ground truth.
@@ -172,6 +174,7 @@ pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
             crate::config::Estimator::Paper => "paper",
             crate::config::Estimator::Perspective => "perspective",
             crate::config::Estimator::Bands => "bands",
+            crate::config::Estimator::Vanishing => "vanishing",
         },
         "final_pose": last.map(|s| json!({
             "x_m": s.position_in_world.x,

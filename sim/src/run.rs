@@ -85,6 +85,15 @@ pub struct EstimateRow {
     /// (`vision.striation_azimuth_deg`) and the measured heading, radians
     /// (NaN without an azimuth, or where the bands are seen end-on).
     pub bands_slope_rad: f64,
+    /// Perspective estimate for bands of the azimuth found in the frame (the
+    /// vanishing point of the frame's lines on the horizon, fused over
+    /// frames by the measured heading), radians (NaN where the frame is
+    /// blind or the bands are seen end-on).
+    pub vanishing_slope_rad: f64,
+    /// The bands' world azimuth the vanishing estimator used: its fitted
+    /// relative azimuth plus the measured heading, radians in `[0, π)` (NaN
+    /// without one). The same for every row of a frame.
+    pub vanishing_azimuth_rad: f64,
     /// Ground truth, radians (NaN where the ray misses the terrain).
     pub truth_rad: f64,
     /// Distance from the camera to the ground point, metres (NaN on a miss).
@@ -181,6 +190,7 @@ pub fn simulate(
     let vparams = estimator_params(sc);
     let truth = GroundTruth::new(world, sc.truth.offset_m);
     let mut sensor = AttitudeSensor::new(sc.sensor, sc.seed);
+    let mut tracker = vanishing_tracker(sc);
 
     let start_xy = DVec2::new(sc.start.x_m, sc.start.y_m);
     let mut state = rover::place(world, &sc.rover, start_xy, sc.start.heading_rad, 0.0).ok_or(
@@ -224,7 +234,16 @@ pub fn simulate(
                 crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
             );
             let est = vision::estimate(&frame.gray, &vparams);
-            let rows = estimate_rows(sc, &camera, &est, &measured, &truth, t_s, frames);
+            let rows = estimate_rows(
+                sc,
+                &camera,
+                &est,
+                &measured,
+                &truth,
+                &mut tracker,
+                t_s,
+                frames,
+            );
             let decision = match &sc.drive {
                 None => {
                     let grid = slope_grid(sc, &rows);
@@ -322,14 +341,26 @@ pub fn terrain_slope_rad(world: &worlds::World, p: DVec3) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Turns a frame's cell estimates into `estimates.csv` rows: both slope
-/// estimates, the one the controller uses, and the ground truth.
+/// The `vanishing` estimator's fusion over frames: the scenario's window and
+/// the heading sensor's noise (the rover's own specification).
+fn vanishing_tracker(sc: &Scenario) -> vision::vanishing::AzimuthTracker {
+    vision::vanishing::AzimuthTracker::new(vision::vanishing::TrackerParams {
+        window_frames: sc.vision.vanishing_window_frames,
+        heading_noise_std_rad: sc.sensor.yaw_noise_std_deg.to_radians(),
+        ..Default::default()
+    })
+}
+
+/// Turns a frame's cell estimates into `estimates.csv` rows: every slope
+/// estimate, the one the controller uses, and the ground truth.
+#[allow(clippy::too_many_arguments)]
 fn estimate_rows(
     sc: &Scenario,
     camera: &Camera,
     est: &vision::FrameEstimate,
     measured: &AttitudeReading,
     truth: &GroundTruth,
+    tracker: &mut vision::vanishing::AzimuthTracker,
     t_s: f64,
     frame: usize,
 ) -> Vec<EstimateRow> {
@@ -349,6 +380,28 @@ fn estimate_rows(
         world_from_camera: known.world_from_camera.matrix3,
     };
     let pparams = vision::perspective::PerspectiveParams::default();
+    // The bands' direction from this frame's own lines (the cells the
+    // estimator uses), fused with the last frames by the measured heading.
+    let lines: Vec<vision::vanishing::BandLine> = est
+        .cells
+        .iter()
+        .filter(|c| c.row >= sc.vision.skip_top_rows)
+        .map(|c| vision::vanishing::BandLine {
+            u_px: c.u_px,
+            v_px: c.v_px,
+            angle_rad: c.angle_rad,
+            weight: c.confidence,
+        })
+        .collect();
+    let fit = vision::vanishing::fit_band_azimuth(
+        &model,
+        &lines,
+        &vision::vanishing::VanishingParams::default(),
+    );
+    let vanishing_az = tracker.update(fit.as_ref(), measured.heading_rad);
+    let vanishing_world_az = vanishing_az
+        .map(|a| (a + measured.heading_rad).rem_euclid(std::f64::consts::PI))
+        .unwrap_or(f64::NAN);
     est.cells
         .iter()
         .filter(|c| c.row >= sc.vision.skip_top_rows)
@@ -376,10 +429,18 @@ fn estimate_rows(
                     )
                 })
                 .unwrap_or(f64::NAN);
+            let vanishing = vanishing_az
+                .and_then(|az| {
+                    vision::perspective::perspective_slope_known_stripe_rad(
+                        &model, c.u_px, c.v_px, c.angle_rad, az, &pparams,
+                    )
+                })
+                .unwrap_or(f64::NAN);
             let slope = match sc.vision.estimator {
                 Estimator::Paper => paper,
                 Estimator::Perspective => persp,
                 Estimator::Bands => bands,
+                Estimator::Vanishing => vanishing,
             };
             let (truth_rad, range_m) = truth
                 .slope_at_pixel(camera, c.u_px, c.v_px)
@@ -396,6 +457,8 @@ fn estimate_rows(
                 paper_slope_rad: paper,
                 perspective_slope_rad: persp,
                 bands_slope_rad: bands,
+                vanishing_slope_rad: vanishing,
+                vanishing_azimuth_rad: vanishing_world_az,
                 truth_rad,
                 range_m,
                 confidence: c.confidence,

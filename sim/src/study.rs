@@ -26,7 +26,12 @@ use crate::stats::Accuracy;
 
 /// Number of estimators compared.
 const N_EST: usize = ESTIMATORS.len();
-const COLORS: [Rgb; N_EST] = [Rgb(220, 40, 40), Rgb(30, 90, 220), Rgb(20, 150, 60)];
+const COLORS: [Rgb; N_EST] = [
+    Rgb(220, 40, 40),
+    Rgb(30, 90, 220),
+    Rgb(20, 150, 60),
+    Rgb(150, 40, 180),
+];
 
 fn acc(rows: &[&EstimateRow], pick: Pick) -> Accuracy {
     output::accuracy_of(rows.iter().copied(), pick)
@@ -139,9 +144,188 @@ fn plot_std(
     output::write_atomic(&dir.join(file), &png)
 }
 
-/// Runs the whole study from `scenario` into `dir`.
-pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
+/// The bands' direction across which a rover heading counts as offset 0.
+fn across_bands_rad(sc: &Scenario) -> f64 {
+    (sc.world.texture.stripe_direction_deg - 90.0).to_radians()
+}
+
+/// The true heading of the rover relative to across-the-bands, folded into
+/// [0°, 90°] (bands are undirected), for each estimate row of a run.
+fn heading_offsets_deg(res: &RunResult, across_rad: f64) -> Vec<f64> {
+    res.estimates
+        .iter()
+        .map(|r| {
+            let step = res
+                .steps
+                .binary_search_by(|s| s.t_s.total_cmp(&r.t_s))
+                .map(|i| res.steps[i].state.heading_rad)
+                .unwrap_or(f64::NAN);
+            let d = (step - across_rad).rem_euclid(std::f64::consts::PI);
+            d.min(std::f64::consts::PI - d).to_degrees()
+        })
+        .collect()
+}
+
+/// Error of the vanishing estimator's world band azimuth, degrees, one value
+/// per frame that had one.
+fn azimuth_errors_deg(res: &RunResult, stripe_rad: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    let mut last_frame = usize::MAX;
+    for r in &res.estimates {
+        if r.frame == last_frame || !r.vanishing_azimuth_rad.is_finite() {
+            continue;
+        }
+        last_frame = r.frame;
+        let d = (r.vanishing_azimuth_rad - stripe_rad + std::f64::consts::FRAC_PI_2)
+            .rem_euclid(std::f64::consts::PI)
+            - std::f64::consts::FRAC_PI_2;
+        out.push(d.to_degrees());
+    }
+    out
+}
+
+/// Mean and standard deviation (population) of a sample; NaN when empty.
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    (m, var.sqrt())
+}
+
+/// The heading study: the winding drive with the bands turned by 0-75°, so
+/// that the drive's headings sweep across the bands' direction; tables per
+/// turn and, pooled over all runs, error against the true heading offset.
+fn heading_study(
+    md: &mut String,
+    dir: &Path,
+    winding: &Path,
+    variants: &[Variant],
+    results: &[RunResult],
+) -> Result<()> {
+    let _ = writeln!(
+        md,
+        "\n## Heading study: the winding drive with the bands turned\n\n\
+         Scenario `{}`: a scripted winding drive whose heading swings about ±60° \
+         from across the bands, over hill flanks rising left and right. Each run \
+         turns the bands by `turn`; `heading` is the range of the rover's true \
+         heading offset from across the bands (folded into 0-90°). `az err` is the \
+         vanishing estimator's fitted world band azimuth minus the true one, per \
+         frame with a fit (mean ± std, and the fraction of frames with an azimuth).\n",
+        winding.display()
+    );
+    let mut head = String::from("| turn deg | heading deg |");
+    let mut rule = String::from("| --- | --- |");
+    for (name, _) in ESTIMATORS {
+        let _ = write!(head, " {name} n | r | fit | mean | std |");
+        rule.push_str(" --- | --- | --- | --- | --- |");
+    }
+    let _ = writeln!(md, "{head} az err deg | az frames |\n{rule} --- | --- |");
+    let mut pooled: Vec<(f64, &EstimateRow)> = Vec::new();
+    for (v, res) in variants.iter().zip(results) {
+        if v.factor != "heading_turn_deg" {
+            continue;
+        }
+        let offs = heading_offsets_deg(res, across_bands_rad(&v.scenario));
+        let (lo, hi) = offs
+            .iter()
+            .filter(|o| o.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &o| {
+                (a.min(o), b.max(o))
+            });
+        let rows = truthful(res);
+        let _ = write!(md, "| {:.0} | {lo:.0}-{hi:.0} |", v.value);
+        for (_, pick) in ESTIMATORS {
+            let a = acc(&rows, pick);
+            let _ = write!(
+                md,
+                " {} | {} | {} | {} | {} |",
+                a.n,
+                fmt(a.correlation),
+                fmt(a.fit_slope),
+                fmt(a.error_mean_deg),
+                fmt(a.error_std_deg)
+            );
+        }
+        let az = azimuth_errors_deg(
+            res,
+            v.scenario.world.texture.stripe_direction_deg.to_radians(),
+        );
+        let (m, sd) = mean_std(&az);
+        let _ = writeln!(
+            md,
+            " {m:.2} ± {sd:.2} | {:.2} |",
+            az.len() as f64 / res.frames.max(1) as f64
+        );
+        pooled.extend(
+            offs.iter()
+                .copied()
+                .zip(&res.estimates)
+                .filter(|(o, r)| o.is_finite() && r.truth_rad.is_finite()),
+        );
+    }
+    let edges = [0.0, 7.5, 22.5, 37.5, 52.5, 67.5, 82.5, 90.01];
+    let mut bins: Vec<(f64, [Accuracy; N_EST])> = Vec::new();
+    for w in edges.windows(2) {
+        let sel: Vec<&EstimateRow> = pooled
+            .iter()
+            .filter(|(o, _)| *o >= w[0] && *o < w[1])
+            .map(|(_, r)| *r)
+            .collect();
+        if sel.len() < 5 {
+            continue;
+        }
+        let centre = if w[0] == 0.0 { 0.0 } else { 0.5 * (w[0] + w[1]) };
+        bins.push((centre.min(90.0), accs(&sel)));
+    }
+    let _ = writeln!(
+        md,
+        "\nPooled over the turned runs, by the true heading offset from across \
+         the bands (bins 15° wide; 0 = across, 90 = along the bands):"
+    );
+    table(md, "Error by true heading offset", "offset deg", &bins);
+    for (file, what, get) in [
+        (
+            "heading_error_mean.png",
+            "error mean (deg)",
+            (|a: &Accuracy| a.error_mean_deg) as fn(&Accuracy) -> Option<f64>,
+        ),
+        (
+            "heading_error_std.png",
+            "error std (deg)",
+            |a: &Accuracy| a.error_std_deg,
+        ),
+    ] {
+        let series: Vec<Series> = (0..N_EST)
+            .map(|i| Series {
+                label: format!("{} estimator", ESTIMATORS[i].0),
+                color: COLORS[i],
+                points: bins
+                    .iter()
+                    .filter_map(|(x, a)| get(&a[i]).map(|s| [*x, s]))
+                    .collect(),
+                style: Style::LinePoints,
+            })
+            .collect();
+        let png = plot::xy_png(
+            &series,
+            &format!("Winding drive: {what} vs true heading offset from across the bands"),
+            "true heading offset from across the bands (deg)",
+            what,
+            Some((0.0, 90.0)),
+            None,
+            (800, 500),
+        )
+        .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        output::write_atomic(&dir.join(file), &png)?;
+    }
+    Ok(())
+}
+
+/// Runs the whole study from `scenario` (and the heading study from
+/// `winding`) into `dir`.
+pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
     let (base, _) = crate::cli::load(scenario)?;
+    let (wind, _) = crate::cli::load(winding)?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut variants = vec![Variant {
         factor: "base",
@@ -172,6 +356,15 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
         sc.world.texture.stripe_direction_deg = base.world.texture.stripe_direction_deg + d;
         variants.push(Variant {
             factor: "stripe_rotation_deg",
+            value: d,
+            scenario: sc,
+        });
+    }
+    for d in [0.0, 15.0, 30.0, 45.0, 60.0, 75.0] {
+        let mut sc = wind.clone();
+        sc.world.texture.stripe_direction_deg = wind.world.texture.stripe_direction_deg + d;
+        variants.push(Variant {
+            factor: "heading_turn_deg",
             value: d,
             scenario: sc,
         });
@@ -296,6 +489,7 @@ pub fn run_study(scenario: &Path, dir: &Path) -> Result<()> {
             &pts,
         )?;
     }
+    heading_study(&mut md, dir, winding, &variants, &results)?;
     let _ = writeln!(
         md,
         "\n## Findings\n\n{}",
@@ -329,6 +523,7 @@ fn findings(
         "attitude_noise_std_deg",
         "pixel_noise_std",
         "stripe_rotation_deg",
+        "heading_turn_deg",
     ] {
         for (i, (name, pick)) in ESTIMATORS.iter().enumerate() {
             let _ = i;

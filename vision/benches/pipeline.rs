@@ -1,5 +1,6 @@
 //! Benchmark: one 640×480 synthetic frame (`vision::bench_frame`) through the
-//! whole pipeline, single-threaded, per stage, and the same pipeline built
+//! whole pipeline, single-threaded, per stage (and the vanishing estimator's
+//! azimuth fit on its cells), and the same pipeline built
 //! from imageproc (gaussian_blur_f32 ×2, canny, hough::detect_lines per cell)
 //! as the peer measured in the same run. The OpenCV peer is
 //! `vision/bench/opencv_pipeline.py`; `vision/bench/compare.sh` runs both.
@@ -111,6 +112,72 @@ fn bench(c: &mut Criterion) {
                 }
                 n
             })
+        });
+    }
+    // The vanishing estimator's extra work on this frame's cells: the
+    // azimuth fit, the fusion over frames and one slope per cell (a camera
+    // 20° down, 60° HFOV; the fit's cost grows with the square of the
+    // number of lines, not with the image).
+    let est = estimate(&img, &params);
+    let cam = vision::perspective::CameraModel::from_attitude(
+        554.3,
+        554.3,
+        320.0,
+        240.0,
+        20f64.to_radians(),
+        0.02,
+        -0.01,
+    );
+    let lines: Vec<vision::vanishing::BandLine> = est
+        .cells
+        .iter()
+        .map(|c| vision::vanishing::BandLine {
+            u_px: c.u_px,
+            v_px: c.v_px,
+            angle_rad: c.angle_rad,
+            weight: c.confidence,
+        })
+        .collect();
+    eprintln!("vanishing bench: {} lines", lines.len());
+    let vparams = vision::vanishing::VanishingParams::default();
+    let pparams = vision::perspective::PerspectiveParams::default();
+    let mut tracker =
+        vision::vanishing::AzimuthTracker::new(vision::vanishing::TrackerParams::default());
+    let mut vanishing = |lines: &[vision::vanishing::BandLine]| {
+        let fit = vision::vanishing::fit_band_azimuth(&cam, lines, &vparams);
+        let az = tracker.update(fit.as_ref(), 0.3);
+        let mut n = 0usize;
+        if let Some(az) = az {
+            for l in lines {
+                n += usize::from(
+                    vision::perspective::perspective_slope_known_stripe_rad(
+                        &cam,
+                        l.u_px,
+                        l.v_px,
+                        l.angle_rad,
+                        az,
+                        &pparams,
+                    )
+                    .is_some(),
+                );
+            }
+        }
+        n
+    };
+    g.bench_function("vanishing_fit", |b| {
+        b.iter(|| vanishing(black_box(&lines)))
+    });
+    // All 64 cells with a line: the worst case of the fit.
+    let full: Vec<vision::vanishing::BandLine> = (0..64)
+        .map(|i| lines[i % lines.len().max(1)])
+        .map(|mut l| {
+            l.angle_rad += 1e-3;
+            l
+        })
+        .collect();
+    if !lines.is_empty() {
+        g.bench_function("vanishing_fit_64_lines", |b| {
+            b.iter(|| vanishing(black_box(&full)))
         });
     }
     g.bench_function("imageproc_pipeline", |b| {

@@ -43,6 +43,7 @@ pub mod overlay;
 pub mod perspective;
 pub mod slope;
 pub mod synth;
+pub mod vanishing;
 
 pub use bandpass::BandPassParams;
 pub use canny::CannyParams;

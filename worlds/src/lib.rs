@@ -135,6 +135,15 @@ pub struct TextureParams {
     pub grain_scale_m: f64,
     /// Mean snow albedo, `[0, 1]` (default 0.75).
     pub base_albedo: f64,
+    /// Direction of a second band family laid over the first (old and new
+    /// sastrugi of different winds), degrees counter-clockwise from +x;
+    /// `None` (the default): one family only. The second family has the
+    /// first's periods, sharpness and meander, its own random bands, and no
+    /// grain of its own.
+    pub second_stripe_direction_deg: Option<f64>,
+    /// Albedo difference of the second family's full light and dark bands,
+    /// `[0, 1]` (default 0.3; used only with `second_stripe_direction_deg`).
+    pub second_stripe_contrast: f64,
 }
 
 impl Default for TextureParams {
@@ -151,6 +160,8 @@ impl Default for TextureParams {
             grain_amplitude: 0.05,
             grain_scale_m: 0.03,
             base_albedo: 0.75,
+            second_stripe_direction_deg: None,
+            second_stripe_contrast: 0.3,
         }
     }
 }
@@ -303,6 +314,8 @@ pub struct World {
     /// point stay inside the clipped interval despite rounding.
     z_clip_m: [f64; 2],
     texture: texture::Texture,
+    /// The second band family, if any (its albedo is a deviation only).
+    texture2: Option<texture::Texture>,
     backdrop: backdrop::Backdrop,
     sun_dir: DVec3,
     ambient: f64,
@@ -392,6 +405,15 @@ fn validate_texture(t: &TextureParams) -> Result<(), WorldError> {
         t.grain_scale_m,
         t.grain_scale_m > 0.0,
         "must be > 0",
+    )?;
+    if let Some(d) = t.second_stripe_direction_deg {
+        range("texture.second_stripe_direction_deg", d, true, "")?;
+    }
+    range(
+        "texture.second_stripe_contrast",
+        t.second_stripe_contrast,
+        (0.0..=1.0).contains(&t.second_stripe_contrast),
+        "must be in [0, 1]",
     )?;
     range(
         "texture.base_albedo",
@@ -557,6 +579,21 @@ impl World {
             spec.seed,
             [ncx as f64 * cell, ncy as f64 * cell],
         );
+        let texture2 = spec.texture.second_stripe_direction_deg.map(|d| {
+            let second = TextureParams {
+                stripe_direction_deg: d,
+                stripe_contrast: spec.texture.second_stripe_contrast,
+                grain_amplitude: 0.0,
+                base_albedo: 0.0,
+                second_stripe_direction_deg: None,
+                ..spec.texture.clone()
+            };
+            texture::Texture::new(
+                &second,
+                spec.seed ^ 0x5EC0_17D0_FA41_1E50,
+                [ncx as f64 * cell, ncy as f64 * cell],
+            )
+        });
         let backdrop = backdrop::Backdrop::new(&spec.backdrop, far_ground, spec.seed);
         Ok(World {
             size_m: [ncx as f64 * cell, ncy as f64 * cell],
@@ -572,6 +609,7 @@ impl World {
             meta,
             z_clip_m,
             texture,
+            texture2,
             backdrop,
             sun_dir,
             ambient,
@@ -755,8 +793,26 @@ impl World {
     /// pixel footprint `footprint_m` (metres on the ground): detail finer than
     /// the footprint fades to the mean.
     pub fn albedo(&self, x_m: f64, y_m: f64, footprint_m: f64) -> f64 {
-        self.texture
-            .albedo(DVec2::new(x_m, y_m), footprint_m, footprint_m)
+        let p = DVec2::new(x_m, y_m);
+        let a = self.texture.albedo(p, footprint_m, footprint_m);
+        match &self.texture2 {
+            None => a,
+            Some(t2) => (a + t2.band_deviation(p, footprint_m)).clamp(0.0, 1.0),
+        }
+    }
+
+    /// Adds the second band family's deviation at `p` (footprint from the
+    /// per-pixel displacements) to `albedo`; `albedo` unchanged without one.
+    #[inline]
+    fn with_second_family(&self, albedo: f64, p: DVec2, dp_du: DVec2, dp_dv: DVec2) -> f64 {
+        match &self.texture2 {
+            None => albedo,
+            Some(t2) => {
+                let c = t2.across();
+                let across = c.dot(dp_du).abs().max(c.dot(dp_dv).abs());
+                (albedo + t2.band_deviation(p, across)).clamp(0.0, 1.0)
+            }
+        }
     }
 
     /// Snow albedo pre-filtered for an anisotropic footprint given by the
@@ -766,7 +822,9 @@ impl World {
     #[inline]
     pub fn albedo_aniso(&self, x_m: f64, y_m: f64, dp_du: DVec2, dp_dv: DVec2) -> f64 {
         let (across, grain) = self.footprints(dp_du, dp_dv);
-        self.texture.albedo(DVec2::new(x_m, y_m), across, grain)
+        let p = DVec2::new(x_m, y_m);
+        let a = self.texture.albedo(p, across, grain);
+        self.with_second_family(a, p, dp_du, dp_dv)
     }
 
     /// [`World::albedo_aniso`] of two points at once (`p[k]`, `dp_du[k]`,
@@ -781,7 +839,14 @@ impl World {
     ) -> [f64; 2] {
         let (a0, g0) = self.footprints(dp_du[0], dp_dv[0]);
         let (a1, g1) = self.footprints(dp_du[1], dp_dv[1]);
-        self.texture.albedo_pair(p, [a0, a1], [g0, g1])
+        let a = self.texture.albedo_pair(p, [a0, a1], [g0, g1]);
+        if self.texture2.is_none() {
+            return a;
+        }
+        [
+            self.with_second_family(a[0], p[0], dp_du[0], dp_dv[0]),
+            self.with_second_family(a[1], p[1], dp_du[1], dp_dv[1]),
+        ]
     }
 
     /// Footprints across the bands and for the grain of [`World::albedo_aniso`].

@@ -28,6 +28,10 @@
 //! and between levels (a 1D mip-map, Williams, "Pyramidal Parametrics",
 //! SIGGRAPH 1983); the analytic version is kept as the test reference.
 //!
+//! A second band family (`second_stripe_direction_deg`, off by default) is
+//! a second table of the same kind in its own direction whose deviation is
+//! added to the first's albedo (then clamped).
+//!
 //! Deliberately not done: no 2D sastrugi shapes, no colour, no lighting (the
 //! renderer shades), no texture images.
 
@@ -392,6 +396,14 @@ impl Texture {
     ) -> f64 {
         let band = self.band_exact(self.wrapped_s(p), footprint_across_m);
         self.finish(p, band, footprint_grain_m)
+    }
+
+    /// The band deviation alone (no base albedo, no grain, no clamp) for a
+    /// footprint across the bands of `footprint_across_m` metres: a second
+    /// band family laid over the first.
+    #[inline]
+    pub(crate) fn band_deviation(&self, p: DVec2, footprint_across_m: f64) -> f64 {
+        self.band_lookup(self.wrapped_s(p), footprint_across_m.max(0.0))
     }
 
     /// Albedo with separate footprints across the bands and for the grain (metres).
