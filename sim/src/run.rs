@@ -432,7 +432,12 @@ fn estimate_rows(
             let vanishing = vanishing_az
                 .and_then(|az| {
                     vision::perspective::perspective_slope_known_stripe_rad(
-                        &model, c.u_px, c.v_px, c.angle_rad, az, &pparams,
+                        &model,
+                        c.u_px,
+                        c.v_px,
+                        c.angle_rad,
+                        az,
+                        &pparams,
                     )
                 })
                 .unwrap_or(f64::NAN);

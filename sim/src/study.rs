@@ -1,12 +1,16 @@
-//! The accuracy study (issue 6): how the paper's estimator (image angle minus
-//! roll), the perspective estimator (bands assumed across the view) and the
+//! The accuracy study: how the paper's estimator (image angle minus roll),
+//! the perspective estimator (bands assumed across the view), the
 //! known-bands estimator (perspective with the bands' known azimuth and the
-//! measured heading; every variant gets the true azimuth of its texture) err
+//! measured heading; every variant gets the true azimuth of its texture) and
+//! the vanishing estimator (the bands' azimuth found in the frame) err
 //! against ground truth, and where each breaks.
 //!
-//! Input: a base scenario (the scripted traverse). The study runs it as is and
-//! under sweeps of one factor at a time: roll-sensor noise, pixel noise, and
-//! the striation direction relative to the rover's heading. From the
+//! Input: a base scenario (the scripted traverse) and a winding scripted
+//! drive. The study runs the base as is and under sweeps of one factor at a
+//! time: roll-sensor noise, pixel noise, and the striation direction
+//! relative to the rover's heading; and the winding drive with its bands
+//! turned by 0-75° (the heading study), whose estimates it also pools by the
+//! rover's true heading offset from across the bands. From the
 //! estimates it tabulates error by slope magnitude, by image row (distance)
 //! and by each swept factor. Output, in `dir`: `study.md` (tables and
 //! findings) and PNG plots. Runs are independent and go in parallel; each is
@@ -274,7 +278,11 @@ fn heading_study(
         if sel.len() < 5 {
             continue;
         }
-        let centre = if w[0] == 0.0 { 0.0 } else { 0.5 * (w[0] + w[1]) };
+        let centre = if w[0] == 0.0 {
+            0.0
+        } else {
+            0.5 * (w[0] + w[1])
+        };
         bins.push((centre.min(90.0), accs(&sel)));
     }
     let _ = writeln!(
@@ -383,7 +391,7 @@ pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "# Accuracy study: paper, perspective and known-bands estimators\n"
+        "# Accuracy study: paper, perspective, known-bands and vanishing estimators\n"
     );
     let _ = writeln!(
         md,

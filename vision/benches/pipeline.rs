@@ -164,9 +164,7 @@ fn bench(c: &mut Criterion) {
         }
         n
     };
-    g.bench_function("vanishing_fit", |b| {
-        b.iter(|| vanishing(black_box(&lines)))
-    });
+    g.bench_function("vanishing_fit", |b| b.iter(|| vanishing(black_box(&lines))));
     // All 64 cells with a line: the worst case of the fit.
     let full: Vec<vision::vanishing::BandLine> = (0..64)
         .map(|i| lines[i % lines.len().max(1)])

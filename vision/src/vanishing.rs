@@ -590,13 +590,17 @@ mod tests {
             let c = cam(roll, pitch);
             for psi_deg in [40.0f64, 65.0, 90.0, 120.0, 145.0] {
                 let psi = psi_deg.to_radians();
-                let mut ls = lines(&c, psi, |_, col| {
-                    if col >= 5 {
-                        12f64.to_radians()
-                    } else {
-                        0.0
-                    }
-                });
+                let mut ls = lines(
+                    &c,
+                    psi,
+                    |_, col| {
+                        if col >= 5 {
+                            12f64.to_radians()
+                        } else {
+                            0.0
+                        }
+                    },
+                );
                 ls[3].angle_rad = 0.7;
                 ls[30].angle_rad = -1.1;
                 let fit = fit_band_azimuth(&c, &ls, &params).expect("fit");
@@ -611,12 +615,13 @@ mod tests {
                 // The naive alternative, a plain mean of every line's own
                 // vanishing azimuth, is dragged far off by the same cells.
                 let coeffs = coefficients(&c, &ls, &params);
-                let naive = coeffs
-                    .iter()
-                    .map(|k| wrap_half(k.psi - psi))
-                    .sum::<f64>()
+                let naive = coeffs.iter().map(|k| wrap_half(k.psi - psi)).sum::<f64>()
                     / coeffs.len() as f64;
-                assert!(naive.abs() > 1f64.to_radians(), "naive {}", naive.to_degrees());
+                assert!(
+                    naive.abs() > 1f64.to_radians(),
+                    "naive {}",
+                    naive.to_degrees()
+                );
                 n += 1;
             }
         }
@@ -711,7 +716,15 @@ mod tests {
         }
         assert_eq!(fit_band_azimuth(&c, &scattered, &params), None);
         // Only lines above the horizon (the top of a camera pitched up).
-        let up = CameraModel::from_attitude(554.3, 554.3, W / 2.0, H / 2.0, -40f64.to_radians(), 0.0, 0.0);
+        let up = CameraModel::from_attitude(
+            554.3,
+            554.3,
+            W / 2.0,
+            H / 2.0,
+            -40f64.to_radians(),
+            0.0,
+            0.0,
+        );
         let sky: Vec<BandLine> = (0..20)
             .map(|i| BandLine {
                 u_px: 30.0 * i as f64,
@@ -769,7 +782,9 @@ mod tests {
             let rel = world - heading_deg;
             // Frame 1 is fooled by a hillside by 15°.
             let f = fit(if i == 1 { rel + 15.0 } else { rel });
-            let got = t.update(Some(&f), heading_deg.to_radians()).expect("azimuth");
+            let got = t
+                .update(Some(&f), heading_deg.to_radians())
+                .expect("azimuth");
             out.push(wrap_half(got - rel.to_radians()).to_degrees());
         }
         assert_eq!(out.len(), 5);
@@ -792,6 +807,10 @@ mod tests {
         let mut t = AzimuthTracker::new(TrackerParams::default());
         t.update(Some(&fit(179.0)), 0.0);
         let got = t.update(Some(&fit(1.0)), 0.0).expect("azimuth");
-        assert!(wrap_half(got).abs() < 1.5f64.to_radians(), "{}", got.to_degrees());
+        assert!(
+            wrap_half(got).abs() < 1.5f64.to_radians(),
+            "{}",
+            got.to_degrees()
+        );
     }
 }

@@ -502,3 +502,78 @@ fn band_wrap_without_division_is_bit_identical() {
         );
     }
 }
+
+#[test]
+fn second_band_family_is_off_by_default_and_adds_crossing_bands() {
+    let straight = TextureParams {
+        meander_amplitude_m: 0.0,
+        grain_amplitude: 0.0,
+        ..TextureParams::default()
+    };
+    let one = World::new(WorldSpec {
+        texture: straight.clone(),
+        ..WorldSpec::default()
+    })
+    .unwrap();
+    // The default leaves the second family out entirely.
+    let plain = World::new(WorldSpec::default()).unwrap();
+    assert_eq!(
+        WorldSpec::default().texture.second_stripe_direction_deg,
+        None
+    );
+    let zero = TextureParams {
+        second_stripe_direction_deg: None,
+        second_stripe_contrast: 0.9,
+        ..TextureParams::default()
+    };
+    let same = World::new(WorldSpec {
+        texture: zero,
+        ..WorldSpec::default()
+    })
+    .unwrap();
+    let dp = (DVec2::new(0.01, 0.0), DVec2::new(0.0, 0.02));
+    for k in 0..500 {
+        let (x, y) = (3.0 + k as f64 * 0.037, 7.0 + k as f64 * 0.011);
+        assert_eq!(
+            plain.albedo_aniso(x, y, dp.0, dp.1).to_bits(),
+            same.albedo_aniso(x, y, dp.0, dp.1).to_bits()
+        );
+    }
+    // A second family at 45°: along y the first family is constant, the
+    // second is not.
+    let two = World::new(WorldSpec {
+        texture: TextureParams {
+            second_stripe_direction_deg: Some(135.0),
+            ..straight
+        },
+        ..WorldSpec::default()
+    })
+    .unwrap();
+    let sd_along_y = |w: &World| {
+        let v: Vec<f64> = (0..2000)
+            .map(|k| w.albedo(20.0, 5.0 + k as f64 * 0.01, 0.0))
+            .collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|a| (a - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    let (s1, s2) = (sd_along_y(&one), sd_along_y(&two));
+    assert!(s1 < 1e-9 && s2 > 0.05, "one family {s1}, two {s2}");
+    // The pair version agrees with the single one.
+    let p = [DVec2::new(4.0, 9.0), DVec2::new(11.0, 2.5)];
+    let pair = two.albedo_aniso_pair(p, [dp.0; 2], [dp.1; 2]);
+    for (i, q) in p.iter().enumerate() {
+        assert_eq!(
+            pair[i].to_bits(),
+            two.albedo_aniso(q.x, q.y, dp.0, dp.1).to_bits()
+        );
+    }
+    // Bad values are rejected with the key's name.
+    let bad = World::new(WorldSpec {
+        texture: TextureParams {
+            second_stripe_contrast: 1.5,
+            ..TextureParams::default()
+        },
+        ..WorldSpec::default()
+    });
+    assert!(format!("{}", bad.err().expect("rejected")).contains("second_stripe_contrast"));
+}
