@@ -232,6 +232,10 @@ pub enum Estimator {
     /// Camera geometry with bands of a known azimuth
     /// (`vision.striation_azimuth_deg`) and the measured heading.
     Bands,
+    /// Camera geometry with the bands' azimuth found in the frame itself:
+    /// the vanishing point of the cells' lines on the horizon that the
+    /// measured roll and pitch place (never `striation_azimuth_deg`).
+    Vanishing,
     /// Privileged perception, the baseline: every cell below
     /// `skip_top_rows` gets the ground-truth slope (as `truth_deg`) of the
     /// terrain seen through the cell centre; no vision runs.
@@ -240,11 +244,12 @@ pub enum Estimator {
 
 impl Estimator {
     /// Every estimator, in the order tables list them.
-    pub const ALL: [Estimator; 4] = [
+    pub const ALL: [Estimator; 5] = [
         Estimator::Truth,
         Estimator::Paper,
         Estimator::Perspective,
         Estimator::Bands,
+        Estimator::Vanishing,
     ];
 
     /// The name used in scenario files, `summary.json` and tables.
@@ -254,6 +259,7 @@ impl Estimator {
             Estimator::Perspective => "perspective",
             Estimator::Bands => "bands",
             Estimator::Truth => "truth",
+            Estimator::Vanishing => "vanishing",
         }
     }
 }
@@ -283,6 +289,10 @@ pub struct VisionConfig {
     /// of assuming the bands run across the view; `None` (the default): no
     /// `bands` estimates.
     pub striation_azimuth_deg: Option<f64>,
+    /// Frames over which the `vanishing` estimator fuses its fitted band
+    /// azimuth, carried between frames by the measured heading (1 = each
+    /// frame on its own).
+    pub vanishing_window_frames: usize,
 }
 
 impl Default for VisionConfig {
@@ -294,6 +304,7 @@ impl Default for VisionConfig {
             min_confidence: Some(0.5),
             skip_top_rows: 1,
             striation_azimuth_deg: None,
+            vanishing_window_frames: 5,
         }
     }
 }
@@ -643,6 +654,13 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
         bail!(
             "{}: `vision.estimator = \"bands\"` needs `vision.striation_azimuth_deg`",
             f.display()
+        );
+    }
+    if v.vanishing_window_frames == 0 || v.vanishing_window_frames > 1000 {
+        bail!(
+            "{}: `vision.vanishing_window_frames` must be in 1..=1000, got {}",
+            f.display(),
+            v.vanishing_window_frames
         );
     }
     positive(f, "control.rate_hz", raw.control.rate_hz)?;
