@@ -19,7 +19,7 @@ fi
 
 cd "$root"
 VISION_BENCH_FRAME="$frame" CARGO_TARGET_DIR="$target" \
-    cargo bench -p vision --bench pipeline -- 'pipeline_fht|pipeline_accumulator|imageproc_pipeline' >&2
+    cargo bench -p vision --bench pipeline -- 'pipeline_fht|pipeline_accumulator|pipeline_auto_rgb_horizon|pipeline_paper_mask|imageproc_pipeline' >&2
 
 cv_out="$("$venv/bin/python" "$root/vision/bench/opencv_pipeline.py" "$frame")"
 echo "$cv_out"
@@ -32,10 +32,15 @@ def ms(name):
     with open(os.path.join(base, name, "new", "estimates.json")) as f:
         return json.load(f)["median"]["point_estimate"] / 1e6
 fht, acc, ip = ms("pipeline_fht"), ms("pipeline_accumulator"), ms("imageproc_pipeline")
-print(f"vision (FHT, default)   {fht:7.2f} ms/frame")
+auto, paper = ms("pipeline_auto_rgb_horizon"), ms("pipeline_paper_mask")
+print(f"vision (FHT, default: auto mask, gray)        {fht:7.2f} ms/frame")
+print(f"vision (FHT, auto mask, colour + horizon)     {auto:7.2f} ms/frame")
+print(f"vision (FHT, paper mask)                      {paper:7.2f} ms/frame")
 print(f"vision (accumulator)    {acc:7.2f} ms/frame")
 print(f"imageproc pipeline      {ip:7.2f} ms/frame")
 print(f"opencv pipeline         {cv_ms:7.2f} ms/frame")
+print(f"ratio vision_auto_rgb_horizon/opencv  {auto / cv_ms:5.2f}  (target <= 0.7)")
+print(f"ratio vision_fht/opencv               {fht / cv_ms:5.2f}  (target <= 0.7)")
 print(f"ratio opencv/vision_fht     {cv_ms / fht:5.2f}  (target >= 1)")
 print(f"ratio imageproc/vision_fht  {ip / fht:5.2f}  (target >= 3)")
 print(f"ratio opencv/vision_acc     {cv_ms / acc:5.2f}")

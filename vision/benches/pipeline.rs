@@ -76,6 +76,33 @@ fn bench(c: &mut Criterion) {
     g.bench_function("pipeline_accumulator", |b| {
         b.iter(|| estimate(black_box(&img), &acc_params))
     });
+    // The default (auto) mask with every cue: colour and the horizon of a
+    // camera pitched down 20°.
+    let rgb = image::RgbImage::from_fn(img.width(), img.height(), |x, y| {
+        let v = img.get_pixel(x, y).0[0];
+        image::Rgb([v, v, v])
+    });
+    let model = vision::perspective::CameraModel::from_attitude(
+        554.3,
+        554.3,
+        320.0,
+        240.0,
+        20f64.to_radians(),
+        0.0,
+        0.0,
+    );
+    let cues = vision::FrameCues {
+        rgb: Some(&rgb),
+        horizon: vision::Horizon::from_camera(&model),
+    };
+    g.bench_function("pipeline_auto_rgb_horizon", |b| {
+        b.iter(|| vision::estimate_with(black_box(&img), &cues, &params))
+    });
+    let mut paper_params = params.clone();
+    paper_params.mask_mode = vision::MaskMode::Paper;
+    g.bench_function("pipeline_paper_mask", |b| {
+        b.iter(|| estimate(black_box(&img), &paper_params))
+    });
 
     // Stages, each on the previous stage's output.
     let hist = mask::histogram(&img);

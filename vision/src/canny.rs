@@ -14,7 +14,10 @@
 //! is a quantile of the gradient magnitude over the masked pixels (so the
 //! result does not depend on lighting or contrast), with an absolute floor so
 //! that flat images give no edges. Edges outside the mask are dropped after
-//! hysteresis; the one-pixel image border never has edges.
+//! hysteresis, and so are edges within `border_margin_px` of the image border:
+//! there the band-pass sees replicated pixels and the non-maximum suppression
+//! compares against the zeroed border, so a gradient that merely falls off
+//! towards the border would read as an edge line along it.
 
 use image::GrayImage;
 
@@ -28,6 +31,9 @@ pub struct CannyParams {
     pub low_ratio: f64,
     /// Floor of the high threshold, Sobel magnitude of the band-passed image.
     pub min_high_threshold: f64,
+    /// Edges closer than this to the image border are dropped, pixels (at
+    /// least 1: the outermost pixels never have a gradient neighbour).
+    pub border_margin_px: usize,
 }
 
 impl CannyParams {
@@ -40,6 +46,8 @@ impl CannyParams {
             high_quantile: 0.8,
             low_ratio: 0.4,
             min_high_threshold: (4.0 * scale).min(4.0),
+            // About 2 σ_low of the default band-pass, plus one pixel.
+            border_margin_px: (width as f64 / 100.0).ceil() as usize + 1,
         }
     }
 }
@@ -238,8 +246,13 @@ pub fn canny(
             }
         }
     }
+    let margin = params.border_margin_px.max(1);
+    let inside = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        x >= margin && y >= margin && x + margin < w && y + margin < h
+    };
     for i in candidates {
-        if state[i] == 2 && mask.is_none_or(|m| m[i] != 0) {
+        if state[i] == 2 && mask.is_none_or(|m| m[i] != 0) && inside(i) {
             out.points.push(EdgePoint {
                 x: (i % w) as u32,
                 y: (i / w) as u32,
@@ -264,7 +277,11 @@ mod tests {
         // Smooth it a little so the edge has a profile.
         let k = crate::bandpass::half_kernel(1.5, 3.0);
         let src = crate::bandpass::gaussian_blur(&src, w, h, &k);
-        let e = canny(&src, w, h, None, &CannyParams::default());
+        let p = CannyParams {
+            border_margin_px: 1,
+            ..CannyParams::default()
+        };
+        let e = canny(&src, w, h, None, &p);
         assert!(!e.points.is_empty());
         for p in &e.points {
             assert!(p.x == 19 || p.x == 20, "edge at x={}", p.x);
@@ -272,6 +289,37 @@ mod tests {
         }
         // One pixel per row except the border rows.
         assert_eq!(e.points.len(), h - 2);
+    }
+
+    #[test]
+    fn no_edge_along_the_image_border() {
+        // A ramp that falls off towards every border, and a bright frame one
+        // pixel wide: neither may produce edges within the margin.
+        let (w, h) = (64, 48);
+        let src: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f32, (i / w) as f32);
+                let edge = x < 1.0 || y < 1.0 || x >= (w - 1) as f32 || y >= (h - 1) as f32;
+                if edge {
+                    200.0
+                } else {
+                    (x - 32.0).abs() * 2.0 + (y - 24.0).abs() * 3.0 + 10.0 * (x * 0.7).sin()
+                }
+            })
+            .collect();
+        let p = CannyParams {
+            border_margin_px: 4,
+            ..CannyParams::default()
+        };
+        let e = canny(&src, w, h, None, &p);
+        assert!(!e.points.is_empty(), "the interior has edges");
+        for q in &e.points {
+            let (x, y) = (q.x as usize, q.y as usize);
+            assert!(
+                x >= 4 && y >= 4 && x + 4 < w && y + 4 < h,
+                "edge at {x},{y}"
+            );
+        }
     }
 
     #[test]

@@ -34,13 +34,30 @@
 //! fit on the inliers (edge pixels within `inlier_dist_px` of the line whose
 //! gradient is within `vote_window_rad` of the line normal).
 //!
-//! Confidence: the inlier count divided by the number of pixels of a
-//! full-length 8-connected edge line through the cell centre at the fitted
-//! angle (the chord length times max(|cos|, |sin|)), clamped to [0, 1]: 1
-//! means an edge that crosses the whole cell without gaps.
+//! Confidence: the product of three factors in [0, 1], each a piece of line
+//! evidence:
 //!
-//! Does not: report more than one line per cell, or judge whether the line is
-//! a striation (tracks and rock edges are found too, as in the paper).
+//! * support: the inlier count divided by the number of pixels of a
+//!   full-length 8-connected edge line through the cell centre at the fitted
+//!   angle (the chord length times max(|cos|, |sin|)), clamped to [0, 1]: 1
+//!   means an edge that crosses the whole cell without gaps (the paper's
+//!   measure);
+//! * family: striations are a family of parallel edges, a tree trunk, a
+//!   skyline or the edge of an object is one or two. The edge pixels whose
+//!   gradient agrees with the line normal are binned by their offset from the
+//!   line (bins of 2 × `inlier_dist_px`); bins holding at least
+//!   `family_min_support` × the full-length pixel count, not adjacent to a
+//!   fuller one, count as parallel lines, and the factor is
+//!   min(1, lines / `family_lines`). `family_lines` ≤ 1 turns it off;
+//! * coherence: the share of the cell's edge pixels whose gradient agrees
+//!   with the line normal, divided by `coherence_full` and clamped to 1
+//!   (branches, rocks and clutter have edges in every direction; oriented
+//!   texture is coherent, as in the orientation-coherence measure of M. Kass,
+//!   A. Witkin, "Analyzing oriented patterns", CVGIP 37, 1987).
+//!   `coherence_full` ≤ 0 turns it off.
+//!
+//! Does not: report more than one line per cell, or tell snow tracks from
+//! striations (both are families of parallel edges).
 
 use crate::canny::EdgePoint;
 use crate::grid::CellRect;
@@ -77,6 +94,15 @@ pub struct HoughParams {
     pub refit_iterations: usize,
     /// Cells with fewer edge pixels, or fewer final inliers, get no line.
     pub min_edge_pixels: usize,
+    /// Parallel lines for a full family factor of the confidence (see the
+    /// module doc); 0 or 1 disables the factor.
+    pub family_lines: usize,
+    /// A parallel line needs at least this fraction of a full-length line's
+    /// pixels.
+    pub family_min_support: f64,
+    /// Share of orientation-consistent edge pixels for a full coherence
+    /// factor; 0 disables the factor.
+    pub coherence_full: f64,
 }
 
 impl HoughParams {
@@ -92,6 +118,9 @@ impl HoughParams {
             inlier_dist_px: (1.5 * width as f64 / 640.0).max(1.5),
             refit_iterations: 3,
             min_edge_pixels: 10,
+            family_lines: 3,
+            family_min_support: 0.25,
+            coherence_full: 0.6,
         }
     }
 }
@@ -414,7 +443,9 @@ impl LineFinder {
         let chord_x = if adx > 1e-12 { cw / adx } else { f64::INFINITY };
         let chord_y = if ady > 1e-12 { ch / ady } else { f64::INFINITY };
         let expected = (chord_x.min(chord_y) * adx.max(ady)).max(1.0);
-        let confidence = (inl.len() as f64 / expected).clamp(0.0, 1.0);
+        let support = (inl.len() as f64 / expected).clamp(0.0, 1.0);
+        let (family, coherence) = self.family_and_coherence(&line, tol, sin_win, expected, cw, ch);
+        let confidence = (support * family * coherence).clamp(0.0, 1.0);
         Some(LineFit {
             angle_rad: angle,
             u_px: rect.x0 as f64 + cx,
@@ -422,6 +453,61 @@ impl LineFinder {
             inliers: inl.len(),
             confidence,
         })
+    }
+}
+
+impl LineFinder {
+    /// The family and coherence factors of the confidence (module doc).
+    fn family_and_coherence(
+        &self,
+        line: &Line,
+        tol: f64,
+        sin_win: f64,
+        expected: f64,
+        cw: f64,
+        ch: f64,
+    ) -> (f64, f64) {
+        let (nx, ny) = (-line.dy, line.dx);
+        let half = 0.5 * cw.hypot(ch) + 1.0;
+        let bin_w = 2.0 * tol;
+        let n_bins = ((2.0 * half / bin_w).ceil() as usize).clamp(1, 4096);
+        let mut bins = vec![0u32; n_bins];
+        let mut consistent = 0usize;
+        // Offsets are measured from the cell centre along the normal.
+        let (ccx, ccy) = (0.5 * cw, 0.5 * ch);
+        let off0 = (ccx - line.px) * nx + (ccy - line.py) * ny;
+        for p in &self.local {
+            let g = (p.gx * p.gx + p.gy * p.gy).sqrt();
+            if (p.gx * line.dx + p.gy * line.dy).abs() > sin_win * g {
+                continue;
+            }
+            consistent += 1;
+            let (x, y) = (p.x as f64 + 0.5, p.y as f64 + 0.5);
+            let d = (x - line.px) * nx + (y - line.py) * ny - off0 + half;
+            let b = ((d / bin_w) as usize).min(n_bins - 1);
+            bins[b] += 1;
+        }
+        let coherence = if self.params.coherence_full > 0.0 && !self.local.is_empty() {
+            (consistent as f64 / self.local.len() as f64 / self.params.coherence_full).min(1.0)
+        } else {
+            1.0
+        };
+        let family = if self.params.family_lines > 1 {
+            let need = (self.params.family_min_support * expected).max(2.0);
+            let mut lines = 0usize;
+            for (i, &c) in bins.iter().enumerate() {
+                let left = if i > 0 { bins[i - 1] } else { 0 };
+                let right = bins.get(i + 1).copied().unwrap_or(0);
+                // A local maximum (ties go to the left bin).
+                if c as f64 >= need && c > left && c >= right {
+                    lines += 1;
+                }
+            }
+            (lines as f64 / self.params.family_lines as f64).min(1.0)
+        } else {
+            1.0
+        };
+        (family, coherence)
     }
 }
 
@@ -673,8 +759,11 @@ mod tests {
             y1: h,
         };
         for method in [HoughMethod::Fast, HoughMethod::Accumulator] {
+            // One line: the support alone (a single edge is no family).
             let mut f = LineFinder::new(&HoughParams {
                 method,
+                family_lines: 0,
+                coherence_full: 0.0,
                 ..Default::default()
             });
             let mut a = -89.0;
@@ -702,6 +791,87 @@ mod tests {
                 assert!(d.abs() < 1.0, "{method:?} {a}: centre off line by {d}");
                 a += 7.3;
             }
+        }
+    }
+
+    /// Edge pixels of `n` parallel digital lines at `angle_deg`, `gap_px`
+    /// apart, centred on the cell centre.
+    fn family_points(angle_deg: f64, w: usize, h: usize, n: usize, gap_px: f64) -> Vec<EdgePoint> {
+        let a = angle_deg.to_radians();
+        let (dx, dy) = (a.cos(), -a.sin());
+        let (nx, ny) = (-dy, dx);
+        let mut seen = std::collections::BTreeSet::new();
+        for k in 0..n {
+            let off = (k as f64 - (n as f64 - 1.0) / 2.0) * gap_px;
+            let (cx, cy) = (w as f64 / 2.0 + off * nx, h as f64 / 2.0 + off * ny);
+            let steps = 4 * (w + h);
+            for i in 0..=steps {
+                let t = (i as f64 / steps as f64 - 0.5) * 2.0 * (w + h) as f64;
+                let (x, y) = (cx + t * dx, cy + t * dy);
+                if x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < h {
+                    seen.insert((y as u32, x as u32));
+                }
+            }
+        }
+        seen.into_iter()
+            .map(|(y, x)| EdgePoint {
+                x,
+                y,
+                gx: nx as f32,
+                gy: ny as f32,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_family_of_parallel_edges_outscores_a_single_edge() {
+        let (w, h) = (80, 60);
+        let rect = CellRect {
+            x0: 0,
+            y0: 0,
+            x1: w,
+            y1: h,
+        };
+        let mut f = LineFinder::new(&HoughParams::default());
+        for a in [-30.0, 0.0, 12.0, 45.0] {
+            let single = f
+                .find(&family_points(a, w, h, 1, 0.0), &rect)
+                .expect("line");
+            let pair = f
+                .find(&family_points(a, w, h, 2, 9.0), &rect)
+                .expect("line");
+            let family = f
+                .find(&family_points(a, w, h, 4, 9.0), &rect)
+                .expect("line");
+            assert!(
+                single.confidence < 0.4 && pair.confidence < 0.7 && family.confidence > 0.9,
+                "{a}: single {:.2}, pair {:.2}, family {:.2}",
+                single.confidence,
+                pair.confidence,
+                family.confidence
+            );
+            // Clutter in every direction lowers the confidence too.
+            let mut cluttered = family_points(a, w, h, 4, 9.0);
+            let n = cluttered.len();
+            let mut st = 7u64;
+            for _ in 0..2 * n {
+                st = st
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let ang = (st >> 40) as f32 / (1u64 << 24) as f32 * std::f32::consts::PI;
+                cluttered.push(EdgePoint {
+                    x: ((st >> 8) % w as u64) as u32,
+                    y: ((st >> 24) % h as u64) as u32,
+                    gx: ang.cos(),
+                    gy: ang.sin(),
+                });
+            }
+            let c = f.find(&cluttered, &rect).expect("line");
+            assert!(
+                c.confidence < 0.75 * family.confidence,
+                "{a}: cluttered {:.2}",
+                c.confidence
+            );
         }
     }
 

@@ -11,10 +11,19 @@
 //! have no estimate; missing estimates are data, not errors.
 //!
 //! Stages, one module each, each with a documented `...Params` struct:
-//! [`gray`] → [`mask`] (histogram peak thresholds + erosion) → [`bandpass`]
-//! (difference of Gaussians) → [`canny`] (edges, masked) → [`grid`] cells →
-//! [`hough`] (Fast Hough Transform or ρ-θ accumulator, then a least-squares
-//! refit). [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
+//! [`gray`] → region mask → [`bandpass`] (difference of Gaussians) →
+//! [`canny`] (edges, masked) → [`grid`] cells → [`hough`] (Fast Hough
+//! Transform or ρ-θ accumulator, then a least-squares refit; the confidence
+//! weighs the line's support, its family of parallel edges and the cell's
+//! orientation coherence). The region mask is either [`terrain`]
+//! ([`MaskMode::Auto`], the default: brightness, colour, band-pass texture
+//! energy, connectivity to the bottom of the frame, the horizon) or [`mask`]
+//! ([`MaskMode::Paper`]: the paper's histogram peak thresholds), both eroded.
+//!
+//! Per frame the caller may pass [`FrameCues`] to [`estimate_with`]: the
+//! colour image (photographs) and the horizon line from the intrinsics and
+//! the measured attitude ([`Horizon::from_camera`], the closed loop).
+//! [`estimate`] is `estimate_with` without cues. [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
 //! striated test frames with known angles, [`slope`] converts image angles to
 //! terrain slopes.
 //!
@@ -43,6 +52,7 @@ pub mod overlay;
 pub mod perspective;
 pub mod slope;
 pub mod synth;
+pub mod terrain;
 
 pub use bandpass::BandPassParams;
 pub use canny::CannyParams;
@@ -53,16 +63,22 @@ pub use mask::MaskParams;
 pub use overlay::{draw_histogram, draw_overlay, slope_color};
 pub use slope::paper_slope_rad;
 pub use synth::bench_frame;
+pub use terrain::{FrameCues, Horizon, MaskMode, TerrainMaskParams};
 
-use image::GrayImage;
+use image::{GrayImage, RgbImage};
 
 /// All parameters of the estimator. `Default` is tuned for a 640×480 frame;
 /// use [`EstimatorParams::for_size`] for other sizes (the band-pass σ, the
 /// erosion radius and the inlier tolerance scale with the image width).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EstimatorParams {
-    /// Region mask (histogram thresholds, erosion).
+    /// Which region mask: the cue-based terrain mask (default) or the paper's
+    /// histogram peak.
+    pub mask_mode: MaskMode,
+    /// Region mask (histogram thresholds; the erosion serves both modes).
     pub mask: MaskParams,
+    /// The cue-based terrain mask ([`terrain`]), used with [`MaskMode::Auto`].
+    pub terrain: TerrainMaskParams,
     /// Difference-of-Gaussians band-pass.
     pub bandpass: BandPassParams,
     /// Canny edge detector on the band-passed image.
@@ -79,7 +95,9 @@ impl EstimatorParams {
     /// Parameters scaled for an image of `width` × `height` pixels.
     pub fn for_size(width: u32, height: u32) -> Self {
         Self {
+            mask_mode: MaskMode::Auto,
             mask: MaskParams::for_size(width, height),
+            terrain: TerrainMaskParams::for_size(width, height),
             bandpass: BandPassParams::for_size(width, height),
             canny: CannyParams::for_size(width, height),
             grid: GridParams::default(),
@@ -124,8 +142,12 @@ pub struct FrameEstimate {
     pub width: u32,
     /// Image height, pixels.
     pub height: u32,
-    /// Inclusive gray-level range `[lo, hi]` of the region mask.
+    /// Inclusive gray-level range `[lo, hi]` of the region mask: the
+    /// histogram peak with [`MaskMode::Paper`]; with [`MaskMode::Auto`] the
+    /// range the brightness cue allows (`[dark, 255]`).
     pub mask_thresholds: [u8; 2],
+    /// Share of the image's pixels inside the (eroded) mask, in [0, 1].
+    pub mask_fraction: f64,
     /// Only cells with an estimate, row-major.
     pub cells: Vec<CellEstimate>,
 }
@@ -149,36 +171,88 @@ pub struct Stages {
     pub bandpass: GrayImage,
     /// Canny edges inside the mask, 255 on edges.
     pub edges: GrayImage,
+    /// The terrain mask's cues ([`MaskMode::Auto`] only).
+    pub cues: Option<terrain::CueMaps>,
 }
 
-/// Runs the whole pipeline on one grayscale frame.
+/// Runs the whole pipeline on one grayscale frame (no colour, no horizon).
 pub fn estimate(gray: &GrayImage, params: &EstimatorParams) -> FrameEstimate {
-    run(gray, params, false).0
+    run(gray, &FrameCues::default(), params, false).0
+}
+
+/// Runs the whole pipeline on one grayscale frame with what else the frame
+/// comes with: its colour image and/or the horizon from the measured attitude
+/// (see [`FrameCues`]; used by [`MaskMode::Auto`]).
+pub fn estimate_with(
+    gray: &GrayImage,
+    cues: &FrameCues,
+    params: &EstimatorParams,
+) -> FrameEstimate {
+    run(gray, cues, params, false).0
 }
 
 /// Runs the pipeline and also returns the intermediate images.
 pub fn estimate_with_stages(gray: &GrayImage, params: &EstimatorParams) -> (FrameEstimate, Stages) {
-    let (est, stages) = run(gray, params, true);
+    estimate_with_cues_and_stages(gray, &FrameCues::default(), params)
+}
+
+/// [`estimate_with`] that also returns the intermediate images.
+pub fn estimate_with_cues_and_stages(
+    gray: &GrayImage,
+    cues: &FrameCues,
+    params: &EstimatorParams,
+) -> (FrameEstimate, Stages) {
+    let (est, stages) = run(gray, cues, params, true);
     let stages = stages.unwrap_or_else(|| Stages {
         histogram: [0; 256],
         mask: GrayImage::new(gray.width(), gray.height()),
         bandpass: GrayImage::new(gray.width(), gray.height()),
         edges: GrayImage::new(gray.width(), gray.height()),
+        cues: None,
     });
     (est, stages)
 }
 
+/// Converts an RGB image to the gray frame the estimator sees (Rec. 709
+/// luma, as [`to_gray`]).
+pub fn rgb_to_gray(rgb: &RgbImage) -> GrayImage {
+    to_gray(&image::DynamicImage::ImageRgb8(rgb.clone()))
+}
+
 fn run(
     gray: &GrayImage,
+    cues: &FrameCues,
     params: &EstimatorParams,
     want_stages: bool,
 ) -> (FrameEstimate, Option<Stages>) {
     let (w, h) = gray.dimensions();
     let (wu, hu) = (w as usize, h as usize);
     let histogram = mask::histogram(gray);
-    let thresholds = mask::thresholds(&histogram, &params.mask);
-    let region = mask::region_mask(gray, thresholds, &params.mask);
     let bp = bandpass::dog(gray.as_raw(), wu, hu, &params.bandpass);
+    let (thresholds, region, cue_maps) = match params.mask_mode {
+        MaskMode::Paper => {
+            let t = mask::thresholds(&histogram, &params.mask);
+            (t, mask::region_mask(gray, t, &params.mask), None)
+        }
+        MaskMode::Auto => {
+            let (mut m, dark, maps) =
+                terrain::terrain_mask(gray, &bp, cues, &params.terrain, want_stages);
+            mask::erode(
+                &mut m,
+                wu,
+                hu,
+                params.mask.erosion_radius_px,
+                params.mask.erode_at_border,
+            );
+            ([dark, 255], m, maps)
+        }
+    };
+    let kept = region.iter().filter(|&&v| v != 0).count();
+    let mask_fraction = if region.is_empty() {
+        0.0
+    } else {
+        kept as f64 / region.len() as f64
+    };
     let edges = canny::canny(&bp, wu, hu, Some(&region), &params.canny);
     let layout = grid::CellLayout::new(wu, hu, &params.grid);
     let mut cells = Vec::new();
@@ -203,6 +277,7 @@ fn run(
         width: w,
         height: h,
         mask_thresholds: thresholds,
+        mask_fraction,
         cells,
     };
     let stages = want_stages.then(|| Stages {
@@ -210,6 +285,7 @@ fn run(
         mask: mask::mask_image(&region, w, h),
         bandpass: bandpass::display_image(&bp, w, h),
         edges: edges.to_image(w, h),
+        cues: cue_maps,
     });
     (est, stages)
 }

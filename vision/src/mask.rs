@@ -29,7 +29,8 @@
 //! at empty histogram bins.
 //!
 //! Does not: separate regions of the same gray range (grey clouds pass, as the
-//! paper notes), or look at texture.
+//! paper notes), or look at texture or colour: that is the default mask,
+//! [`crate::terrain`]. This one is `mask = "paper"`.
 
 use image::GrayImage;
 

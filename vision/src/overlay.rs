@@ -162,6 +162,7 @@ mod tests {
             width: 80,
             height: 80,
             mask_thresholds: [0, 255],
+            mask_fraction: 1.0,
             cells: vec![CellEstimate {
                 row: 3,
                 col: 4,

@@ -73,13 +73,18 @@ struct Stats {
 }
 
 fn evaluate(scenes: &[SynthParams], method: HoughMethod) -> Stats {
+    evaluate_with(scenes, |p| p.hough.method = method)
+}
+
+/// [`evaluate`] with the default parameters changed by `tune`.
+fn evaluate_with(scenes: &[SynthParams], tune: impl Fn(&mut EstimatorParams)) -> Stats {
     let mut errs = Vec::new();
     let (mut snow, mut snow_hit, mut sky, mut sky_hit) = (0usize, 0usize, 0usize, 0usize);
     let (mut n_est, mut n_false) = (0usize, 0usize);
     for sp in scenes {
         let img = striated(sp);
         let mut params = EstimatorParams::for_size(sp.width, sp.height);
-        params.hough.method = method;
+        tune(&mut params);
         let est = estimate(&img.image, &params);
         let layout = CellLayout::new(sp.width as usize, sp.height as usize, &params.grid);
         for c in &est.cells {
@@ -198,9 +203,12 @@ fn large_frames_both_methods() {
     }
 }
 
-/// The paper's Fig. 3(d) limitation: grey clouds in the snow's gray range
-/// pass the histogram mask, and their texture gives fictitious estimates in
-/// cells a clear sky leaves empty. (With these soft, blobby clouds the
+/// The paper's Fig. 3(d) limitation, with `MaskMode::Paper` and the paper's
+/// confidence (line support alone): grey clouds in
+/// the snow's gray range pass the histogram mask, and their texture gives
+/// fictitious estimates in cells a clear sky leaves empty. The default
+/// (auto) mask, with no horizon given, leaves them out: the clouds are
+/// smooth at the striation scale (see `auto_mask_leaves_grey_clouds_out`). (With these soft, blobby clouds the
 /// confidence threshold rejects most of them: a few per cent of all-sky cells
 /// are estimated; streaky real clouds may fare worse.)
 #[test]
@@ -216,11 +224,15 @@ fn grey_clouds_pass_the_mask() {
             ..s.clone()
         })
         .collect();
-    let (c, k) = (
-        evaluate(&clear, HoughMethod::Fast),
-        evaluate(&cloudy, HoughMethod::Fast),
-    );
-    println!("clear sky: {c:?}\ngrey clouds: {k:?}");
+    // The paper's pipeline: its mask and the support alone as confidence
+    // (the family and coherence factors reject most cloud lines on their own).
+    let paper = |p: &mut EstimatorParams| {
+        p.mask_mode = vision::MaskMode::Paper;
+        p.hough.family_lines = 0;
+        p.hough.coherence_full = 0.0;
+    };
+    let (c, k) = (evaluate_with(&clear, paper), evaluate_with(&cloudy, paper));
+    println!("paper mask, clear sky: {c:?}\npaper mask, grey clouds: {k:?}");
     assert!(
         c.sky_estimated <= 0.02,
         "clear sky estimated {:.3}",
@@ -237,5 +249,28 @@ fn grey_clouds_pass_the_mask() {
         k.n_estimates - c.n_estimates
     );
     // The snow itself is still estimated as well as before.
+    assert!(k.median_err_deg <= 0.5 && k.snow_coverage >= 0.8, "{k:?}");
+}
+
+/// The same cloudy scenes with the default (auto) mask and no horizon: at
+/// most 2 % of all-sky cells estimated, and the snow as well as before.
+#[test]
+fn auto_mask_leaves_grey_clouds_out() {
+    let cloudy: Vec<SynthParams> = scenes(8, 640, 480)
+        .into_iter()
+        .map(|s| SynthParams {
+            sky_frac: 0.35,
+            cloud_contrast: 35.0,
+            ..s
+        })
+        .collect();
+    let k = evaluate(&cloudy, HoughMethod::Fast);
+    println!("auto mask, grey clouds: {k:?}");
+    assert!(k.n_sky_cells > 20 && k.n_err > 50, "{k:?}");
+    assert!(
+        k.sky_estimated <= 0.02,
+        "cloud cells estimated {:.3}",
+        k.sky_estimated
+    );
     assert!(k.median_err_deg <= 0.5 && k.snow_coverage >= 0.8, "{k:?}");
 }

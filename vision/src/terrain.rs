@@ -1,0 +1,619 @@
+//! Stage 2 (default, `auto`): a terrain mask from the cues a camera and a
+//! rover have, instead of the paper's histogram peak ([`crate::mask`]).
+//!
+//! Inputs: the 8-bit gray frame, its band-passed image ([`crate::bandpass`],
+//! gray levels), and per frame the optional [`FrameCues`]: the colour image
+//! (same size) and the [`Horizon`] line computed from the intrinsics and the
+//! MEASURED roll and pitch ([`Horizon::from_camera`]). Output: a binary mask
+//! (one byte per pixel, row-major, 1 inside) of the pixels that may be snow
+//! ground, and the per-cue block images for display ([`CueMaps`]).
+//!
+//! The cues are evaluated on square blocks of `block_px` pixels (4 px at
+//! 640 wide), so the mask costs well under a millisecond; a block is kept when
+//! every cue holds:
+//!
+//! * **Brightness** (gray or colour): snow is the brightest broad surface of
+//!   a snow scene; trees, rock and shadowed objects are dark (snow is bright
+//!   in the visible band, the basis of snow-cover mapping: D. K. Hall,
+//!   G. A. Riggs, V. V. Salomonson, "Development of methods for mapping global
+//!   snow cover using MODIS data", Remote Sens. Environ. 54, 1995). The gray
+//!   level is averaged over the texture window (so the dark bands of
+//!   striations average with the light ones) and compared with two
+//!   references: the mean brightness of the textured blocks within
+//!   `reference_radius_blocks` (local, so a lighting gradient over the snow
+//!   does not count as dark; smooth sky is left out of the reference), below
+//!   `local_dark_fraction` of which a block is dark (a rock on snow), and the
+//!   frame's 99th-percentile gray level, below `dark_fraction` of which a
+//!   block is dark whatever its neighbours (a forest).
+//! * **Colour** (only when the RGB image is given): snow is unsaturated (it
+//!   reflects all visible wavelengths almost equally), blue sky, vegetation
+//!   and coloured objects are not. A block whose HSV saturation
+//!   (max − min)/max of its mean colour exceeds `max_saturation` is not snow
+//!   (A. R. Smith, "Color gamut transform pairs", SIGGRAPH 1978, for HSV;
+//!   the "white = low saturation, high value" rule as in e.g.
+//!   R. Salvatori et al., "Snow cover monitoring with images from digital
+//!   camera systems", Ital. J. Remote Sens. 43, 2011).
+//! * **Texture energy**: the mean absolute band-pass response over a window of
+//!   `texture_window_blocks` blocks. Sky, fog and clouds are smooth at the
+//!   striation scale, striated snow is not (the local-energy texture measure
+//!   of K. I. Laws, "Textured image segmentation", USC report 940, 1980).
+//!   A block is textured when its energy is at least `min_texture` gray levels
+//!   and at least `relative_texture` × the 90th percentile of the frame's
+//!   block energies (so the rule follows the frame's contrast). A textured
+//!   block within `smooth_margin_px` of a broad smooth region (a block whose
+//!   surroundings within that margin are mostly smooth) is dropped too: the
+//!   band-pass response of a skyline or a cloud's outline is texture; a
+//!   smooth block amid texture is kept (a speckle below the striation
+//!   scale).
+//! * **Connectivity to the bottom of the frame**: the ground the rover stands
+//!   on touches the bottom of a forward-looking camera's image; of the blocks
+//!   that pass the cues above only the 4-connected regions that reach the
+//!   bottom block row are kept (the ground-plane assumption of appearance-based
+//!   obstacle detection, I. Ulrich, I. Nourbakhsh, "Appearance-based obstacle
+//!   detection with monocular color vision", AAAI 2000).
+//! * **Horizon** (closed loop only): a ray at or above the horizon cannot hit
+//!   level ground near the rover, so every pixel above the horizon line, and
+//!   within `horizon_margin_px` below it, is excluded (the horizon of a
+//!   pinhole camera from its attitude: R. Hartley, A. Zisserman, "Multiple
+//!   View Geometry", 2nd ed., Sec. 8.6, the vanishing line of the ground
+//!   plane). The line comes from what the rover knows, never from the world.
+//!
+//! The kept blocks are expanded to pixels and eroded by the histogram mask's
+//! square structuring element (so band-pass side lobes of excluded objects
+//! stay out), like the paper's mask.
+//!
+//! Does not: recognise snow tracks, separate grey clouds that are textured and
+//! connected to the ground below the horizon, or use more than one frame.
+
+use crate::perspective::CameraModel;
+use image::{GrayImage, RgbImage};
+
+/// Which region mask the estimator uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MaskMode {
+    /// The paper's histogram-peak mask ([`crate::mask`]).
+    Paper,
+    /// The cue-based terrain mask of this module (default).
+    #[default]
+    Auto,
+}
+
+impl MaskMode {
+    /// `"paper"` or `"auto"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MaskMode::Paper => "paper",
+            MaskMode::Auto => "auto",
+        }
+    }
+
+    /// Parses `"paper"` or `"auto"`.
+    pub fn from_name(s: &str) -> Option<MaskMode> {
+        match s {
+            "paper" => Some(MaskMode::Paper),
+            "auto" => Some(MaskMode::Auto),
+            _ => None,
+        }
+    }
+}
+
+/// The horizon line in the image: `a·u + b·v + c`, with (a, b) a unit
+/// vector, is the signed distance in pixels from the line, positive on the
+/// ground side (below the horizon for an upright camera). Pixel coordinates
+/// are continuous, u right, v down, pixel (i, j) centred at (i + 0.5, j + 0.5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Horizon {
+    /// Coefficient of u.
+    pub a: f64,
+    /// Coefficient of v.
+    pub b: f64,
+    /// Constant, pixels.
+    pub c: f64,
+}
+
+impl Horizon {
+    /// The horizon of a camera with known intrinsics and attitude: the image
+    /// of the rays with zero world-vertical component. A ray through pixel
+    /// (u, v) has camera direction `((u − c_x)/f_x, (v − c_y)/f_y, 1)`; its
+    /// world z is linear in (u, v), and the ground side is where it is
+    /// negative. `None` for a camera looking straight up or down (no horizon
+    /// in the image plane at finite distance) or non-finite input.
+    pub fn from_camera(model: &CameraModel) -> Option<Horizon> {
+        let r = model.world_from_camera;
+        // World z of the camera axes: the third components of R's columns.
+        let (zx, zy, zz) = (r.x_axis.z, r.y_axis.z, r.z_axis.z);
+        // z(u, v) = zx (u − cx)/fx + zy (v − cy)/fy + zz; ground side is −z.
+        let a = -zx / model.fx_px;
+        let b = -zy / model.fy_px;
+        let c = -(zz - zx * model.cx_px / model.fx_px - zy * model.cy_px / model.fy_px);
+        let n = a.hypot(b);
+        if !(n.is_finite() && c.is_finite()) || n < 1e-12 {
+            return None;
+        }
+        Some(Horizon {
+            a: a / n,
+            b: b / n,
+            c: c / n,
+        })
+    }
+
+    /// Signed distance of (u, v) from the line, pixels, positive on the ground
+    /// side.
+    pub fn ground_side_px(&self, u_px: f64, v_px: f64) -> f64 {
+        self.a * u_px + self.b * v_px + self.c
+    }
+}
+
+/// What a frame comes with besides its gray pixels. Both are optional:
+/// `sim vision` on a photograph has the colour but no attitude, the closed
+/// loop has the attitude (hence the horizon) and a gray frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameCues<'a> {
+    /// The colour image, same size as the gray frame (ignored otherwise).
+    pub rgb: Option<&'a RgbImage>,
+    /// The horizon line from the measured attitude.
+    pub horizon: Option<Horizon>,
+}
+
+/// Parameters of the cue-based terrain mask.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TerrainMaskParams {
+    /// Block size for the cues, pixels (at least 1).
+    pub block_px: usize,
+    /// Blocks darker than this fraction of the frame's 99th-percentile gray
+    /// level are not snow.
+    pub dark_fraction: f64,
+    /// Blocks darker than this fraction of the mean brightness of the
+    /// textured blocks within `reference_radius_blocks` are not snow.
+    pub local_dark_fraction: f64,
+    /// Radius of the local brightness reference, blocks.
+    pub reference_radius_blocks: usize,
+    /// Blocks whose mean colour has an HSV saturation above this are not snow
+    /// (colour input only).
+    pub max_saturation: f64,
+    /// Side of the square window of the texture energy, blocks.
+    pub texture_window_blocks: usize,
+    /// Absolute floor of the texture energy, mean |band-pass| in gray levels.
+    pub min_texture: f64,
+    /// Relative floor of the texture energy, fraction of the frame's 90th
+    /// percentile of block energies.
+    pub relative_texture: f64,
+    /// Blocks closer than this to a smooth block are not kept either,
+    /// pixels: the band-pass response of a smooth region's outline reaches
+    /// about 2 σ_high into its neighbours.
+    pub smooth_margin_px: f64,
+    /// Keep only regions 4-connected to the bottom block row.
+    pub require_bottom_connected: bool,
+    /// Pixels closer than this below the horizon are excluded too, pixels.
+    pub horizon_margin_px: f64,
+}
+
+impl TerrainMaskParams {
+    /// Defaults for a `width`-pixel-wide image: blocks of width/160 (4 px at
+    /// 640), a texture window of 4 blocks (16 px at 640, about the period of
+    /// mid-range striations).
+    pub fn for_size(width: u32, _height: u32) -> Self {
+        Self {
+            block_px: ((width as f64 / 160.0).round() as usize).max(1),
+            dark_fraction: 0.25,
+            local_dark_fraction: 0.7,
+            reference_radius_blocks: 16,
+            max_saturation: 0.25,
+            texture_window_blocks: 4,
+            min_texture: 0.6,
+            relative_texture: 0.2,
+            smooth_margin_px: width as f64 * 0.02,
+            require_bottom_connected: true,
+            horizon_margin_px: 0.0,
+        }
+    }
+}
+
+impl Default for TerrainMaskParams {
+    fn default() -> Self {
+        Self::for_size(640, 480)
+    }
+}
+
+/// Per-block cue images for display: 255 where the cue holds, 0 where it
+/// rejects, at full image size.
+#[derive(Clone, Debug)]
+pub struct CueMaps {
+    /// Brightness (and colour, when given).
+    pub colour: GrayImage,
+    /// Texture energy above the floor.
+    pub texture: GrayImage,
+    /// Below the horizon (all 255 without a horizon).
+    pub horizon: GrayImage,
+    /// Connected to the bottom of the frame (after the other cues).
+    pub connected: GrayImage,
+}
+
+/// The terrain mask of one frame: see the module doc. `bp` is the band-passed
+/// image (`w·h` values). Returns the mask (before erosion), the gray level
+/// below which blocks count as dark, and the cue maps if `want_maps`.
+pub fn terrain_mask(
+    gray: &GrayImage,
+    bp: &[f32],
+    cues: &FrameCues,
+    params: &TerrainMaskParams,
+    want_maps: bool,
+) -> (Vec<u8>, u8, Option<CueMaps>) {
+    let (w, h) = (gray.width() as usize, gray.height() as usize);
+    if w == 0 || h == 0 || bp.len() != w * h {
+        let maps = want_maps.then(|| blank_maps(gray.width(), gray.height()));
+        return (vec![0; w * h], 0, maps);
+    }
+    let b = params.block_px.clamp(1, w.max(h));
+    let (bw, bh) = (w.div_ceil(b), h.div_ceil(b));
+    let nb = bw * bh;
+    // Block sums: gray, |band-pass|, colour channels; and pixel counts.
+    let mut s_gray = vec![0u32; nb];
+    let mut s_energy = vec![0f32; nb];
+    let mut count = vec![0u32; nb];
+    let g = gray.as_raw();
+    for y in 0..h {
+        let by = y / b;
+        let row = &g[y * w..(y + 1) * w];
+        let brow = &bp[y * w..(y + 1) * w];
+        for (bx, (gc, ec)) in row.chunks(b).zip(brow.chunks(b)).enumerate() {
+            let k = by * bw + bx;
+            s_gray[k] += gc.iter().map(|&v| v as u32).sum::<u32>();
+            s_energy[k] += ec.iter().map(|v| v.abs()).sum::<f32>();
+            count[k] += gc.len() as u32;
+        }
+    }
+    let rgb = cues
+        .rgb
+        .filter(|im| im.width() as usize == w && im.height() as usize == h);
+    let mut s_rgb = Vec::new();
+    if let Some(im) = rgb {
+        s_rgb = vec![[0u32; 3]; nb];
+        let raw = im.as_raw();
+        for y in 0..h {
+            let by = y / b;
+            for (bx, c) in raw[y * w * 3..(y + 1) * w * 3].chunks(3 * b).enumerate() {
+                let acc = &mut s_rgb[by * bw + bx];
+                for px in c.chunks_exact(3) {
+                    acc[0] += px[0] as u32;
+                    acc[1] += px[1] as u32;
+                    acc[2] += px[2] as u32;
+                }
+            }
+        }
+    }
+
+    // Brightness reference: the 99th percentile of the gray levels.
+    let mut hist = [0u64; 256];
+    for &v in g {
+        hist[v as usize] += 1;
+    }
+    let p99 = percentile_u8(&hist, 0.99);
+    let dark = (params.dark_fraction.clamp(0.0, 1.0) * p99 as f64).round() as u8;
+
+    // Texture energy: box mean of the per-block mean |band-pass|.
+    let e_block: Vec<f32> = s_energy
+        .iter()
+        .zip(&count)
+        .map(|(&s, &n)| s / n.max(1) as f32)
+        .collect();
+    let win = params.texture_window_blocks.max(1);
+    let energy = box_mean(&e_block, bw, bh, win);
+    let mut sorted: Vec<f32> = energy.clone();
+    sorted.sort_by(f32::total_cmp);
+    let p90 = sorted[((sorted.len() - 1) as f64 * 0.9).round() as usize] as f64;
+    let e_floor = params.min_texture.max(params.relative_texture * p90);
+    let textured: Vec<bool> = energy.iter().map(|&e| e as f64 >= e_floor).collect();
+    // The band-pass response of a smooth region's outline (a skyline) is
+    // texture too: keep a margin from every smooth block.
+    let smooth: Vec<f32> = textured.iter().map(|&t| f32::from(u8::from(!t))).collect();
+    let margin = (params.smooth_margin_px / b as f64).ceil().max(0.0) as usize;
+    // Only broad smooth regions count (most of the blocks around are
+    // smooth), not the odd smooth block inside the snow.
+    let broad: Vec<f32> = box_mean(&smooth, bw, bh, 2 * margin + 1)
+        .iter()
+        .map(|&f| f32::from(u8::from(f >= 0.5)))
+        .collect();
+    let near_smooth = box_mean(&broad, bw, bh, 2 * margin + 1);
+    // A smooth block amid texture (a speckle) is kept.
+    let ok_texture: Vec<bool> = near_smooth.iter().map(|&n| n <= 0.0).collect();
+
+    // Brightness over the texture window, against the local reference (the
+    // brightest textured block nearby) and the global one.
+    let g_block: Vec<f32> = s_gray
+        .iter()
+        .zip(&count)
+        .map(|(&s, &n)| s as f32 / n.max(1) as f32)
+        .collect();
+    let bright = box_mean(&g_block, bw, bh, win);
+    let textured_bright: Vec<f32> = bright
+        .iter()
+        .zip(&textured)
+        .map(|(&v, &t)| if t { v } else { 0.0 })
+        .collect();
+    let is_textured: Vec<f32> = textured.iter().map(|&t| f32::from(u8::from(t))).collect();
+    let span = 2 * params.reference_radius_blocks + 1;
+    let sum_bright = box_mean(&textured_bright, bw, bh, span);
+    let share = box_mean(&is_textured, bw, bh, span);
+    // Mean brightness of the textured blocks in the window (0 if none).
+    let reference: Vec<f32> = sum_bright
+        .iter()
+        .zip(&share)
+        .map(|(&b, &t)| if t > 0.0 { b / t } else { 0.0 })
+        .collect();
+    let mut ok_colour = vec![false; nb];
+    for (k, ok) in ok_colour.iter_mut().enumerate() {
+        let v = bright[k] as f64;
+        let mut keep =
+            p99 > 0 && v >= dark as f64 && v >= params.local_dark_fraction * reference[k] as f64;
+        if let Some(c) = s_rgb.get(k) {
+            let n = count[k].max(1) as f64;
+            let (r, gg, bb) = (c[0] as f64 / n, c[1] as f64 / n, c[2] as f64 / n);
+            let mx = r.max(gg).max(bb);
+            let mn = r.min(gg).min(bb);
+            let sat = if mx > 0.0 { (mx - mn) / mx } else { 0.0 };
+            keep &= sat <= params.max_saturation;
+        }
+        *ok = keep;
+    }
+
+    // Horizon: a block is on the ground side if its centre is at least the
+    // margin below the line (the pixel-level test follows below).
+    let ok_horizon: Vec<bool> = (0..nb)
+        .map(|k| match cues.horizon {
+            None => true,
+            Some(hz) => {
+                let (bx, by) = (k % bw, k / bw);
+                let u = ((bx * b) as f64 + ((bx + 1) * b).min(w) as f64) * 0.5;
+                let v = ((by * b) as f64 + ((by + 1) * b).min(h) as f64) * 0.5;
+                hz.ground_side_px(u, v) >= params.horizon_margin_px
+            }
+        })
+        .collect();
+
+    let cand: Vec<bool> = (0..nb)
+        .map(|k| ok_colour[k] && ok_texture[k] && ok_horizon[k])
+        .collect();
+    let kept = if params.require_bottom_connected {
+        bottom_connected(&cand, bw, bh)
+    } else {
+        cand.clone()
+    };
+
+    let mut mask = vec![0u8; w * h];
+    for y in 0..h {
+        let by = y / b;
+        let row = &mut mask[y * w..(y + 1) * w];
+        for (x, m) in row.iter_mut().enumerate() {
+            *m = u8::from(kept[by * bw + x / b]);
+        }
+    }
+    if let Some(hz) = cues.horizon {
+        // Exact line at pixel level (blocks are coarse).
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                if mask[i] != 0
+                    && hz.ground_side_px(x as f64 + 0.5, y as f64 + 0.5) < params.horizon_margin_px
+                {
+                    mask[i] = 0;
+                }
+            }
+        }
+    }
+    let maps = want_maps.then(|| CueMaps {
+        colour: block_image(&ok_colour, bw, b, w, h),
+        texture: block_image(&ok_texture, bw, b, w, h),
+        horizon: block_image(&ok_horizon, bw, b, w, h),
+        connected: block_image(&kept, bw, b, w, h),
+    });
+    (mask, dark, maps)
+}
+
+fn blank_maps(w: u32, h: u32) -> CueMaps {
+    CueMaps {
+        colour: GrayImage::new(w, h),
+        texture: GrayImage::new(w, h),
+        horizon: GrayImage::new(w, h),
+        connected: GrayImage::new(w, h),
+    }
+}
+
+fn block_image(v: &[bool], bw: usize, b: usize, w: usize, h: usize) -> GrayImage {
+    GrayImage::from_fn(w as u32, h as u32, |x, y| {
+        image::Luma([if v[(y as usize / b) * bw + x as usize / b] {
+            255
+        } else {
+            0
+        }])
+    })
+}
+
+/// The gray level at quantile `q` of a 256-bin histogram.
+fn percentile_u8(hist: &[u64; 256], q: f64) -> u8 {
+    let total: u64 = hist.iter().sum();
+    if total == 0 {
+        return 0;
+    }
+    let target = ((q.clamp(0.0, 1.0) * total as f64).ceil() as u64).max(1);
+    let mut acc = 0;
+    for (i, &c) in hist.iter().enumerate() {
+        acc += c;
+        if acc >= target {
+            return i as u8;
+        }
+    }
+    255
+}
+
+/// Mean over a `win`×`win` window (clipped at the borders) of a `bw`×`bh`
+/// grid, by a summed-area table.
+fn box_mean(v: &[f32], bw: usize, bh: usize, win: usize) -> Vec<f32> {
+    let mut sat = vec![0f64; (bw + 1) * (bh + 1)];
+    for y in 0..bh {
+        for x in 0..bw {
+            sat[(y + 1) * (bw + 1) + x + 1] =
+                v[y * bw + x] as f64 + sat[y * (bw + 1) + x + 1] + sat[(y + 1) * (bw + 1) + x]
+                    - sat[y * (bw + 1) + x];
+        }
+    }
+    let (lo, hi) = (win / 2, win - win / 2);
+    let mut out = vec![0f32; bw * bh];
+    for y in 0..bh {
+        let (y0, y1) = (y.saturating_sub(lo), (y + hi).min(bh));
+        for x in 0..bw {
+            let (x0, x1) = (x.saturating_sub(lo), (x + hi).min(bw));
+            let s = sat[y1 * (bw + 1) + x1] - sat[y0 * (bw + 1) + x1] - sat[y1 * (bw + 1) + x0]
+                + sat[y0 * (bw + 1) + x0];
+            out[y * bw + x] = (s / ((y1 - y0) * (x1 - x0)) as f64) as f32;
+        }
+    }
+    out
+}
+
+/// The cells of `cand` 4-connected (through candidate cells) to the bottom row.
+fn bottom_connected(cand: &[bool], bw: usize, bh: usize) -> Vec<bool> {
+    let mut kept = vec![false; cand.len()];
+    if bh == 0 {
+        return kept;
+    }
+    let mut stack: Vec<usize> = ((bh - 1) * bw..bh * bw).filter(|&k| cand[k]).collect();
+    for &k in &stack {
+        kept[k] = true;
+    }
+    while let Some(k) = stack.pop() {
+        let (x, y) = (k % bw, k / bw);
+        let mut visit = |j: usize| {
+            if cand[j] && !kept[j] {
+                kept[j] = true;
+                stack.push(j);
+            }
+        };
+        if x > 0 {
+            visit(k - 1);
+        }
+        if x + 1 < bw {
+            visit(k + 1);
+        }
+        if y > 0 {
+            visit(k - bw);
+        }
+        if y + 1 < bh {
+            visit(k + bw);
+        }
+    }
+    kept
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn horizon_of_a_level_camera_is_the_principal_row() {
+        let m = CameraModel::from_attitude(500.0, 500.0, 320.0, 240.0, 0.0, 0.0, 0.0);
+        let hz = Horizon::from_camera(&m).expect("horizon");
+        assert!(hz.ground_side_px(100.0, 240.0).abs() < 1e-9);
+        assert!(hz.ground_side_px(100.0, 300.0) > 59.0);
+        assert!(hz.ground_side_px(100.0, 100.0) < 0.0);
+        // Pitched down by p: the horizon rises by f·tan p.
+        let p = 0.2f64;
+        let m = CameraModel::from_attitude(500.0, 500.0, 320.0, 240.0, p, 0.0, 0.0);
+        let hz = Horizon::from_camera(&m).expect("horizon");
+        let v_h = 240.0 - 500.0 * p.tan();
+        assert!(hz.ground_side_px(320.0, v_h).abs() < 1e-6, "{hz:?}");
+        // Rolled: the horizon is no longer an image row.
+        let m = CameraModel::from_attitude(500.0, 500.0, 320.0, 240.0, 0.0, 0.2, 0.0);
+        let hz = Horizon::from_camera(&m).expect("horizon");
+        assert!(hz.a.abs() > 0.1, "{hz:?}");
+        // Straight down: no horizon.
+        let m = CameraModel::from_attitude(
+            500.0,
+            500.0,
+            320.0,
+            240.0,
+            std::f64::consts::FRAC_PI_2,
+            0.0,
+            0.0,
+        );
+        assert!(Horizon::from_camera(&m).is_none_or(|h| h.ground_side_px(320.0, 0.0) > 1e3));
+    }
+
+    #[test]
+    fn mask_keeps_textured_bright_ground_and_drops_smooth_sky_and_dark_blocks() {
+        let (w, h) = (160usize, 120usize);
+        // Top third smooth bright sky, bottom striated snow, a dark rock.
+        let gray = GrayImage::from_fn(w as u32, h as u32, |x, y| {
+            let v = if y < 40 {
+                230.0
+            } else if (60..80).contains(&x) && (70..90).contains(&y) {
+                40.0
+            } else {
+                170.0 + 30.0 * ((y as f64) * 0.6).sin()
+            };
+            image::Luma([v as u8])
+        });
+        let bp = crate::bandpass::dog(
+            gray.as_raw(),
+            w,
+            h,
+            &crate::BandPassParams::for_size(w as u32, h as u32),
+        );
+        let p = TerrainMaskParams::for_size(w as u32, h as u32);
+        let (m, _, maps) = terrain_mask(&gray, &bp, &FrameCues::default(), &p, true);
+        let at = |x: usize, y: usize| m[y * w + x];
+        assert_eq!(at(80, 10), 0, "sky kept");
+        assert_eq!(at(70, 80), 0, "rock kept");
+        assert_eq!(at(20, 110), 1, "snow dropped");
+        assert_eq!(at(140, 60), 1, "snow dropped");
+        let maps = maps.expect("maps");
+        assert_eq!(maps.connected.dimensions(), (w as u32, h as u32));
+        // A horizon at v = 60 removes everything above it.
+        let hz = Horizon {
+            a: 0.0,
+            b: 1.0,
+            c: -60.0,
+        };
+        let cues = FrameCues {
+            rgb: None,
+            horizon: Some(hz),
+        };
+        let (m, _, _) = terrain_mask(&gray, &bp, &cues, &p, false);
+        assert!(m[..60 * w].iter().all(|&v| v == 0));
+        assert_eq!(m[110 * w + 20], 1);
+        // Blue colour is rejected.
+        let rgb = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            let g = gray.get_pixel(x, y).0[0];
+            if x < 80 {
+                image::Rgb([g / 2, g / 2, g])
+            } else {
+                image::Rgb([g, g, g])
+            }
+        });
+        let cues = FrameCues {
+            rgb: Some(&rgb),
+            horizon: None,
+        };
+        let (m, _, _) = terrain_mask(&gray, &bp, &cues, &p, false);
+        assert_eq!(m[110 * w + 20], 0);
+        assert_eq!(m[110 * w + 140], 1);
+    }
+
+    #[test]
+    fn degenerate_inputs_give_empty_masks() {
+        for (w, h) in [(0u32, 0u32), (1, 1), (3, 2)] {
+            let g = GrayImage::new(w, h);
+            let bp = vec![0f32; (w * h) as usize];
+            let (m, _, maps) = terrain_mask(
+                &g,
+                &bp,
+                &FrameCues::default(),
+                &TerrainMaskParams::default(),
+                true,
+            );
+            assert_eq!(m.len(), (w * h) as usize);
+            assert!(m.iter().all(|&v| v == 0));
+            assert!(maps.is_some());
+        }
+    }
+}
