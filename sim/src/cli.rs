@@ -75,13 +75,25 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Draw the estimates over the image (one image: this file; several:
-        /// FILE gets the image's stem appended).
+        /// FILE gets the image's stem appended). Missing folders are created.
         #[arg(long)]
         overlay: Option<PathBuf>,
         /// Write the Fig. 2 panels (histogram, mask, band-pass, edges,
-        /// overlay) into this directory.
+        /// overlay) and, with `--mask auto`, the mask cues into this
+        /// directory (created if missing; one subfolder per image when
+        /// several are given).
         #[arg(long)]
         stages: Option<PathBuf>,
+        /// Region mask: `auto` (colour, texture, connectivity to the bottom
+        /// of the frame) or `paper` (the paper's histogram peak).
+        #[arg(long, default_value = "auto", value_parser = ["auto", "paper"])]
+        mask: String,
+        /// Cells below this confidence (0..1) have no estimate (default 0.3).
+        #[arg(long)]
+        min_confidence: Option<f64>,
+        /// Estimation grid, ROWSxCOLS (default 8x8).
+        #[arg(long, default_value = "8x8")]
+        grid: String,
     },
     /// Evaluate or export the fuzzy controller.
     Fuzzy {
@@ -160,7 +172,13 @@ pub fn run() -> Result<ExitCode> {
             json,
             overlay,
             stages,
-        } => cmd_vision(&images, json, overlay.as_deref(), stages.as_deref()),
+            mask,
+            min_confidence,
+            grid,
+        } => {
+            let opts = VisionOpts::parse(&mask, min_confidence, &grid)?;
+            cmd_vision(&images, json, overlay.as_deref(), stages.as_deref(), &opts)
+        }
         Command::Fuzzy { inputs, export } => cmd_fuzzy(inputs.as_deref(), export.as_deref()),
         Command::Study { dir, scenario } => {
             crate::study::run_study(
@@ -453,6 +471,7 @@ pub fn vision_json(name: &str, est: &vision::FrameEstimate) -> serde_json::Value
         "width": est.width,
         "height": est.height,
         "mask_thresholds": [est.mask_thresholds[0], est.mask_thresholds[1]],
+        "mask_fraction": est.mask_fraction,
         "cells": est.cells.iter().map(|c| json!({
             "row": c.row,
             "col": c.col,
@@ -464,16 +483,65 @@ pub fn vision_json(name: &str, est: &vision::FrameEstimate) -> serde_json::Value
     })
 }
 
+/// The estimator options of `sim vision`.
+struct VisionOpts {
+    mask: vision::MaskMode,
+    min_confidence: Option<f64>,
+    rows: usize,
+    cols: usize,
+}
+
+impl VisionOpts {
+    fn parse(mask: &str, min_confidence: Option<f64>, grid: &str) -> Result<Self> {
+        let mask = vision::MaskMode::from_name(mask)
+            .with_context(|| format!("--mask: expected `auto` or `paper`, got `{mask}`"))?;
+        if let Some(c) = min_confidence {
+            if !(0.0..=1.0).contains(&c) {
+                bail!("--min-confidence: expected a number in [0, 1], got {c}");
+            }
+        }
+        let parsed = grid
+            .split_once(['x', 'X'])
+            .and_then(|(r, c)| Some((r.trim().parse().ok()?, c.trim().parse().ok()?)));
+        let Some((rows, cols)) = parsed
+            .filter(|&(r, c): &(usize, usize)| (1..=256).contains(&r) && (1..=256).contains(&c))
+        else {
+            bail!("--grid: expected ROWSxCOLS with 1 to 256 each (e.g. 8x8), got `{grid}`");
+        };
+        Ok(Self {
+            mask,
+            min_confidence,
+            rows,
+            cols,
+        })
+    }
+
+    fn params(&self, w: u32, h: u32) -> vision::EstimatorParams {
+        let mut p = vision::EstimatorParams::for_size(w, h);
+        p.mask_mode = self.mask;
+        p.grid.rows = self.rows;
+        p.grid.cols = self.cols;
+        if let Some(c) = self.min_confidence {
+            p.min_confidence = c;
+        }
+        p
+    }
+}
+
+/// Smallest cell side, pixels, that `sim vision` accepts.
+const MIN_CELL_PX: u32 = 8;
+
 fn cmd_vision(
     images: &[PathBuf],
     as_json: bool,
     overlay: Option<&Path>,
     stages: Option<&Path>,
+    opts: &VisionOpts,
 ) -> Result<ExitCode> {
     let mut failed = 0usize;
     let stdout = std::io::stdout();
     for path in images {
-        match vision_one(path, images.len(), overlay, stages) {
+        match vision_one(path, images.len(), overlay, stages, opts) {
             Ok(est) => {
                 let mut out = stdout.lock();
                 if as_json {
@@ -481,12 +549,13 @@ fn cmd_vision(
                 } else {
                     writeln!(
                         out,
-                        "{}: {}x{}, mask [{}, {}], {} cells estimated",
+                        "{}: {}x{}, mask [{}, {}] keeps {:.0} %, {} cells estimated",
                         path.display(),
                         est.width,
                         est.height,
                         est.mask_thresholds[0],
                         est.mask_thresholds[1],
+                        100.0 * est.mask_fraction,
                         est.cells.len()
                     )?;
                 }
@@ -504,21 +573,97 @@ fn cmd_vision(
     Ok(ExitCode::SUCCESS)
 }
 
+/// Decodes an image file; a JPEG without its end-of-image marker after the
+/// last scan is refused (the decoder fills a cut-off JPEG with grey and
+/// reports no error, which would turn the cut into a confident line).
+pub fn decode_image(path: &Path) -> Result<image::DynamicImage> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
+        .with_guessed_format()
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(&bytes) {
+        bail!(
+            "{}: truncated JPEG (no end-of-image marker after the last scan)",
+            path.display()
+        );
+    }
+    let img = reader
+        .decode()
+        .with_context(|| format!("{}: not a readable PNG or JPEG image", path.display()))?;
+    if img.width() == 0 || img.height() == 0 {
+        bail!("{}: the image is empty (0 pixels)", path.display());
+    }
+    Ok(img)
+}
+
+/// Whether a JPEG stream has an end-of-image marker (FF D9) after its last
+/// start-of-scan marker (FF DA). Inside entropy-coded data an FF byte is
+/// always followed by 00 or a restart marker, so FF D9 there is the real end.
+fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    let last_sos = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]);
+    let Some(sos) = last_sos else {
+        return false;
+    };
+    bytes[sos..].windows(2).any(|w| w == [0xFF, 0xD9])
+}
+
+/// `sim vision` on one file with the default options and mask `mask`
+/// (`"auto"` or `"paper"`): decoding, the checks for bad input, the estimate.
+pub fn vision_file(path: &Path, mask: &str) -> Result<vision::FrameEstimate> {
+    let opts = VisionOpts::parse(mask, None, "8x8")?;
+    Ok(estimate_file(path, &opts)?.2)
+}
+
+type FileEstimate = (
+    image::DynamicImage,
+    vision::EstimatorParams,
+    vision::FrameEstimate,
+    vision::Stages,
+);
+
+fn estimate_file(path: &Path, opts: &VisionOpts) -> Result<FileEstimate> {
+    let img = decode_image(path)?;
+    let gray = vision::to_gray(&img);
+    let (w, h) = gray.dimensions();
+    if w < opts.cols as u32 * MIN_CELL_PX || h < opts.rows as u32 * MIN_CELL_PX {
+        bail!(
+            "{}: {w}x{h} pixels is smaller than the {}x{} grid needs (at least {}x{}: \
+             {MIN_CELL_PX} pixels per cell); use a larger image or a coarser --grid",
+            path.display(),
+            opts.rows,
+            opts.cols,
+            opts.cols as u32 * MIN_CELL_PX,
+            opts.rows as u32 * MIN_CELL_PX
+        );
+    }
+    let raw = gray.as_raw();
+    let (lo, hi) = raw
+        .iter()
+        .fold((u8::MAX, u8::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    if hi - lo <= 2 {
+        bail!(
+            "{}: the image is blank (gray levels {lo} to {hi} only): no striations to estimate",
+            path.display()
+        );
+    }
+    let params = opts.params(w, h);
+    let rgb = img.to_rgb8();
+    let cues = vision::FrameCues {
+        rgb: Some(&rgb),
+        horizon: None,
+    };
+    let (est, st) = vision::estimate_with_cues_and_stages(&gray, &cues, &params);
+    Ok((img, params, est, st))
+}
+
 fn vision_one(
     path: &Path,
     n: usize,
     overlay: Option<&Path>,
     stages: Option<&Path>,
+    opts: &VisionOpts,
 ) -> Result<vision::FrameEstimate> {
-    let img = image::ImageReader::open(path)
-        .with_context(|| format!("{}: cannot open", path.display()))?
-        .with_guessed_format()
-        .with_context(|| format!("{}: cannot read", path.display()))?
-        .decode()
-        .with_context(|| format!("{}: not a readable PNG or JPEG image", path.display()))?;
-    let gray = vision::to_gray(&img);
-    let params = vision::EstimatorParams::for_size(gray.width(), gray.height());
-    let (est, st) = vision::estimate_with_stages(&gray, &params);
+    let (img, params, est, st) = estimate_file(path, opts)?;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -556,6 +701,15 @@ fn vision_one(
         save_image(&st.bandpass.clone().into(), &d.join("3_bandpass.png"))?;
         save_image(&st.edges.clone().into(), &d.join("4_edges.png"))?;
         save_image(&draw().into(), &d.join("5_overlay.png"))?;
+        if let Some(c) = &st.cues {
+            save_image(
+                &c.colour.clone().into(),
+                &d.join("2a_cue_brightness_colour.png"),
+            )?;
+            save_image(&c.texture.clone().into(), &d.join("2b_cue_texture.png"))?;
+            save_image(&c.horizon.clone().into(), &d.join("2c_cue_horizon.png"))?;
+            save_image(&c.connected.clone().into(), &d.join("2d_cue_connected.png"))?;
+        }
     }
     Ok(est)
 }

@@ -144,12 +144,36 @@ pub enum Estimator {
     Bands,
 }
 
+/// Which region mask the vision pipeline uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MaskChoice {
+    /// Cue-based terrain mask; in the closed loop with the horizon from the
+    /// measured attitude.
+    #[default]
+    Auto,
+    /// The paper's histogram-peak mask.
+    Paper,
+}
+
+impl MaskChoice {
+    /// The vision crate's mask mode.
+    pub fn mode(self) -> vision::MaskMode {
+        match self {
+            MaskChoice::Auto => vision::MaskMode::Auto,
+            MaskChoice::Paper => vision::MaskMode::Paper,
+        }
+    }
+}
+
 /// Vision settings exposed in scenarios.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VisionConfig {
     /// Slope estimator.
     pub estimator: Estimator,
+    /// Region mask.
+    pub mask: MaskChoice,
     /// Grid rows (the paper: 8).
     pub grid_rows: usize,
     /// Grid columns (the paper: 8).
@@ -175,6 +199,7 @@ impl Default for VisionConfig {
     fn default() -> Self {
         Self {
             estimator: Estimator::Paper,
+            mask: MaskChoice::Auto,
             grid_rows: 8,
             grid_cols: 8,
             min_confidence: Some(0.5),
@@ -695,6 +720,7 @@ mod tests {
         let s = write(&d, "s.toml", "world = \"w.toml\"\nduration_s = 10\nseed = 3\n[start]\nx_m = 1\ny_m = 5\nheading_deg = 90\n");
         let sc = load_scenario(&s).unwrap();
         assert_eq!(sc.name, "s");
+        assert_eq!(sc.vision.mask, MaskChoice::Auto);
         assert_eq!(sc.world.hills.len(), 1);
         assert!((sc.start.heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!((sc.world.hills[0].rotation_rad - 30f64.to_radians()).abs() < 1e-12);
@@ -738,6 +764,8 @@ mod tests {
             e.contains("s.toml") && e.contains("vision.striation_azimuth_deg"),
             "{e}"
         );
+        let e = err_of(WORLD, &format!("{SC}[vision]\nmask = \"histogram\"\n"));
+        assert!(e.contains("s.toml") && e.contains("mask"), "{e}");
         let e = err_of(WORLD, &format!("{SC}[sensor]\nyaw_noise_std_deg = -1\n"));
         assert!(e.contains("sensor.yaw_noise_std_deg"), "{e}");
         let e = err_of(WORLD, "world = \"w.toml\"\nduration_s = 10\n[start\n");

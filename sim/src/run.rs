@@ -163,6 +163,7 @@ pub enum RunError {
 /// Vision parameters for a scenario's camera.
 pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
     let mut p = vision::EstimatorParams::for_size(sc.camera.width_px, sc.camera.height_px);
+    p.mask_mode = sc.vision.mask.mode();
     p.grid.rows = sc.vision.grid_rows;
     p.grid.cols = sc.vision.grid_cols;
     if let Some(c) = sc.vision.min_confidence {
@@ -223,7 +224,13 @@ pub fn simulate(
                 &crate::render::RenderParams::from_camera(&sc.camera),
                 crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
             );
-            let est = vision::estimate(&frame.gray, &vparams);
+            // The horizon from what the rover knows: intrinsics, mount and
+            // the measured attitude.
+            let cues = vision::FrameCues {
+                rgb: None,
+                horizon: vision::Horizon::from_camera(&known_camera_model(sc, &measured)),
+            };
+            let est = vision::estimate_with(&frame.gray, &cues, &vparams);
             let rows = estimate_rows(sc, &camera, &est, &measured, &truth, t_s, frames);
             let decision = match &sc.drive {
                 None => {
@@ -322,6 +329,28 @@ pub fn terrain_slope_rad(world: &worlds::World, p: DVec3) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// The camera as the rover knows it: intrinsics, mount and the measured
+/// attitude (yaw 0, position irrelevant).
+fn known_camera_model(
+    sc: &Scenario,
+    measured: &AttitudeReading,
+) -> vision::perspective::CameraModel {
+    let known = Camera::from_rover_pose(
+        &sc.camera,
+        DVec3::ZERO,
+        0.0,
+        measured.roll_rad,
+        measured.pitch_rad,
+    );
+    vision::perspective::CameraModel {
+        fx_px: known.intrinsics.fx_px,
+        fy_px: known.intrinsics.fy_px,
+        cx_px: known.intrinsics.cx_px,
+        cy_px: known.intrinsics.cy_px,
+        world_from_camera: known.world_from_camera.matrix3,
+    }
+}
+
 /// Turns a frame's cell estimates into `estimates.csv` rows: both slope
 /// estimates, the one the controller uses, and the ground truth.
 fn estimate_rows(
@@ -333,21 +362,7 @@ fn estimate_rows(
     t_s: f64,
     frame: usize,
 ) -> Vec<EstimateRow> {
-    // What the rover knows: intrinsics, mount and the measured attitude.
-    let known = Camera::from_rover_pose(
-        &sc.camera,
-        DVec3::ZERO,
-        0.0,
-        measured.roll_rad,
-        measured.pitch_rad,
-    );
-    let model = vision::perspective::CameraModel {
-        fx_px: known.intrinsics.fx_px,
-        fy_px: known.intrinsics.fy_px,
-        cx_px: known.intrinsics.cx_px,
-        cy_px: known.intrinsics.cy_px,
-        world_from_camera: known.world_from_camera.matrix3,
-    };
+    let model = known_camera_model(sc, measured);
     let pparams = vision::perspective::PerspectiveParams::default();
     est.cells
         .iter()

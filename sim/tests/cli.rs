@@ -265,6 +265,164 @@ fn vision_json_and_bad_files() {
 }
 
 #[test]
+fn vision_bad_images_are_named_and_the_rest_still_run() {
+    let d = tmp("vision-bad");
+    let frame = d.join("frame.jpg");
+    let o = sim(&[
+        "render",
+        "scenarios/trial1.toml",
+        "--rgb",
+        "-o",
+        frame.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&frame).unwrap();
+    // Cut at 60 %: the decoder alone would fill the rest with grey.
+    std::fs::write(d.join("cut.jpg"), &bytes[..bytes.len() * 6 / 10]).unwrap();
+    let mut corrupt = bytes.clone();
+    for b in corrupt.iter_mut().skip(200).step_by(7) {
+        *b = 0xFF;
+    }
+    std::fs::write(d.join("corrupt.jpg"), &corrupt).unwrap();
+    image::GrayImage::from_pixel(640, 480, image::Luma([180]))
+        .save(d.join("blank.png"))
+        .unwrap();
+    image::GrayImage::from_fn(40, 30, |x, y| image::Luma([((x * 9 + y * 5) % 256) as u8]))
+        .save(d.join("tiny.png"))
+        .unwrap();
+    let png = d.join("frame.png");
+    let o = sim(&[
+        "render",
+        "scenarios/trial1.toml",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let pbytes = std::fs::read(&png).unwrap();
+    std::fs::write(d.join("cut.png"), &pbytes[..pbytes.len() / 2]).unwrap();
+    let names = ["cut.jpg", "corrupt.jpg", "blank.png", "tiny.png", "cut.png"];
+    let mut args = vec!["vision".to_string(), "--json".to_string()];
+    args.push(frame.to_str().unwrap().to_string());
+    args.extend(
+        names
+            .iter()
+            .map(|n| d.join(n).to_str().unwrap().to_string()),
+    );
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = sim(&args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert!(e.contains("cut.jpg") && e.contains("truncated"), "{e}");
+    assert!(e.contains("blank.png") && e.contains("blank"), "{e}");
+    assert!(e.contains("tiny.png") && e.contains("smaller than"), "{e}");
+    assert!(e.contains("cut.png"), "{e}");
+    // The good frame is still estimated; the corrupt JPEG is either refused
+    // by name or decoded into a frame of its own, never a panic.
+    let out = String::from_utf8(o.stdout).unwrap();
+    let good: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(good
+        .iter()
+        .any(|v| v["image"].as_str().unwrap().ends_with("frame.jpg")));
+    let corrupt_decoded = good
+        .iter()
+        .any(|v| v["image"].as_str().unwrap().ends_with("corrupt.jpg"));
+    assert!(corrupt_decoded || e.contains("corrupt.jpg"), "{e}");
+    assert_eq!(good.len(), 1 + usize::from(corrupt_decoded));
+    for v in &good {
+        let f = v["mask_fraction"].as_f64().expect("mask_fraction");
+        assert!((0.0..=1.0).contains(&f), "{v}");
+    }
+    let failed = e.lines().filter(|l| l.starts_with("error:")).count();
+    assert!(failed >= 4, "{failed} errors: {e}");
+}
+
+#[test]
+fn vision_options_and_overlay_into_a_new_folder() {
+    let d = tmp("vision-opts");
+    let frame = d.join("frame.png");
+    let o = sim(&[
+        "render",
+        "scenarios/trial1.toml",
+        "-o",
+        frame.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let f = frame.to_str().unwrap();
+    let json = |args: &[&str]| -> serde_json::Value {
+        let mut a = vec!["vision", "--json", f];
+        a.extend_from_slice(args);
+        let o = sim(&a);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let auto = json(&[]);
+    let paper = json(&["--mask", "paper"]);
+    let strict = json(&["--min-confidence", "0.9"]);
+    let coarse = json(&["--grid", "4x6"]);
+    let n = |v: &serde_json::Value| v["cells"].as_array().unwrap().len();
+    assert!(
+        n(&auto) > 10 && n(&paper) > 10,
+        "{} {}",
+        n(&auto),
+        n(&paper)
+    );
+    assert!(n(&strict) < n(&auto));
+    for c in strict["cells"].as_array().unwrap() {
+        assert!(c["confidence"].as_f64().unwrap() >= 0.9);
+    }
+    assert!(coarse["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|c| c["row"].as_u64().unwrap() < 4 && c["col"].as_u64().unwrap() < 6));
+    // The paper's mask keeps a histogram peak, the auto mask less than the
+    // whole frame (the sky is smooth).
+    assert!(auto["mask_fraction"].as_f64().unwrap() < 0.95, "{auto}");
+    for bad in [
+        vec!["--grid", "8"],
+        vec!["--grid", "0x8"],
+        vec!["--min-confidence", "2"],
+        vec!["--mask", "histogram"],
+    ] {
+        let mut a = vec!["vision", f];
+        a.extend_from_slice(&bad);
+        let o = sim(&a);
+        assert!(!o.status.success(), "{bad:?} accepted");
+        assert!(
+            stderr(&o).contains(bad[0]) || stderr(&o).contains(bad[1]),
+            "{bad:?}: {}",
+            stderr(&o)
+        );
+    }
+    // --overlay and --stages create missing folders.
+    let ov = d.join("new/deeper/overlay.png");
+    let st = d.join("stages_new");
+    let o = sim(&[
+        "vision",
+        f,
+        "--overlay",
+        ov.to_str().unwrap(),
+        "--stages",
+        st.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(ov.is_file());
+    for p in [
+        "2_mask.png",
+        "2a_cue_brightness_colour.png",
+        "2b_cue_texture.png",
+        "2d_cue_connected.png",
+        "5_overlay.png",
+    ] {
+        assert!(st.join(p).is_file(), "{p} missing");
+    }
+}
+
+#[test]
 fn fuzzy_inputs_and_export() {
     let o = sim(&["fuzzy", "--inputs", "0,0,0,0,0,0,0,0,0,0,0,0"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -47,8 +47,10 @@
 //!   scale).
 //! * **Connectivity to the bottom of the frame**: the ground the rover stands
 //!   on touches the bottom of a forward-looking camera's image; of the blocks
-//!   that pass the cues above only the 4-connected regions that reach the
-//!   bottom block row are kept (the ground-plane assumption of appearance-based
+//!   that pass the brightness, colour and horizon cues only the 4-connected
+//!   regions that reach the bottom block row are kept (texture is not
+//!   required for the connection: the snow just in front of the camera can be
+//!   smooth at the striation scale) (the ground-plane assumption of appearance-based
 //!   obstacle detection, I. Ulrich, I. Nourbakhsh, "Appearance-based obstacle
 //!   detection with monocular color vision", AAAI 2000).
 //! * **Horizon** (closed loop only): a ray at or above the horizon cannot hit
@@ -225,7 +227,8 @@ pub struct CueMaps {
     pub texture: GrayImage,
     /// Below the horizon (all 255 without a horizon).
     pub horizon: GrayImage,
-    /// Connected to the bottom of the frame (after the other cues).
+    /// Connected to the bottom of the frame through blocks that pass the
+    /// brightness, colour and horizon cues.
     pub connected: GrayImage,
 }
 
@@ -371,14 +374,16 @@ pub fn terrain_mask(
         })
         .collect();
 
-    let cand: Vec<bool> = (0..nb)
-        .map(|k| ok_colour[k] && ok_texture[k] && ok_horizon[k])
-        .collect();
-    let kept = if params.require_bottom_connected {
-        bottom_connected(&cand, bw, bh)
+    // Connectivity is judged on the ground-like blocks (brightness, colour,
+    // horizon): the snow just in front of the rover may be smooth at the
+    // striation scale; texture is required afterwards.
+    let ground: Vec<bool> = (0..nb).map(|k| ok_colour[k] && ok_horizon[k]).collect();
+    let connected = if params.require_bottom_connected {
+        bottom_connected(&ground, bw, bh)
     } else {
-        cand.clone()
+        ground
     };
+    let kept: Vec<bool> = (0..nb).map(|k| connected[k] && ok_texture[k]).collect();
 
     let mut mask = vec![0u8; w * h];
     for y in 0..h {
@@ -405,7 +410,7 @@ pub fn terrain_mask(
         colour: block_image(&ok_colour, bw, b, w, h),
         texture: block_image(&ok_texture, bw, b, w, h),
         horizon: block_image(&ok_horizon, bw, b, w, h),
-        connected: block_image(&kept, bw, b, w, h),
+        connected: block_image(&connected, bw, b, w, h),
     });
     (mask, dark, maps)
 }
