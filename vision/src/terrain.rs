@@ -203,7 +203,7 @@ impl TerrainMaskParams {
             max_saturation: 0.25,
             texture_window_blocks: 4,
             min_texture: 0.6,
-            relative_texture: 0.2,
+            relative_texture: 0.1,
             smooth_margin_px: width as f64 * 0.02,
             require_bottom_connected: true,
             horizon_margin_px: 0.0,
