@@ -83,6 +83,13 @@ pub struct RoverParams {
     pub tip_roll_deg: f64,
     /// Pitch beyond which the rover tips over, degrees.
     pub tip_pitch_deg: f64,
+    /// Whether the rover's wheels leave tracks in the snow that its camera
+    /// sees later in the run (two ruts `track_m` apart).
+    pub leaves_tracks: bool,
+    /// Width of each rut the rover leaves, metres.
+    pub rut_width_m: f64,
+    /// Albedo reduction inside the rover's ruts, `[0, 1]`.
+    pub rut_darkness: f64,
 }
 
 impl Default for RoverParams {
@@ -95,6 +102,9 @@ impl Default for RoverParams {
             track_m: 0.8,
             tip_roll_deg: 30.0,
             tip_pitch_deg: 35.0,
+            leaves_tracks: false,
+            rut_width_m: 0.25,
+            rut_darkness: 0.35,
         }
     }
 }
@@ -169,6 +179,9 @@ pub struct VisionConfig {
     /// of assuming the bands run across the view; `None` (the default): no
     /// `bands` estimates.
     pub striation_azimuth_deg: Option<f64>,
+    /// Drop the estimates of cells whose line breaks from its neighbours'
+    /// (snow tracks; `vision::tracks`).
+    pub track_detector: bool,
 }
 
 impl Default for VisionConfig {
@@ -180,6 +193,7 @@ impl Default for VisionConfig {
             min_confidence: Some(0.5),
             skip_top_rows: 1,
             striation_azimuth_deg: None,
+            track_detector: true,
         }
     }
 }
@@ -307,6 +321,32 @@ struct RawWorld {
     backdrop: worlds::BackdropParams,
     #[serde(default = "default_texture_seed")]
     texture_seed: u64,
+    #[serde(default)]
+    tracks: Vec<RawTrack>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTrack {
+    points_m: Vec<[f64; 2]>,
+    #[serde(default = "default_rut_width_m")]
+    width_m: f64,
+    #[serde(default = "default_gauge_m")]
+    gauge_m: f64,
+    #[serde(default = "default_track_darkness")]
+    darkness: f64,
+}
+
+fn default_rut_width_m() -> f64 {
+    0.25
+}
+
+fn default_gauge_m() -> f64 {
+    1.2
+}
+
+fn default_track_darkness() -> f64 {
+    0.35
 }
 
 fn default_texture_seed() -> u64 {
@@ -424,6 +464,14 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     positive(f, "rover.track_m", r.track_m)?;
     positive(f, "rover.tip_roll_deg", r.tip_roll_deg)?;
     positive(f, "rover.tip_pitch_deg", r.tip_pitch_deg)?;
+    positive(f, "rover.rut_width_m", r.rut_width_m)?;
+    if !(0.0..=1.0).contains(&finite(f, "rover.rut_darkness", r.rut_darkness)?) {
+        bail!(
+            "{}: `rover.rut_darkness` must be in [0, 1], got {}",
+            f.display(),
+            r.rut_darkness
+        );
+    }
 
     let c = &raw.camera;
     if c.width_px < 8 || c.height_px < 8 || c.width_px > 8192 || c.height_px > 8192 {
@@ -585,6 +633,19 @@ pub fn load_world(path: &Path) -> Result<worlds::WorldSpec> {
         None => None,
         Some(hm) => Some(load_heightmap(f, hm, [sx, sy], cell)?),
     };
+    let tracks: Vec<worlds::TrackSpec> = raw
+        .tracks
+        .into_iter()
+        .map(|t| worlds::TrackSpec {
+            points_m: t.points_m,
+            width_m: t.width_m,
+            gauge_m: t.gauge_m,
+            darkness: t.darkness,
+        })
+        .collect();
+    // The track rules live in `worlds`; check them here so that the error
+    // names this file.
+    worlds::Tracks::from_specs([sx, sy], &tracks).map_err(|e| anyhow!("{}: {e}", f.display()))?;
     let spec = worlds::WorldSpec {
         size_m: [sx, sy],
         cell_m: cell,
@@ -592,6 +653,7 @@ pub fn load_world(path: &Path) -> Result<worlds::WorldSpec> {
         base,
         texture: raw.texture,
         backdrop: raw.backdrop,
+        tracks,
         seed: raw.texture_seed,
     };
     Ok(spec)
@@ -740,6 +802,25 @@ mod tests {
         );
         let e = err_of(WORLD, &format!("{SC}[sensor]\nyaw_noise_std_deg = -1\n"));
         assert!(e.contains("sensor.yaw_noise_std_deg"), "{e}");
+        let tr = |body: &str| format!("{WORLD}[[tracks]]\n{body}\n");
+        let e = err_of(&tr("points_m = [[1.0, 1.0], [5.0, 5.0]]\nwidth_m = -1"), SC);
+        assert!(
+            e.contains("w.toml") && e.contains("tracks[0].width_m"),
+            "{e}"
+        );
+        let e = err_of(&tr("points_m = [[1.0, 1.0]]"), SC);
+        assert!(
+            e.contains("w.toml") && e.contains("tracks[0].points_m"),
+            "{e}"
+        );
+        let e = err_of(&tr("points_m = [[1.0, 1.0], [2.0, 2.0]]\ndarkness = 2"), SC);
+        assert!(e.contains("tracks[0].darkness"), "{e}");
+        let e = err_of(&tr("points_m = [[1.0, 1.0], [2.0, 2.0]]\nrut = 2"), SC);
+        assert!(e.contains("w.toml") && e.contains("rut"), "{e}");
+        let e = err_of(WORLD, &format!("{SC}[rover]\nrut_darkness = 1.5\n"));
+        assert!(e.contains("rover.rut_darkness"), "{e}");
+        let e = err_of(WORLD, &format!("{SC}[rover]\nleaves_tracks = 1\n"));
+        assert!(e.contains("leaves_tracks"), "{e}");
         let e = err_of(WORLD, "world = \"w.toml\"\nduration_s = 10\n[start\n");
         assert!(e.contains("s.toml") && e.contains("line"), "{e}");
     }

@@ -11,7 +11,10 @@
 //! `albedo · (ambient + (1 − ambient) · max(0, n·sun))` with the world's
 //! smooth shading normal; the albedo is pre-filtered for the pixel footprint
 //! obtained from ray differentials (Igehy, "Tracing Ray Differentials",
-//! SIGGRAPH 1999). Misses show [`worlds::World::backdrop`]. Gray level =
+//! SIGGRAPH 1999). Snow tracks ([`worlds::Tracks`]: the world's own, or a
+//! run's set that also holds the rover's tracks) multiply the albedo by
+//! their rut factor, filtered for the larger of the two per-pixel ground
+//! displacements. Misses show [`worlds::World::backdrop`]. Gray level =
 //! `round(255 · gain · radiance + noise)`, clamped to `[0, 255]`. Rows run in
 //! parallel (rayon, one task per row); each row's noise comes from its own
 //! ChaCha8 stream (seed `rng_seed`, stream = row index), so the output is
@@ -203,11 +206,27 @@ fn lit_sample(world: &worlds::World, hit: &Hit, p: DVec3, albedo: f64) -> Sample
     }
 }
 
-/// Shades a terrain hit: pre-filtered albedo, smooth normal, Lambert.
+/// The rut factor of `tracks` at `p` (1 without tracks).
 #[inline]
-fn shade_hit(world: &worlds::World, o: DVec3, hit: &Hit, dd: (DVec3, DVec3)) -> Sample {
+fn track_factor(tracks: &worlds::Tracks, p: DVec3, dp_du: DVec2, dp_dv: DVec2) -> f64 {
+    if tracks.is_empty() {
+        return 1.0;
+    }
+    let footprint = dp_du.length_squared().max(dp_dv.length_squared()).sqrt();
+    tracks.albedo_factor(DVec2::new(p.x, p.y), footprint)
+}
+
+/// Shades a terrain hit: pre-filtered albedo, tracks, smooth normal, Lambert.
+#[inline]
+fn shade_hit(
+    world: &worlds::World,
+    tracks: &worlds::Tracks,
+    o: DVec3,
+    hit: &Hit,
+    dd: (DVec3, DVec3),
+) -> Sample {
     let (p, dp_du, dp_dv) = hit_footprint(o, hit, dd);
-    let albedo = world.albedo_aniso(p.x, p.y, dp_du, dp_dv);
+    let albedo = world.albedo_aniso(p.x, p.y, dp_du, dp_dv) * track_factor(tracks, p, dp_du, dp_dv);
     lit_sample(world, hit, p, albedo)
 }
 
@@ -218,6 +237,7 @@ fn shade_hit(world: &worlds::World, o: DVec3, hit: &Hit, dd: (DVec3, DVec3)) -> 
 #[inline]
 fn shade_hit_pair(
     world: &worlds::World,
+    tracks: &worlds::Tracks,
     o: DVec3,
     hits: [&Hit; 2],
     dd: (DVec3, DVec3),
@@ -229,6 +249,10 @@ fn shade_hit_pair(
         [du0, du1],
         [dv0, dv1],
     );
+    let (a0, a1) = (
+        a0 * track_factor(tracks, p0, du0, dv0),
+        a1 * track_factor(tracks, p1, du1, dv1),
+    );
     [
         lit_sample(world, hits[0], p0, a0),
         lit_sample(world, hits[1], p1, a1),
@@ -239,8 +263,10 @@ fn shade_hit_pair(
 /// Option<(s, facet normal)>`, rows in parallel; `rows` yields one output
 /// slot per image row (top first), which `store(row, slot, samples)` fills;
 /// `classify` fills [`Sample::kind`] of misses (only RGB needs it).
+#[allow(clippy::too_many_arguments)]
 fn render_rows<C, R, S>(
     world: &worlds::World,
+    tracks: &worlds::Tracks,
     camera: &Camera,
     params: &RenderParams,
     cast: C,
@@ -295,7 +321,7 @@ fn render_rows<C, R, S>(
                     let hit = Hit { d, d_len, s, n };
                     match pending.take() {
                         Some((col0, hit0)) => {
-                            let [a, b] = shade_hit_pair(world, o, [&hit0, &hit], dd);
+                            let [a, b] = shade_hit_pair(world, tracks, o, [&hit0, &hit], dd);
                             samples[col0] = a;
                             samples.push(b);
                         }
@@ -313,7 +339,7 @@ fn render_rows<C, R, S>(
             }
         }
         if let Some((col, hit)) = pending {
-            samples[col] = shade_hit(world, o, &hit, dd);
+            samples[col] = shade_hit(world, tracks, o, &hit, dd);
         }
         store(row, chunk, &samples);
     });
@@ -375,6 +401,7 @@ fn row_rng(rng_seed: u64, row: usize) -> ChaCha8Rng {
 
 fn render_with<C>(
     world: &worlds::World,
+    tracks: &worlds::Tracks,
     camera: &Camera,
     params: &RenderParams,
     cast: C,
@@ -394,6 +421,7 @@ where
         let rows = gray.par_chunks_mut(w).zip(depth_m.par_chunks_mut(w));
         render_rows(
             world,
+            tracks,
             camera,
             params,
             cast,
@@ -426,8 +454,21 @@ pub fn render(
     params: &RenderParams,
     rng_seed: u64,
 ) -> Frame {
+    render_with_tracks(world, world.tracks(), camera, params, rng_seed)
+}
+
+/// [`render`] with the snow tracks of `tracks` instead of the world's own
+/// (a run's set: the world's tracks plus those the rover left).
+pub fn render_with_tracks(
+    world: &worlds::World,
+    tracks: &worlds::Tracks,
+    camera: &Camera,
+    params: &RenderParams,
+    rng_seed: u64,
+) -> Frame {
     render_with(
         world,
+        tracks,
         camera,
         params,
         world_cast(world, camera),
@@ -447,6 +488,7 @@ pub fn render_rgb(world: &worlds::World, camera: &Camera, params: &RenderParams)
     }
     render_rows(
         world,
+        world.tracks(),
         camera,
         params,
         world_cast(world, camera),
@@ -488,7 +530,7 @@ pub fn render_parry(
                 (f64::from(hit.time_of_impact), n)
             })
     };
-    render_with(world, camera, params, cast, None)
+    render_with(world, world.tracks(), camera, params, cast, None)
 }
 
 /// A parry3d `HeightField` with exactly the world's vertex heights and

@@ -10,6 +10,12 @@
 //! issues a yaw-rate command that holds until the next frame. Outputs: a
 //! [`RunResult`] with one row per step and one per estimate.
 //!
+//! Snow tracks: frames show a per-run track set, the world's own tracks
+//! plus (with `rover.leaves_tracks`) the ruts the rover leaves as it drives,
+//! grown one point every [`TRACK_POINT_SPACING_M`] of travel; runs may share
+//! one set ([`simulate_with_tracks`]), so a later run sees an earlier one's
+//! tracks. The world itself is never changed.
+//!
 //! Observers ([`Observer`]) see every step and frame but cannot change the
 //! run, so recordings and progress bars never alter results. Time is simulated
 //! time only; nothing here reads a clock.
@@ -158,7 +164,13 @@ pub enum RunError {
     /// The controller could not take the vision grid.
     #[error("controller: {0}")]
     Nav(#[from] nav::NavError),
+    /// The rover's own tracks cannot be made from its parameters.
+    #[error("rover tracks: {0}")]
+    Tracks(#[from] worlds::TrackError),
 }
+
+/// Travel between two points of the rover's own track, metres.
+pub const TRACK_POINT_SPACING_M: f64 = 0.25;
 
 /// Vision parameters for a scenario's camera.
 pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
@@ -168,13 +180,30 @@ pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
     if let Some(c) = sc.vision.min_confidence {
         p.min_confidence = c;
     }
+    p.tracks.enabled = sc.vision.track_detector;
     p
 }
 
-/// Runs a scenario to the end.
+/// Runs a scenario to the end; frames show the world's own tracks and, with
+/// `rover.leaves_tracks`, the rover's.
 pub fn simulate(
     sc: &Scenario,
     world: &worlds::World,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, RunError> {
+    let mut tracks = world.tracks().clone();
+    simulate_with_tracks(sc, world, &mut tracks, observer)
+}
+
+/// [`simulate`] on a track set that outlives the run (start it from
+/// [`worlds::World::tracks`] or [`worlds::World::empty_tracks`]): frames
+/// show `tracks`, and with `rover.leaves_tracks` the rover's ruts are
+/// added to it, so a later run given the same set sees them. Runs sharing a
+/// set run one after the other, so results stay deterministic.
+pub fn simulate_with_tracks(
+    sc: &Scenario,
+    world: &worlds::World,
+    tracks: &mut worlds::Tracks,
     observer: &mut dyn Observer,
 ) -> Result<RunResult, RunError> {
     let controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
@@ -189,6 +218,17 @@ pub fn simulate(
             y_m: sc.start.y_m,
         },
     )?;
+    let mut own_track = if sc.rover.leaves_tracks {
+        let id = tracks.begin(
+            sc.rover.rut_width_m,
+            sc.rover.track_m,
+            sc.rover.rut_darkness,
+        )?;
+        tracks.push_point(id, state.position_in_world.truncate());
+        Some((id, state.position_in_world.truncate()))
+    } else {
+        None
+    };
     let n_steps = (sc.duration_s / sc.dt_s).round().max(1.0) as usize;
     let steps_per_frame = ((1.0 / sc.control.rate_hz) / sc.dt_s).round().max(1.0) as usize;
 
@@ -217,8 +257,9 @@ pub fn simulate(
                 state.roll_rad,
                 state.pitch_rad,
             );
-            let frame = crate::render::render(
+            let frame = crate::render::render_with_tracks(
                 world,
+                tracks,
                 &camera,
                 &crate::render::RenderParams::from_camera(&sc.camera),
                 crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
@@ -279,6 +320,13 @@ pub fn simulate(
                     - state.position_in_world.truncate())
                 .length();
                 state = next;
+                if let Some((id, last)) = own_track.as_mut() {
+                    let xy = state.position_in_world.truncate();
+                    if (xy - *last).length() >= TRACK_POINT_SPACING_M {
+                        tracks.push_point(*id, xy);
+                        *last = xy;
+                    }
+                }
             }
             Err(Stop::LeftWorld) => outcome = Some(Outcome::LeftWorld),
             Err(Stop::TippedOver) => {

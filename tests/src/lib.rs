@@ -84,3 +84,68 @@ impl Csv {
             .unwrap_or_else(|| panic!("no column {name}"))
     }
 }
+
+/// Elevation of the ray through image point `(u_px, v_px)` of `camera`
+/// above the true horizontal, radians: positive above the horizon.
+pub fn elevation_rad(camera: &sim::camera::Camera, u_px: f64, v_px: f64) -> f64 {
+    let (_, d) = camera.ray_through_px(u_px, v_px);
+    d.z.clamp(-1.0, 1.0).asin()
+}
+
+/// Counts `(above, total)`: of the image points `uv_px` seen by `camera`,
+/// those whose ray points above the true horizon.
+pub fn count_above_horizon(
+    camera: &sim::camera::Camera,
+    uv_px: impl IntoIterator<Item = (f64, f64)>,
+) -> (usize, usize) {
+    let (mut above, mut total) = (0, 0);
+    for (u, v) in uv_px {
+        total += 1;
+        if elevation_rad(camera, u, v) > 0.0 {
+            above += 1;
+        }
+    }
+    (above, total)
+}
+
+/// Rendered frames of a scenario's world at `n` poses spread along its
+/// scripted drive (waypoint polyline from the start; rover attitude from
+/// the terrain), each with the camera that took it. Panics without a drive.
+pub fn frames_along_drive(
+    sc: &sim::config::Scenario,
+    world: &worlds::World,
+    n: usize,
+) -> Vec<(sim::camera::Camera, image::GrayImage)> {
+    use glam::DVec2;
+    let drive = sc.drive.as_ref().expect("scenario has a [drive]");
+    let mut pts = vec![DVec2::new(sc.start.x_m, sc.start.y_m)];
+    pts.extend(drive.waypoints_m.iter().map(|&p| DVec2::from(p)));
+    let lens: Vec<f64> = pts.windows(2).map(|w| (w[1] - w[0]).length()).collect();
+    let total: f64 = lens.iter().sum();
+    let params = sim::render::RenderParams::from_camera(&sc.camera);
+    (0..n)
+        .map(|k| {
+            // Stations at (k + 0.5) / n of the way, heading along the leg.
+            let mut s = total * (k as f64 + 0.5) / n as f64;
+            let mut leg = 0;
+            while leg + 1 < lens.len() && s > lens[leg] {
+                s -= lens[leg];
+                leg += 1;
+            }
+            let dir = (pts[leg + 1] - pts[leg]).normalize();
+            let xy = pts[leg] + dir * s;
+            let heading = dir.y.atan2(dir.x);
+            let state =
+                sim::rover::place(world, &sc.rover, xy, heading, 0.0).expect("pose on the world");
+            let cam = sim::camera::Camera::from_rover_pose(
+                &sc.camera,
+                state.position_in_world,
+                state.heading_rad,
+                state.roll_rad,
+                state.pitch_rad,
+            );
+            let frame = sim::render::render(world, &cam, &params, k as u64);
+            (cam, frame.gray)
+        })
+        .collect()
+}

@@ -14,7 +14,8 @@
 //! [`gray`] → [`mask`] (histogram peak thresholds + erosion) → [`bandpass`]
 //! (difference of Gaussians) → [`canny`] (edges, masked) → [`grid`] cells →
 //! [`hough`] (Fast Hough Transform or ρ-θ accumulator, then a least-squares
-//! refit). [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
+//! refit) → [`tracks`] (cells whose line breaks from its neighbours', such
+//! as snow tracks, get no estimate). [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
 //! striated test frames with known angles, [`slope`] converts image angles to
 //! terrain slopes.
 //!
@@ -43,6 +44,7 @@ pub mod overlay;
 pub mod perspective;
 pub mod slope;
 pub mod synth;
+pub mod tracks;
 
 pub use bandpass::BandPassParams;
 pub use canny::CannyParams;
@@ -53,6 +55,7 @@ pub use mask::MaskParams;
 pub use overlay::{draw_histogram, draw_overlay, slope_color};
 pub use slope::paper_slope_rad;
 pub use synth::bench_frame;
+pub use tracks::TrackParams;
 
 use image::GrayImage;
 
@@ -71,6 +74,8 @@ pub struct EstimatorParams {
     pub grid: GridParams,
     /// Line finding per cell.
     pub hough: HoughParams,
+    /// Snow-track cells (flagged cells get no estimate).
+    pub tracks: TrackParams,
     /// Cells whose confidence is below this have no estimate, in [0, 1].
     pub min_confidence: f64,
 }
@@ -84,6 +89,7 @@ impl EstimatorParams {
             canny: CannyParams::for_size(width, height),
             grid: GridParams::default(),
             hough: HoughParams::for_size(width, height),
+            tracks: TrackParams::default(),
             min_confidence: 0.3,
         }
     }
@@ -198,6 +204,11 @@ fn run(
                 });
             }
         }
+    }
+    if params.tracks.enabled {
+        let flags = tracks::flag_cells(&cells, layout.rows(), layout.cols(), &params.tracks);
+        let mut keep = flags.iter().map(|&f| !f);
+        cells.retain(|_| keep.next().unwrap_or(true));
     }
     let est = FrameEstimate {
         width: w,

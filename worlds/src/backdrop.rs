@@ -9,7 +9,14 @@
 //! Sky = lerp(horizon, zenith, sin e). Clouds: 4-octave value-noise fBm on
 //! the plane `z = 1` (coordinates `d_xy / d_z · 1/cloud_scale`), thresholded
 //! smoothly so `cloud_amount` is roughly the covered fraction, faded out
-//! towards the horizon. Ridge: for `0 ≤ e < ridge_top(α)` with
+//! below `cloud_fade_deg` of elevation (0: clouds reach the horizon). Inside
+//! a cloud the radiance is `cloud_brightness + cloud_contrast · (2 m − 1)`,
+//! `m` a second, three times finer fBm (billows): grey clouds with texture in
+//! the snow's grey range are the paper's Fig. 3d failure. Seen towards the
+//! horizon the cloud plane is foreshortened, so its billows become
+//! near-horizontal streaks, as real cloud decks do. The plane coordinates
+//! are capped at `d_z ≥ 0.02` (about 1.1° of elevation) so that the noise
+//! does not alias into pixel-scale speckle at the horizon. Ridge: for `0 ≤ e < ridge_top(α)` with
 //! `ridge_top(α) = ridge_height_deg · (0.35 + 0.65 · n(α))`, `n` a periodic
 //! 1D value noise over azimuth (two octaves). Below the horizon: the mean
 //! snow albedo lit like level ground.
@@ -78,11 +85,26 @@ impl Backdrop {
         let mut v =
             p.sky_horizon_brightness + (p.sky_zenith_brightness - p.sky_horizon_brightness) * d.z;
         if p.cloud_amount > 0.0 && d.z > 1e-3 {
-            let inv = 1.0 / (d.z * p.cloud_scale);
+            let inv = 1.0 / (d.z.max(0.02) * p.cloud_scale);
             let n = fbm2(self.cloud_seed, d.x * inv, d.y * inv, 4);
             let thr = 1.0 - p.cloud_amount;
-            let cover = smoothstep(thr - 0.12, thr + 0.12, n) * smoothstep(0.0, 0.15, d.z);
-            v += (p.cloud_brightness - v) * cover;
+            let fade = if p.cloud_fade_deg > 0.0 {
+                smoothstep(0.0, p.cloud_fade_deg.to_radians().sin(), d.z)
+            } else {
+                1.0
+            };
+            let cover = smoothstep(thr - 0.12, thr + 0.12, n) * fade;
+            let mut cloud = p.cloud_brightness;
+            if p.cloud_contrast > 0.0 {
+                let m = fbm2(
+                    self.cloud_seed ^ 0x00B1_110E,
+                    3.0 * d.x * inv,
+                    3.0 * d.y * inv,
+                    3,
+                );
+                cloud = (cloud + p.cloud_contrast * (2.0 * m - 1.0)).clamp(0.0, 1.0);
+            }
+            v += (cloud - v) * cover;
         }
         v.clamp(0.0, 1.0)
     }

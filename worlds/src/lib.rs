@@ -23,8 +23,10 @@ mod backdrop;
 mod noise;
 mod raycast;
 mod texture;
+mod tracks;
 
 pub use raycast::RayOrigin;
+pub use tracks::{TrackError, TrackId, TrackSpec, Tracks};
 
 use glam::{DVec2, DVec3};
 
@@ -170,6 +172,12 @@ pub struct BackdropParams {
     pub cloud_brightness: f64,
     /// Cloud feature size on the plane `z = 1` (tangent units, default 0.3).
     pub cloud_scale: f64,
+    /// Brightness variation inside clouds (billows), ± radiance, `[0, 1]`
+    /// (default 0: flat clouds).
+    pub cloud_contrast: f64,
+    /// Clouds fade out below this elevation, degrees, `[0, 90]`; 0 = clouds
+    /// reach the horizon (default 8.6).
+    pub cloud_fade_deg: f64,
     /// Peak height of the distant ridge silhouette above the horizon, degrees
     /// (0 = no ridge; default 2.5).
     pub ridge_height_deg: f64,
@@ -191,6 +199,8 @@ impl Default for BackdropParams {
             cloud_amount: 0.0,
             cloud_brightness: 0.97,
             cloud_scale: 0.3,
+            cloud_contrast: 0.0,
+            cloud_fade_deg: 8.6,
             ridge_height_deg: 2.5,
             ridge_brightness: 0.2,
             sun_azimuth_deg: 225.0,
@@ -215,6 +225,8 @@ pub struct WorldSpec {
     pub texture: TextureParams,
     /// Sky, ridge, sun.
     pub backdrop: BackdropParams,
+    /// Vehicle tracks in the snow (dark rut pairs in the albedo).
+    pub tracks: Vec<TrackSpec>,
     /// Seed of the texture and backdrop noise.
     pub seed: u64,
 }
@@ -229,6 +241,7 @@ impl Default for WorldSpec {
             base: None,
             texture: TextureParams::default(),
             backdrop: BackdropParams::default(),
+            tracks: Vec::new(),
             seed: 0,
         }
     }
@@ -276,6 +289,9 @@ pub enum WorldError {
         got_nx: usize,
         got_ny: usize,
     },
+    /// A track is invalid.
+    #[error(transparent)]
+    Track(#[from] TrackError),
     /// The base heightmap's sample vector has the wrong length.
     #[error("heightmap has {got} samples, expected nx * ny = {expected}")]
     BaseGridLen { expected: usize, got: usize },
@@ -303,6 +319,7 @@ pub struct World {
     /// point stay inside the clipped interval despite rounding.
     z_clip_m: [f64; 2],
     texture: texture::Texture,
+    tracks: Tracks,
     backdrop: backdrop::Backdrop,
     sun_dir: DVec3,
     ambient: f64,
@@ -413,6 +430,13 @@ fn validate_backdrop(b: &BackdropParams) -> Result<(), WorldError> {
         b.cloud_scale,
         b.cloud_scale > 0.0,
         "must be > 0",
+    )?;
+    unit("backdrop.cloud_contrast", b.cloud_contrast)?;
+    range(
+        "backdrop.cloud_fade_deg",
+        b.cloud_fade_deg,
+        (0.0..=90.0).contains(&b.cloud_fade_deg),
+        "must be in [0, 90]",
     )?;
     range(
         "backdrop.ridge_height_deg",
@@ -558,6 +582,7 @@ impl World {
             [ncx as f64 * cell, ncy as f64 * cell],
         );
         let backdrop = backdrop::Backdrop::new(&spec.backdrop, far_ground, spec.seed);
+        let tracks = Tracks::from_specs([ncx as f64 * cell, ncy as f64 * cell], &spec.tracks)?;
         Ok(World {
             size_m: [ncx as f64 * cell, ncy as f64 * cell],
             cell_m: cell,
@@ -573,6 +598,7 @@ impl World {
             z_clip_m,
             texture,
             backdrop,
+            tracks,
             sun_dir,
             ambient,
             spec,
@@ -793,6 +819,17 @@ impl World {
         // the root of the larger squared length: one `sqrt` instead of two.
         let grain = dp_du.length_squared().max(dp_dv.length_squared()).sqrt();
         (across, grain)
+    }
+
+    /// The world's own tracks ([`WorldSpec::tracks`]); a run that adds the
+    /// rover's tracks clones this set and grows the clone.
+    pub fn tracks(&self) -> &Tracks {
+        &self.tracks
+    }
+
+    /// An empty track set indexing this world's rectangle.
+    pub fn empty_tracks(&self) -> Tracks {
+        Tracks::new(self.size_m)
     }
 
     /// Radiance in `[0, 1]` for a ray direction that misses the terrain:
