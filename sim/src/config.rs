@@ -182,6 +182,12 @@ pub struct VisionConfig {
     /// Drop the estimates of cells whose line breaks from its neighbours'
     /// (snow tracks; `vision::tracks`).
     pub track_detector: bool,
+    /// The track detector's largest median angle difference between a
+    /// cell's line and its neighbours', degrees.
+    pub track_deviation_deg: f64,
+    /// The track detector's pixel cue: a pixel this fraction darker than
+    /// the mean around it is a rut pixel (0 turns the cue off).
+    pub track_dark_ratio: f64,
 }
 
 impl Default for VisionConfig {
@@ -193,7 +199,11 @@ impl Default for VisionConfig {
             min_confidence: Some(0.5),
             skip_top_rows: 1,
             striation_azimuth_deg: None,
-            track_detector: true,
+            track_detector: false,
+            track_deviation_deg: vision::TrackParams::default()
+                .max_deviation_rad
+                .to_degrees(),
+            track_dark_ratio: vision::TrackParams::default().dark_ratio,
         }
     }
 }
@@ -525,6 +535,14 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     }
     if let Some(mc) = v.min_confidence {
         non_negative(f, "vision.min_confidence", mc)?;
+    }
+    positive(f, "vision.track_deviation_deg", v.track_deviation_deg)?;
+    if !(0.0..1.0).contains(&finite(f, "vision.track_dark_ratio", v.track_dark_ratio)?) {
+        bail!(
+            "{}: `vision.track_dark_ratio` must be in [0, 1), got {}",
+            f.display(),
+            v.track_dark_ratio
+        );
     }
     if let Some(az) = v.striation_azimuth_deg {
         finite(f, "vision.striation_azimuth_deg", az)?;

@@ -181,6 +181,8 @@ pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
         p.min_confidence = c;
     }
     p.tracks.enabled = sc.vision.track_detector;
+    p.tracks.max_deviation_rad = sc.vision.track_deviation_deg.to_radians();
+    p.tracks.dark_ratio = sc.vision.track_dark_ratio;
     p
 }
 

@@ -89,7 +89,7 @@ impl EstimatorParams {
             canny: CannyParams::for_size(width, height),
             grid: GridParams::default(),
             hough: HoughParams::for_size(width, height),
-            tracks: TrackParams::default(),
+            tracks: TrackParams::for_size(width, height),
             min_confidence: 0.3,
         }
     }
@@ -183,7 +183,18 @@ fn run(
     let (wu, hu) = (w as usize, h as usize);
     let histogram = mask::histogram(gray);
     let thresholds = mask::thresholds(&histogram, &params.mask);
-    let region = mask::region_mask(gray, thresholds, &params.mask);
+    let mut region = mask::region_mask(gray, thresholds, &params.mask);
+    let ruts = params
+        .tracks
+        .enabled
+        .then(|| tracks::dark_mask(gray.as_raw(), wu, hu, &params.tracks));
+    if let Some(ruts) = &ruts {
+        for (r, &d) in region.iter_mut().zip(ruts) {
+            if d != 0 {
+                *r = 0;
+            }
+        }
+    }
     let bp = bandpass::dog(gray.as_raw(), wu, hu, &params.bandpass);
     let edges = canny::canny(&bp, wu, hu, Some(&region), &params.canny);
     let layout = grid::CellLayout::new(wu, hu, &params.grid);
@@ -191,6 +202,19 @@ fn run(
     let mut finder = hough::LineFinder::new(&params.hough);
     for (idx, points) in layout.bucket_edges(&edges).iter().enumerate() {
         let rect = layout.rect(idx);
+        if let Some(ruts) = &ruts {
+            let n: usize = (rect.y0..rect.y1)
+                .map(|y| {
+                    ruts[y * wu + rect.x0..y * wu + rect.x1]
+                        .iter()
+                        .filter(|&&d| d != 0)
+                        .count()
+                })
+                .sum();
+            if n as f64 > params.tracks.dark_cell_fraction * (rect.width() * rect.height()) as f64 {
+                continue;
+            }
+        }
         if let Some(fit) = finder.find(points, &rect) {
             if fit.confidence >= params.min_confidence {
                 cells.push(CellEstimate {
