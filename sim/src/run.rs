@@ -13,6 +13,12 @@
 //! rendered only for observers that want them. Outputs: a
 //! [`RunResult`] with one row per step and one per estimate.
 //!
+//! Snow tracks: frames show a per-run track set, the world's own tracks
+//! plus (with `rover.leaves_tracks`) the ruts the rover leaves as it drives,
+//! grown one point every [`TRACK_POINT_SPACING_M`] of travel; runs may share
+//! one set ([`simulate_with_tracks`]), so a later run sees an earlier one's
+//! tracks. The world itself is never changed.
+//!
 //! Observers ([`Observer`]) see every step and frame but cannot change the
 //! run, so recordings and progress bars never alter results. Time is simulated
 //! time only; nothing here reads a clock.
@@ -182,7 +188,13 @@ pub enum RunError {
     /// The controller could not take the vision grid.
     #[error("controller: {0}")]
     Nav(#[from] nav::NavError),
+    /// The rover's own tracks cannot be made from its parameters.
+    #[error("rover tracks: {0}")]
+    Tracks(#[from] worlds::TrackError),
 }
+
+/// Travel between two points of the rover's own track, metres.
+pub const TRACK_POINT_SPACING_M: f64 = 0.25;
 
 /// Vision parameters for a scenario's camera.
 pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
@@ -193,13 +205,32 @@ pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
     if let Some(c) = sc.vision.min_confidence {
         p.min_confidence = c;
     }
+    p.tracks.enabled = sc.vision.track_detector;
+    p.tracks.max_deviation_rad = sc.vision.track_deviation_deg.to_radians();
+    p.tracks.dark_ratio = sc.vision.track_dark_ratio;
     p
 }
 
-/// Runs a scenario to the end.
+/// Runs a scenario to the end; frames show the world's own tracks and, with
+/// `rover.leaves_tracks`, the rover's.
 pub fn simulate(
     sc: &Scenario,
     world: &worlds::World,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, RunError> {
+    let mut tracks = world.tracks().clone();
+    simulate_with_tracks(sc, world, &mut tracks, observer)
+}
+
+/// [`simulate`] on a track set that outlives the run (start it from
+/// [`worlds::World::tracks`] or [`worlds::World::empty_tracks`]): frames
+/// show `tracks`, and with `rover.leaves_tracks` the rover's ruts are
+/// added to it, so a later run given the same set sees them. Runs sharing a
+/// set run one after the other, so results stay deterministic.
+pub fn simulate_with_tracks(
+    sc: &Scenario,
+    world: &worlds::World,
+    tracks: &mut worlds::Tracks,
     observer: &mut dyn Observer,
 ) -> Result<RunResult, RunError> {
     let controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
@@ -216,6 +247,17 @@ pub fn simulate(
         },
     )?;
     let truth_mode = sc.vision.estimator == Estimator::Truth;
+    let mut own_track = if sc.rover.leaves_tracks {
+        let id = tracks.begin(
+            sc.rover.rut_width_m,
+            sc.rover.track_m,
+            sc.rover.rut_darkness,
+        )?;
+        tracks.push_point(id, state.position_in_world.truncate());
+        Some((id, state.position_in_world.truncate()))
+    } else {
+        None
+    };
     let n_steps = (sc.duration_s / sc.dt_s).round().max(1.0) as usize;
     let steps_per_frame = ((1.0 / sc.control.rate_hz) / sc.dt_s).round().max(1.0) as usize;
 
@@ -248,8 +290,9 @@ pub fn simulate(
             );
             // The truth oracle needs no pixels: render only for observers.
             let frame = (!truth_mode || observer.wants_frame(t_s)).then(|| {
-                crate::render::render(
+                crate::render::render_with_tracks(
                     world,
+                    tracks,
                     &camera,
                     &crate::render::RenderParams::from_camera(&sc.camera),
                     crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
@@ -281,6 +324,7 @@ pub fn simulate(
                         width: sc.camera.width_px,
                         height: sc.camera.height_px,
                         mask_thresholds: [0, 255],
+                        mask_fraction: 0.0,
                         cells: Vec::new(),
                     },
                     truth_rows(sc, &camera, &truth, t_s, frames),
@@ -342,6 +386,13 @@ pub fn simulate(
                     - state.position_in_world.truncate())
                 .length();
                 state = next;
+                if let Some((id, last)) = own_track.as_mut() {
+                    let xy = state.position_in_world.truncate();
+                    if (xy - *last).length() >= TRACK_POINT_SPACING_M {
+                        tracks.push_point(*id, xy);
+                        *last = xy;
+                    }
+                }
             }
             Err(Stop::LeftWorld) => outcome = Some(Outcome::LeftWorld),
             Err(Stop::TippedOver) => {
@@ -568,6 +619,8 @@ fn truth_rows(
                 paper_slope_rad: f64::NAN,
                 perspective_slope_rad: f64::NAN,
                 bands_slope_rad: f64::NAN,
+                vanishing_slope_rad: f64::NAN,
+                vanishing_azimuth_rad: f64::NAN,
                 truth_rad,
                 range_m,
                 confidence: 1.0,

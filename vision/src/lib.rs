@@ -23,7 +23,9 @@
 //! Per frame the caller may pass [`FrameCues`] to [`estimate_with`]: the
 //! colour image (photographs) and the horizon line from the intrinsics and
 //! the measured attitude ([`Horizon::from_camera`], the closed loop).
-//! [`estimate`] is `estimate_with` without cues. [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
+//! After the Hough stage, [`tracks`] (opt-in) drops cells whose line breaks
+//! from its neighbours' (snow tracks), and rut pixels darker than their
+//! surroundings leave the mask. [`estimate`] is `estimate_with` without cues. [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
 //! striated test frames with known angles, [`slope`] converts image angles to
 //! terrain slopes.
 //!
@@ -53,6 +55,7 @@ pub mod perspective;
 pub mod slope;
 pub mod synth;
 pub mod terrain;
+pub mod tracks;
 pub mod vanishing;
 
 pub use bandpass::BandPassParams;
@@ -65,6 +68,7 @@ pub use overlay::{draw_histogram, draw_overlay, slope_color};
 pub use slope::paper_slope_rad;
 pub use synth::bench_frame;
 pub use terrain::{FrameCues, Horizon, MaskMode, TerrainMaskParams};
+pub use tracks::TrackParams;
 
 use image::{GrayImage, RgbImage};
 
@@ -88,6 +92,8 @@ pub struct EstimatorParams {
     pub grid: GridParams,
     /// Line finding per cell.
     pub hough: HoughParams,
+    /// Snow-track cells (flagged cells get no estimate).
+    pub tracks: TrackParams,
     /// Cells whose confidence is below this have no estimate, in [0, 1].
     pub min_confidence: f64,
 }
@@ -103,6 +109,7 @@ impl EstimatorParams {
             canny: CannyParams::for_size(width, height),
             grid: GridParams::default(),
             hough: HoughParams::for_size(width, height),
+            tracks: TrackParams::for_size(width, height),
             min_confidence: 0.3,
         }
     }
@@ -248,6 +255,18 @@ fn run(
             ([dark, 255], m, maps)
         }
     };
+    let mut region = region;
+    let ruts = params
+        .tracks
+        .enabled
+        .then(|| tracks::dark_mask(gray.as_raw(), wu, hu, &params.tracks));
+    if let Some(ruts) = &ruts {
+        for (r, &d) in region.iter_mut().zip(ruts) {
+            if d != 0 {
+                *r = 0;
+            }
+        }
+    }
     let kept = region.iter().filter(|&&v| v != 0).count();
     let mask_fraction = if region.is_empty() {
         0.0
@@ -260,6 +279,19 @@ fn run(
     let mut finder = hough::LineFinder::new(&params.hough);
     for (idx, points) in layout.bucket_edges(&edges).iter().enumerate() {
         let rect = layout.rect(idx);
+        if let Some(ruts) = &ruts {
+            let n: usize = (rect.y0..rect.y1)
+                .map(|y| {
+                    ruts[y * wu + rect.x0..y * wu + rect.x1]
+                        .iter()
+                        .filter(|&&d| d != 0)
+                        .count()
+                })
+                .sum();
+            if n as f64 > params.tracks.dark_cell_fraction * (rect.width() * rect.height()) as f64 {
+                continue;
+            }
+        }
         if let Some(fit) = finder.find(points, &rect) {
             if fit.confidence >= params.min_confidence {
                 cells.push(CellEstimate {
@@ -273,6 +305,11 @@ fn run(
                 });
             }
         }
+    }
+    if params.tracks.enabled {
+        let flags = tracks::flag_cells(&cells, layout.rows(), layout.cols(), &params.tracks);
+        let mut keep = flags.iter().map(|&f| !f);
+        cells.retain(|_| keep.next().unwrap_or(true));
     }
     let est = FrameEstimate {
         width: w,
