@@ -500,7 +500,12 @@ proptest! {
 
 #[test]
 fn blind_frames_hold_the_previous_output() {
-    let c = Controller::paper();
+    assert!(
+        !Controller::paper().lock_previous(),
+        "the shipped rule base holds nothing"
+    );
+    let c = Controller::from_fll(&PAPER_FLL.replace("lock-previous: false", "lock-previous: true"))
+        .expect("loads");
     assert!(c.lock_previous());
     let mut m = Memory::default();
     let blind = [None; N_INPUTS];
@@ -531,10 +536,8 @@ fn blind_frames_hold_the_previous_output() {
     assert!(fll.contains("lock-previous: true"));
     let back = Controller::from_fll_expanded(&fll).expect("export loads");
     assert!(back.lock_previous());
-    // lock-previous: false gives the default on a blind frame.
-    let off =
-        Controller::from_fll(&PAPER_FLL.replace("lock-previous: true", "lock-previous: false"))
-            .expect("loads");
+    // lock-previous: false (the shipped rule base) gives the default.
+    let off = Controller::paper();
     let mut m = Memory::default();
     off.evaluate_with(&right, &mut m);
     let d = off.evaluate_with(&blind, &mut m);

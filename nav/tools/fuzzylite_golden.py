@@ -9,7 +9,8 @@ The Rust test `fuzzylite_agrees` checks nav against that file.
 
 It also writes nav/tests/data/fuzzylite_sequence.csv: a sequence of frames
 evaluated one after another on one engine, mixing complete rows with blind
-rows (every input NaN, so no rule fires). With `lock-previous: true` fuzzylite
+rows (every input NaN, so no rule fires). With `lock-previous: true` (switched
+on in the export for this sequence) fuzzylite
 holds the previous output on a blind row (the default before any output); the
 Rust test `fuzzylite_holds_on_blind_frames` checks nav's Memory against it.
 
@@ -77,9 +78,11 @@ def main():
 
 
 def write_sequence(fll_path, rng):
-    engine = fl.FllImporter().from_string(fll_path.read_text())
+    # The export with lock-previous switched on (the Rust test does the same).
+    text = fll_path.read_text().replace("lock-previous: false", "lock-previous: true")
+    engine = fl.FllImporter().from_string(text)
     out_var = engine.output_variables[0]
-    assert out_var.lock_previous, "expected lock-previous: true in the export"
+    assert out_var.lock_previous, "expected lock-previous: true"
     names = [v.name for v in engine.input_variables]
     seq = [np.full(12, np.nan)]  # blind before any output: the default
     for _ in range(40):

@@ -437,3 +437,43 @@ pub fn evaluate(tracks: &[Track], world: &worlds::World) -> Vec<Check> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn track(heading_deg: &[f64], cmd_deg_s: &[f64]) -> Track {
+        let n = heading_deg.len();
+        Track {
+            t_s: (0..n).map(|i| i as f64).collect(),
+            x_m: (0..n).map(|i| i as f64).collect(),
+            y_m: vec![0.0; n],
+            z_m: vec![0.0; n],
+            heading_deg: heading_deg.to_vec(),
+            roll_deg: vec![0.0; n],
+            pitch_deg: vec![0.0; n],
+            terrain_slope_deg: vec![0.0; n],
+            cmd_deg_s: cmd_deg_s.to_vec(),
+            tipped: false,
+        }
+    }
+
+    #[test]
+    fn paths_turns_and_chatter() {
+        let path = [[0.0, 0.0], [10.0, 0.0]];
+        assert_eq!(nearest_on_path([5.0, 2.0], &path), (2.0, false));
+        assert_eq!(nearest_on_path([-3.0, 4.0], &path), (5.0, true));
+        assert_eq!(largest_turns(&[0.0, 20.0, 5.0, 30.0]), (30.0, 15.0));
+        // Unwrapping across ±180 and a 200° turn within the window.
+        let t = track(&[170.0, -170.0, -90.0, -10.0, 10.0], &[0.0; 5]);
+        assert_eq!(
+            t.unwrapped_heading_deg(),
+            vec![170.0, 190.0, 270.0, 350.0, 370.0]
+        );
+        assert_eq!(largest_heading_change(&t, 10.0), (200.0, 0.0, 4.0));
+        assert_eq!(largest_heading_change(&t, 2.0).0, 100.0);
+        // Four sign changes in 5 s (zeros skipped) = 8 per 10 s.
+        let c = track(&[0.0; 6], &[8.0, -8.0, 0.0, 8.0, -8.0, 8.0]);
+        assert_eq!(chatter_per_10s(&c), 8.0);
+    }
+}
