@@ -239,7 +239,7 @@ fn score(coeffs: &[Coeffs], psi: f64, tol2: f64) -> f64 {
         .filter_map(|k| {
             let (x, _) = k.residual(c, s)?;
             let e = x * x / tol2;
-            (e < 1.0).then(|| k.w * (1.0 - e))
+            (e < 1.0).then_some(k.w * (1.0 - e))
         })
         .sum()
 }
@@ -257,7 +257,7 @@ pub fn fit_band_azimuth(
     }
     let sin_tol = params.inlier_tol_rad.sin();
     let tol2 = sin_tol * sin_tol;
-    if !(tol2 > 0.0) {
+    if tol2.is_nan() || tol2 <= 0.0 {
         return None;
     }
     // Exhaustive consensus over the lines' own vanishing azimuths; ties
@@ -331,7 +331,7 @@ pub fn fit_band_azimuth(
     // the tolerance keeps a perfect fit from claiming zero uncertainty.
     let sigma_r2 = (wr2 / mean_w / (n - 1) as f64).max((0.1 * params.inlier_tol_rad).powi(2));
     let info = wj2 / mean_w;
-    if !(info > 0.0) {
+    if info.is_nan() || info <= 0.0 {
         return None;
     }
     let std_rad = (sigma_r2 / info).sqrt();
@@ -640,7 +640,7 @@ mod tests {
             // A gentle hillside on the left two columns, rising both ways.
             let slope = |row: usize, col: usize| match col {
                 0 => 8f64.to_radians(),
-                1 if row % 2 == 0 => -6f64.to_radians(),
+                1 if row.is_multiple_of(2) => -6f64.to_radians(),
                 _ => 0.0,
             };
             let ls = lines(&c, psi, slope);

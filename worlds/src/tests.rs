@@ -575,5 +575,9 @@ fn second_band_family_is_off_by_default_and_adds_crossing_bands() {
         },
         ..WorldSpec::default()
     });
-    assert!(format!("{}", bad.err().expect("rejected")).contains("second_stripe_contrast"));
+    let msg = match bad {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("a contrast of 1.5 was accepted"),
+    };
+    assert!(msg.contains("second_stripe_contrast"), "{msg}");
 }
