@@ -144,15 +144,16 @@ pub enum Estimator {
     Bands,
 }
 
-/// Which region mask the vision pipeline uses.
+/// Which region mask the vision pipeline uses. The scenario default is the
+/// paper's: with `auto` trials 4 and 5 miss their targets (see README).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum MaskChoice {
     /// Cue-based terrain mask; in the closed loop with the horizon from the
     /// measured attitude.
-    #[default]
     Auto,
     /// The paper's histogram-peak mask.
+    #[default]
     Paper,
 }
 
@@ -199,7 +200,7 @@ impl Default for VisionConfig {
     fn default() -> Self {
         Self {
             estimator: Estimator::Paper,
-            mask: MaskChoice::Auto,
+            mask: MaskChoice::Paper,
             grid_rows: 8,
             grid_cols: 8,
             min_confidence: Some(0.5),
@@ -720,7 +721,7 @@ mod tests {
         let s = write(&d, "s.toml", "world = \"w.toml\"\nduration_s = 10\nseed = 3\n[start]\nx_m = 1\ny_m = 5\nheading_deg = 90\n");
         let sc = load_scenario(&s).unwrap();
         assert_eq!(sc.name, "s");
-        assert_eq!(sc.vision.mask, MaskChoice::Auto);
+        assert_eq!(sc.vision.mask, MaskChoice::Paper);
         assert_eq!(sc.world.hills.len(), 1);
         assert!((sc.start.heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!((sc.world.hills[0].rotation_rad - 30f64.to_radians()).abs() < 1e-12);

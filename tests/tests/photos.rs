@@ -91,7 +91,9 @@ fn measure(test: &str) -> Option<Results> {
         ));
     }
     if present.is_empty() {
-        say(&format!("SKIPPED {test}: no photographs present, nothing checked"));
+        say(&format!(
+            "SKIPPED {test}: no photographs present, nothing checked"
+        ));
         return None;
     }
     let results: Results = present
@@ -186,7 +188,10 @@ fn auto_mask_on_real_photographs() {
         "checked: {sky_trees_checked} sky-and-trees photographs, {} estimates",
         total.estimates
     ));
-    assert!(sky_trees_checked > 0 || results.iter().all(|r| !r.1), "no photograph checked");
+    assert!(
+        sky_trees_checked > 0 || results.iter().all(|r| !r.1),
+        "no photograph checked"
+    );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
@@ -205,7 +210,10 @@ fn estimates_on_real_photographs_are_on_snow_ground() {
     };
     let total = auto_total(&results);
     assert!(total.estimates > 0, "no estimate on any photograph");
-    assert!(total.snow_cells > 0, "no snow-ground cell in the photographs present");
+    assert!(
+        total.snow_cells > 0,
+        "no snow-ground cell in the photographs present"
+    );
     assert!(
         10 * total.on_not_snow <= total.estimates,
         "{} of {} estimates are on cells that are not snow ground (at most 10 %)",
