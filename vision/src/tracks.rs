@@ -102,8 +102,7 @@ impl Default for TrackParams {
 /// off.
 pub fn dark_mask(gray: &[u8], w: usize, h: usize, params: &TrackParams) -> Vec<u8> {
     let mut out = vec![0u8; gray.len()];
-    if !params.enabled
-        || !(params.dark_ratio > 0.0 && params.dark_ratio < 1.0)
+    if !(params.enabled && params.dark_ratio > 0.0 && params.dark_ratio < 1.0)
         || w == 0
         || h == 0
         || gray.len() != w * h
