@@ -483,8 +483,8 @@ fn cmd_trials(
     }
     let checks = crate::behaviour::evaluate(&tracks, &six.world);
     println!(
-        "\n{:<6} {:<48} {:<6} {:>10}  {}",
-        "trial", "behaviour", "", "value", "unit"
+        "\n{:<6} {:<48} {:<6} {:>10}  unit",
+        "trial", "behaviour", "", "value"
     );
     for c in &checks {
         println!(

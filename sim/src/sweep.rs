@@ -37,7 +37,7 @@ pub struct SweepArgs {
     /// Campaign spec (TOML; keys in docs/sweeps.md).
     #[arg(required = true)]
     spec: Option<PathBuf>,
-    /// Campaign folder (default runs/sweeps/<campaign name>).
+    /// Campaign folder (default `runs/sweeps/<campaign name>`).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Runs at a time on this machine (default: the number of cores).

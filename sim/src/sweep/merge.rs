@@ -443,7 +443,6 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                     .iter()
                     .position(|m| m == p)
                     .map(|i| (Quantity::Metric(i), p.clone()))
-                    .or_else(|| None)
             }
         })
         .collect();

@@ -742,7 +742,7 @@ fn parse_random(f: &Path, t: &toml::Table) -> Result<RandomSpec> {
         let dist = match kind.as_str() {
             "uniform" => {
                 let [lo, hi] = pair("[lo, hi]")?;
-                if !(lo < hi) {
+                if lo >= hi {
                     bail!(
                         "{}: `{key}.uniform` = [{lo}, {hi}]: need lo < hi",
                         f.display()
@@ -752,7 +752,7 @@ fn parse_random(f: &Path, t: &toml::Table) -> Result<RandomSpec> {
             }
             "normal" => {
                 let [mean, std] = pair("[mean, std]")?;
-                if !(std > 0.0) {
+                if std <= 0.0 {
                     bail!(
                         "{}: `{key}.normal` = [{mean}, {std}]: the standard deviation must be positive",
                         f.display()
