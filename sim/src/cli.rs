@@ -518,7 +518,9 @@ impl VisionOpts {
 
     fn params(&self, w: u32, h: u32) -> vision::EstimatorParams {
         let mut p = vision::EstimatorParams::for_size(w, h);
-        p.mask_mode = self.mask;
+        if self.mask == vision::MaskMode::Paper {
+            p = p.paper();
+        }
         p.grid.rows = self.rows;
         p.grid.cols = self.cols;
         if let Some(c) = self.min_confidence {

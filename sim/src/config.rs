@@ -152,7 +152,8 @@ pub enum MaskChoice {
     /// Cue-based terrain mask; in the closed loop with the horizon from the
     /// measured attitude.
     Auto,
-    /// The paper's histogram-peak mask.
+    /// The paper's pipeline: histogram-peak mask, line support as
+    /// confidence.
     #[default]
     Paper,
 }

@@ -163,7 +163,9 @@ pub enum RunError {
 /// Vision parameters for a scenario's camera.
 pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
     let mut p = vision::EstimatorParams::for_size(sc.camera.width_px, sc.camera.height_px);
-    p.mask_mode = sc.vision.mask.mode();
+    if sc.vision.mask == crate::config::MaskChoice::Paper {
+        p = p.paper();
+    }
     p.grid.rows = sc.vision.grid_rows;
     p.grid.cols = sc.vision.grid_cols;
     if let Some(c) = sc.vision.min_confidence {

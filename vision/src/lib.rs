@@ -107,6 +107,17 @@ impl EstimatorParams {
     }
 }
 
+impl EstimatorParams {
+    /// The paper's pipeline: its histogram mask and the line support alone
+    /// as confidence (no family or coherence factor).
+    pub fn paper(mut self) -> Self {
+        self.mask_mode = MaskMode::Paper;
+        self.hough.family_lines = 0;
+        self.hough.coherence_full = 0.0;
+        self
+    }
+}
+
 impl Default for EstimatorParams {
     fn default() -> Self {
         Self::for_size(640, 480)
