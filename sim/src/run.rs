@@ -199,7 +199,9 @@ pub const TRACK_POINT_SPACING_M: f64 = 0.25;
 /// Vision parameters for a scenario's camera.
 pub fn estimator_params(sc: &Scenario) -> vision::EstimatorParams {
     let mut p = vision::EstimatorParams::for_size(sc.camera.width_px, sc.camera.height_px);
-    p.mask_mode = sc.vision.mask.mode();
+    if sc.vision.mask == crate::config::MaskChoice::Paper {
+        p = p.paper();
+    }
     p.grid.rows = sc.vision.grid_rows;
     p.grid.cols = sc.vision.grid_cols;
     if let Some(c) = sc.vision.min_confidence {
