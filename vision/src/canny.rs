@@ -14,10 +14,11 @@
 //! is a quantile of the gradient magnitude over the masked pixels (so the
 //! result does not depend on lighting or contrast), with an absolute floor so
 //! that flat images give no edges. Edges outside the mask are dropped after
-//! hysteresis, and so are edges within `border_margin_px` of the image border:
-//! there the band-pass sees replicated pixels and the non-maximum suppression
-//! compares against the zeroed border, so a gradient that merely falls off
-//! towards the border would read as an edge line along it.
+//! hysteresis, and so are edges within `border_margin_px` of the image border
+//! (default 1: the outermost pixels). The border pixels keep their gradient
+//! magnitude for the non-maximum suppression of their neighbours, so a
+//! gradient that merely falls off towards the border does not read as an
+//! edge line one pixel in from it.
 
 use image::GrayImage;
 
@@ -46,8 +47,7 @@ impl CannyParams {
             high_quantile: 0.8,
             low_ratio: 0.4,
             min_high_threshold: (4.0 * scale).min(4.0),
-            // About 2 σ_low of the default band-pass, plus one pixel.
-            border_margin_px: (width as f64 / 100.0).ceil() as usize + 1,
+            border_margin_px: 1,
         }
     }
 }
@@ -138,20 +138,15 @@ pub fn canny(
         return out;
     }
     let (gx, gy) = sobel(src, w, h);
-    let mut mag: Vec<f32> = gx
+    let mag: Vec<f32> = gx
         .iter()
         .zip(&gy)
         .map(|(&a, &b)| (a * a + b * b).sqrt())
         .collect();
-    // Zero the border so that neighbour look-ups below stay inside.
-    for x in 0..w {
-        mag[x] = 0.0;
-        mag[(h - 1) * w + x] = 0.0;
-    }
-    for y in 0..h {
-        mag[y * w] = 0.0;
-        mag[y * w + w - 1] = 0.0;
-    }
+    // The border pixels keep their (replicated-border) magnitude: zeroing
+    // it would make every pixel one in from the border a local maximum of a
+    // gradient falling off towards the border, i.e. a false edge line along
+    // it. They are never candidates themselves (the loops below skip them).
 
     // Adaptive high threshold: quantile of the masked magnitudes, from a
     // histogram over the top bits of the (non-negative) f32 magnitudes: a
@@ -293,30 +288,34 @@ mod tests {
 
     #[test]
     fn no_edge_along_the_image_border() {
-        // A ramp that falls off towards every border, and a bright frame one
-        // pixel wide: neither may produce edges within the margin.
+        // A pyramid that falls off towards every border: its only edges are
+        // its ridges; none one pixel in from the border (a zeroed-border
+        // non-maximum suppression puts a line there), none within an
+        // explicit wider margin.
         let (w, h) = (64, 48);
         let src: Vec<f32> = (0..w * h)
             .map(|i| {
                 let (x, y) = ((i % w) as f32, (i / w) as f32);
-                let edge = x < 1.0 || y < 1.0 || x >= (w - 1) as f32 || y >= (h - 1) as f32;
-                if edge {
-                    200.0
-                } else {
-                    (x - 32.0).abs() * 2.0 + (y - 24.0).abs() * 3.0 + 10.0 * (x * 0.7).sin()
-                }
+                200.0 - (x - 32.0).abs() * 2.0 - (y - 24.0).abs() * 3.0
             })
             .collect();
         let p = CannyParams {
-            border_margin_px: 4,
+            min_high_threshold: 0.5,
             ..CannyParams::default()
         };
         let e = canny(&src, w, h, None, &p);
-        assert!(!e.points.is_empty(), "the interior has edges");
         for q in &e.points {
             let (x, y) = (q.x as usize, q.y as usize);
+            assert!(x > 1 && y > 1 && x + 2 < w && y + 2 < h, "edge at {x},{y}");
+        }
+        let p = CannyParams {
+            border_margin_px: 6,
+            ..p
+        };
+        for q in &canny(&src, w, h, None, &p).points {
+            let (x, y) = (q.x as usize, q.y as usize);
             assert!(
-                x >= 4 && y >= 4 && x + 4 < w && y + 4 < h,
+                x >= 6 && y >= 6 && x + 6 < w && y + 6 < h,
                 "edge at {x},{y}"
             );
         }
