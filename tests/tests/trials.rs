@@ -7,6 +7,7 @@
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
+use sim::behaviour::{largest_turns, nearest_on_path};
 use tests::{out_dir, run_scenario, Csv};
 
 struct Trial {
@@ -41,30 +42,6 @@ fn xy(c: &Csv) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// Distance from `p` to the polyline `path`, and whether the nearest point
-/// is one of the polyline's two ends (then `p` lies beyond the other path,
-/// which started or stopped elsewhere along the route).
-fn nearest_on_path(p: [f64; 2], path: &[[f64; 2]]) -> (f64, bool) {
-    let mut best = (f64::INFINITY, false);
-    let last = path.len().saturating_sub(2);
-    for (i, w) in path.windows(2).enumerate() {
-        let (a, b) = (w[0], w[1]);
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let l2 = dx * dx + dy * dy;
-        let t = if l2 > 0.0 {
-            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let (qx, qy) = (a[0] + t * dx, a[1] + t * dy);
-        let d = ((p[0] - qx).powi(2) + (p[1] - qy).powi(2)).sqrt();
-        if d < best.0 {
-            best = (d, (i == 0 && t == 0.0) || (i == last && t == 1.0));
-        }
-    }
-    best
-}
-
 /// Distance from `p` to the polyline `path`.
 fn dist_to_path(p: [f64; 2], path: &[[f64; 2]]) -> f64 {
     nearest_on_path(p, path).0
@@ -84,20 +61,6 @@ fn unwrapped_heading(c: &Csv) -> Vec<f64> {
         }
     }
     out
-}
-
-/// Largest heading increase (left turn) and decrease (right turn) over any
-/// interval, degrees.
-fn largest_turns(h: &[f64]) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut left, mut right) = (0.0f64, 0.0f64);
-    for &x in h {
-        lo = lo.min(x);
-        hi = hi.max(x);
-        left = left.max(x - lo);
-        right = right.max(hi - x);
-    }
-    (left, right)
 }
 
 #[test]
