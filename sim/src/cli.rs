@@ -104,6 +104,13 @@ enum Command {
         /// Estimation grid, ROWSxCOLS (default 8x8).
         #[arg(long, default_value = "8x8")]
         grid: String,
+        /// Largest working resolution, pixels: larger images are reduced by
+        /// the smallest integer factor that fits, with a box filter (cell
+        /// coordinates in the output stay in the original image's pixels;
+        /// overlays and stage panels are drawn at the working resolution).
+        #[arg(long, default_value_t = crate::picture::DEFAULT_MAX_PIXELS,
+              value_parser = clap::value_parser!(u64).range(4096..))]
+        max_pixels: u64,
     },
     /// Evaluate or export the fuzzy controller.
     Fuzzy {
@@ -205,8 +212,10 @@ pub fn run() -> Result<ExitCode> {
             mask,
             min_confidence,
             grid,
+            max_pixels,
         } => {
-            let opts = VisionOpts::parse(&mask, min_confidence, &grid)?;
+            let mut opts = VisionOpts::parse(&mask, min_confidence, &grid)?;
+            opts.max_pixels = max_pixels;
             cmd_vision(&images, json, overlay.as_deref(), stages.as_deref(), &opts)
         }
         Command::Fuzzy { inputs, export } => cmd_fuzzy(inputs.as_deref(), export.as_deref()),
@@ -332,7 +341,10 @@ impl Observer for Fan<'_> {
     }
 }
 
-/// Runs one scenario into `dir` with the given recording sinks.
+/// Runs one scenario into `dir` with the given recording sinks. The rows
+/// stream to `path.csv` and `estimates.csv` as the run goes; the returned
+/// result keeps at most [`run::Keep::BOUNDED`] of them (evenly thinned in
+/// longer runs), and its statistics cover every row.
 pub fn run_into(
     sc: &Scenario,
     world: &worlds::World,
@@ -363,8 +375,17 @@ pub fn run_into(
     if let Some(p) = prog.as_mut() {
         obs.push(p);
     }
-    let res = run::simulate(sc, world, &mut Fan(obs))
-        .with_context(|| format!("{}: run failed", sc.path.display()))?;
+    let mut csv = output::CsvStreams::create(dir)?;
+    let mut tracks = world.tracks().clone();
+    let res = run::simulate_into(
+        sc,
+        world,
+        &mut tracks,
+        &mut Fan(obs),
+        &mut csv,
+        run::Keep::BOUNDED,
+    )
+    .with_context(|| format!("{}: run failed", sc.path.display()))?;
     if let Some(p) = prog.and_then(|p| p.bar) {
         p.finish_and_clear();
     }
@@ -374,6 +395,7 @@ pub fn run_into(
         }
         r.recorder.finish()?;
     }
+    csv.commit()?;
     if let Some(f) = &grab.best {
         output::write_atomic(&dir.join("frame.png"), &output::annotated_frame_png(f)?)?;
     }
@@ -697,6 +719,7 @@ struct VisionOpts {
     min_confidence: Option<f64>,
     rows: usize,
     cols: usize,
+    max_pixels: u64,
 }
 
 impl VisionOpts {
@@ -721,6 +744,7 @@ impl VisionOpts {
             min_confidence,
             rows,
             cols,
+            max_pixels: crate::picture::DEFAULT_MAX_PIXELS,
         })
     }
 
@@ -752,14 +776,21 @@ fn cmd_vision(
     let stdout = std::io::stdout();
     for path in images {
         match vision_one(path, images.len(), overlay, stages, opts) {
-            Ok(est) => {
+            Ok((est, scale)) => {
                 let mut out = stdout.lock();
                 if as_json {
-                    writeln!(out, "{}", vision_json(&path.display().to_string(), &est))?;
+                    let mut j = vision_json(&path.display().to_string(), &est);
+                    j["working_scale"] = json!(scale);
+                    writeln!(out, "{j}")?;
                 } else {
+                    let reduced = if scale > 1 {
+                        format!(" (worked on at 1/{scale})")
+                    } else {
+                        String::new()
+                    };
                     writeln!(
                         out,
-                        "{}: {}x{}, mask [{}, {}] keeps {:.0} %, {} cells estimated",
+                        "{}: {}x{}{reduced}, mask [{}, {}] keeps {:.0} %, {} cells estimated",
                         path.display(),
                         est.width,
                         est.height,
@@ -783,57 +814,39 @@ fn cmd_vision(
     Ok(ExitCode::SUCCESS)
 }
 
-/// Decodes an image file; a JPEG without its end-of-image marker after the
-/// last scan is refused (the decoder fills a cut-off JPEG with grey and
-/// reports no error, which would turn the cut into a confident line).
-pub fn decode_image(path: &Path) -> Result<image::DynamicImage> {
-    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot open", path.display()))?;
-    let reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
-        .with_guessed_format()
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(&bytes) {
-        bail!(
-            "{}: truncated JPEG (no end-of-image marker after the last scan)",
-            path.display()
-        );
-    }
-    let img = reader
-        .decode()
-        .with_context(|| format!("{}: not a readable PNG or JPEG image", path.display()))?;
-    if img.width() == 0 || img.height() == 0 {
-        bail!("{}: the image is empty (0 pixels)", path.display());
-    }
-    Ok(img)
-}
-
-/// Whether a JPEG stream has an end-of-image marker (FF D9) after its last
-/// start-of-scan marker (FF DA). Inside entropy-coded data an FF byte is
-/// always followed by 00 or a restart marker, so FF D9 there is the real end.
-fn jpeg_is_complete(bytes: &[u8]) -> bool {
-    let last_sos = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]);
-    let Some(sos) = last_sos else {
-        return false;
-    };
-    bytes[sos..].windows(2).any(|w| w == [0xFF, 0xD9])
-}
-
 /// `sim vision` on one file with the default options and mask `mask`
 /// (`"auto"` or `"paper"`): decoding, the checks for bad input, the estimate.
 pub fn vision_file(path: &Path, mask: &str) -> Result<vision::FrameEstimate> {
     let opts = VisionOpts::parse(mask, None, "8x8")?;
-    Ok(estimate_file(path, &opts)?.2)
+    let f = estimate_file(path, &opts)?;
+    Ok(in_original_px(&f.estimate, &f.picture))
 }
 
-type FileEstimate = (
-    image::DynamicImage,
-    vision::EstimatorParams,
-    vision::FrameEstimate,
-    vision::Stages,
-);
+/// One file's estimate at its working resolution.
+struct FileEstimate {
+    picture: crate::picture::Picture,
+    params: vision::EstimatorParams,
+    estimate: vision::FrameEstimate,
+    stages: vision::Stages,
+}
+
+/// A working-resolution estimate with its size and cell coordinates in the
+/// original image's pixels.
+fn in_original_px(est: &vision::FrameEstimate, p: &crate::picture::Picture) -> vision::FrameEstimate {
+    let mut e = est.clone();
+    e.width = p.width_px;
+    e.height = p.height_px;
+    for c in &mut e.cells {
+        c.u_px = p.to_original_px(c.u_px);
+        c.v_px = p.to_original_px(c.v_px);
+    }
+    e
+}
 
 fn estimate_file(path: &Path, opts: &VisionOpts) -> Result<FileEstimate> {
-    let img = decode_image(path)?;
-    let gray = vision::to_gray(&img);
+    let picture = crate::picture::read(path, opts.max_pixels)?;
+    let img = &picture.image;
+    let gray = vision::to_gray(img);
     let (w, h) = gray.dimensions();
     if w < opts.cols as u32 * MIN_CELL_PX || h < opts.rows as u32 * MIN_CELL_PX {
         bail!(
@@ -862,8 +875,13 @@ fn estimate_file(path: &Path, opts: &VisionOpts) -> Result<FileEstimate> {
         rgb: Some(&rgb),
         horizon: None,
     };
-    let (est, st) = vision::estimate_with_cues_and_stages(&gray, &cues, &params);
-    Ok((img, params, est, st))
+    let (estimate, stages) = vision::estimate_with_cues_and_stages(&gray, &cues, &params);
+    Ok(FileEstimate {
+        picture,
+        params,
+        estimate,
+        stages,
+    })
 }
 
 fn vision_one(
@@ -872,8 +890,14 @@ fn vision_one(
     overlay: Option<&Path>,
     stages: Option<&Path>,
     opts: &VisionOpts,
-) -> Result<vision::FrameEstimate> {
-    let (img, params, est, st) = estimate_file(path, opts)?;
+) -> Result<(vision::FrameEstimate, u32)> {
+    let FileEstimate {
+        picture,
+        params,
+        estimate: est,
+        stages: st,
+    } = estimate_file(path, opts)?;
+    let img = &picture.image;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -921,7 +945,7 @@ fn vision_one(
             save_image(&c.connected.clone().into(), &d.join("2d_cue_connected.png"))?;
         }
     }
-    Ok(est)
+    Ok((in_original_px(&est, &picture), picture.scale))
 }
 
 /// Parses one row of twelve comma-separated inputs.

@@ -4,7 +4,7 @@
 //! [`camera`] and [`render`] turn a rover pose into a frame, [`rover`] moves
 //! the rover over the terrain and senses its attitude, [`run`] is the closed
 //! loop, [`truth`] computes ground truth with parry, [`output`], [`plot`] and
-//! [`record`] write CSV/JSON, PNG plots and Rerun recordings, [`study`] is the
+//! [`record`] write CSV/JSON, PNG plots and Rerun recordings, [`picture`] reads photographs at a capped resolution, [`study`] is the
 //! accuracy study, [`sweep`] runs campaigns and [`cli`] is the command line. Only this crate does file IO.
 
 pub mod behaviour;
@@ -14,6 +14,7 @@ pub mod config;
 pub mod fixtures;
 pub mod limits;
 pub mod output;
+pub mod picture;
 pub mod plot;
 pub mod record;
 pub mod render;

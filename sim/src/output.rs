@@ -1,11 +1,16 @@
 //! Writing a run's outputs: `path.csv`, `estimates.csv`, `summary.json`,
 //! `map.png`, `scatter.png` and an annotated camera frame (the interfaces in README.md).
 //!
-//! Input: a finished [`RunResult`] and its scenario and world. Angles are
+//! Input: the rows of a run as it goes ([`CsvStreams`], a [`RowSink`] that
+//! appends them to the two CSV files), then the finished [`RunResult`] and
+//! its scenario and world for the figures and the summary. Angles are
 //! written in degrees (`_deg` columns), distances in metres, times in seconds.
 //! Failure safety: `summary.json` of an earlier run is removed before anything
 //! else is written and the new one is written last (to a temporary name, then
 //! renamed), so a directory with a `summary.json` always holds a complete run.
+//! The CSV files grow under temporary names (`path.tmp`, `estimates.tmp`)
+//! and take their real names only when the run has ended; a run that fails
+//! removes them, a killed run leaves them under the temporary names.
 //! Numbers are formatted with Rust's shortest round-trip representation, so
 //! identical runs give byte-identical files.
 
@@ -18,11 +23,9 @@ use serde_json::json;
 
 use crate::config::Scenario;
 use crate::plot;
-use crate::run::{EstimateRow, RunResult, StepRow};
+pub use crate::run::{Pick, ESTIMATORS, LEVEL_SLOPE_DEG};
+use crate::run::{EstimateRow, RowSink, RunResult, StepRow};
 use crate::stats::{self, Accuracy};
-
-/// Terrain under the rover flatter than this counts as level (the trials' level-ground criterion).
-pub const LEVEL_SLOPE_DEG: f64 = 5.0;
 
 /// The header of `path.csv`.
 pub const PATH_HEADER: &str = "t_s,x_m,y_m,z_m,heading_deg,roll_deg,pitch_deg,yaw_rate_cmd_deg_s,yaw_rate_deg_s,roll_meas_deg,pitch_meas_deg,terrain_slope_deg";
@@ -59,74 +62,184 @@ fn nums_line(out: &mut String, vals: &[f64]) {
     out.push('\n');
 }
 
-/// The text of `path.csv`.
+/// Appends one `path.csv` line.
+fn path_line(s: &mut String, r: &StepRow) {
+    let p = r.state.position_in_world;
+    let vals = [
+        r.t_s,
+        p.x,
+        p.y,
+        p.z,
+        r.state.heading_rad.to_degrees(),
+        r.state.roll_rad.to_degrees(),
+        r.state.pitch_rad.to_degrees(),
+        r.yaw_rate_cmd_rad_s.to_degrees(),
+        r.state.yaw_rate_rad_s.to_degrees(),
+        r.measured.roll_rad.to_degrees(),
+        r.measured.pitch_rad.to_degrees(),
+        r.terrain_slope_rad.to_degrees(),
+    ];
+    nums_line(s, &vals);
+}
+
+/// Appends one `estimates.csv` line.
+fn estimate_line(s: &mut String, r: &EstimateRow) {
+    num(s, r.t_s);
+    let _ = write!(s, ",{},{},{},", r.frame, r.row, r.col);
+    let vals = [
+        r.u_px,
+        r.v_px,
+        r.image_angle_rad.to_degrees(),
+        r.slope_rad.to_degrees(),
+        r.truth_rad.to_degrees(),
+        r.confidence,
+        r.paper_slope_rad.to_degrees(),
+        r.perspective_slope_rad.to_degrees(),
+        r.range_m,
+        r.bands_slope_rad.to_degrees(),
+        r.vanishing_slope_rad.to_degrees(),
+    ];
+    nums_line(s, &vals);
+}
+
+/// The text of `path.csv` for a list of rows.
 pub fn path_csv(steps: &[StepRow]) -> String {
     let mut s = String::with_capacity(steps.len() * 120);
     s.push_str(PATH_HEADER);
     s.push('\n');
     for r in steps {
-        let p = r.state.position_in_world;
-        let vals = [
-            r.t_s,
-            p.x,
-            p.y,
-            p.z,
-            r.state.heading_rad.to_degrees(),
-            r.state.roll_rad.to_degrees(),
-            r.state.pitch_rad.to_degrees(),
-            r.yaw_rate_cmd_rad_s.to_degrees(),
-            r.state.yaw_rate_rad_s.to_degrees(),
-            r.measured.roll_rad.to_degrees(),
-            r.measured.pitch_rad.to_degrees(),
-            r.terrain_slope_rad.to_degrees(),
-        ];
-        nums_line(&mut s, &vals);
+        path_line(&mut s, r);
     }
     s
 }
 
-/// The text of `estimates.csv`.
+/// The text of `estimates.csv` for a list of rows.
 pub fn estimates_csv(rows: &[EstimateRow]) -> String {
     let mut s = String::with_capacity(rows.len() * 120);
     s.push_str(ESTIMATES_HEADER);
     s.push('\n');
     for r in rows {
-        num(&mut s, r.t_s);
-        let _ = write!(s, ",{},{},{},", r.frame, r.row, r.col);
-        let vals = [
-            r.u_px,
-            r.v_px,
-            r.image_angle_rad.to_degrees(),
-            r.slope_rad.to_degrees(),
-            r.truth_rad.to_degrees(),
-            r.confidence,
-            r.paper_slope_rad.to_degrees(),
-            r.perspective_slope_rad.to_degrees(),
-            r.range_m,
-            r.bands_slope_rad.to_degrees(),
-            r.vanishing_slope_rad.to_degrees(),
-        ];
-        nums_line(&mut s, &vals);
+        estimate_line(&mut s, r);
     }
     s
+}
+
+/// One CSV file growing under a temporary name. Dropped before
+/// [`CsvFile::commit`], it removes the temporary file.
+struct CsvFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    line: String,
+}
+
+impl CsvFile {
+    fn create(path: PathBuf, header: &str) -> Result<Self> {
+        let tmp = path.with_extension("tmp");
+        let f = std::fs::File::create(&tmp).with_context(|| {
+            format!("cannot write {} (through {})", path.display(), tmp.display())
+        })?;
+        let mut me = Self {
+            path,
+            tmp,
+            out: Some(std::io::BufWriter::with_capacity(1 << 16, f)),
+            line: String::with_capacity(256),
+        };
+        me.line.push_str(header);
+        me.line.push('\n');
+        me.flush_line()?;
+        Ok(me)
+    }
+
+    fn error(&self, e: std::io::Error) -> anyhow::Error {
+        anyhow::Error::new(e).context(format!(
+            "cannot write {} (through {})",
+            self.path.display(),
+            self.tmp.display()
+        ))
+    }
+
+    fn flush_line(&mut self) -> Result<()> {
+        let r = match self.out.as_mut() {
+            Some(w) => w.write_all(self.line.as_bytes()),
+            None => Ok(()),
+        };
+        self.line.clear();
+        r.map_err(|e| self.error(e))
+    }
+
+    /// Flushes, syncs and renames to the real name.
+    fn commit(mut self) -> Result<()> {
+        if let Some(w) = self.out.take() {
+            let synced = w
+                .into_inner()
+                .map_err(|e| e.into_error())
+                .and_then(|f| f.sync_all());
+            synced.map_err(|e| self.error(e))?;
+        }
+        std::fs::rename(&self.tmp, &self.path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.tmp.display(),
+                self.path.display()
+            )
+        })?;
+        // Renamed: nothing for `drop` to remove.
+        self.tmp = PathBuf::new();
+        Ok(())
+    }
+}
+
+impl Drop for CsvFile {
+    fn drop(&mut self) {
+        if !self.tmp.as_os_str().is_empty() {
+            self.out = None;
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// `path.csv` and `estimates.csv` written as the run goes: a [`RowSink`]
+/// whose memory does not grow with the run.
+pub struct CsvStreams {
+    path: CsvFile,
+    estimates: CsvFile,
+}
+
+impl CsvStreams {
+    /// Opens both files in `dir` (under temporary names).
+    pub fn create(dir: &Path) -> Result<Self> {
+        Ok(Self {
+            path: CsvFile::create(dir.join("path.csv"), PATH_HEADER)?,
+            estimates: CsvFile::create(dir.join("estimates.csv"), ESTIMATES_HEADER)?,
+        })
+    }
+
+    /// Ends both files: flushed, synced, and under their real names.
+    pub fn commit(self) -> Result<()> {
+        let Self { path, estimates } = self;
+        path.commit()?;
+        estimates.commit()
+    }
+}
+
+impl RowSink for CsvStreams {
+    fn step(&mut self, row: &StepRow) -> Result<()> {
+        path_line(&mut self.path.line, row);
+        self.path.flush_line()
+    }
+    fn estimates(&mut self, rows: &[EstimateRow]) -> Result<()> {
+        for r in rows {
+            estimate_line(&mut self.estimates.line, r);
+        }
+        self.estimates.flush_line()
+    }
 }
 
 /// Accuracy of the estimates the controller used.
 pub fn used_accuracy(rows: &[EstimateRow]) -> Accuracy {
     accuracy_of(rows, |r| r.slope_rad)
 }
-
-/// Picks one slope estimate (radians) out of an estimate row.
-pub type Pick = fn(&EstimateRow) -> f64;
-
-/// The slope estimators every row carries, by the names `summary.json` and
-/// the study use.
-pub const ESTIMATORS: [(&str, Pick); 4] = [
-    ("paper", |r| r.paper_slope_rad),
-    ("perspective", |r| r.perspective_slope_rad),
-    ("bands", |r| r.bands_slope_rad),
-    ("vanishing", |r| r.vanishing_slope_rad),
-];
 
 /// Accuracy (degrees) of the estimate `pick` selects, against ground truth.
 pub fn accuracy_of<'a>(rows: impl IntoIterator<Item = &'a EstimateRow>, pick: Pick) -> Accuracy {
@@ -136,30 +249,19 @@ pub fn accuracy_of<'a>(rows: impl IntoIterator<Item = &'a EstimateRow>, pick: Pi
     )
 }
 
-/// The summary of a run, as written to `summary.json`.
+/// The summary of a run, as written to `summary.json`: from the run's
+/// statistics over every row, however many rows it kept.
 pub fn summary(sc: &Scenario, res: &RunResult) -> serde_json::Value {
-    let max_abs_roll_deg = res
-        .steps
-        .iter()
-        .map(|r| r.state.roll_rad.to_degrees().abs())
-        .fold(0.0, f64::max);
-    let max_abs_pitch_deg = res
-        .steps
-        .iter()
-        .map(|r| r.state.pitch_rad.to_degrees().abs())
-        .fold(0.0, f64::max);
-    let level = res
-        .steps
-        .iter()
-        .filter(|r| r.terrain_slope_rad.to_degrees() < LEVEL_SLOPE_DEG)
-        .count();
-    let time_on_level_frac = level as f64 / res.steps.len().max(1) as f64;
-    let acc = used_accuracy(&res.estimates);
+    let st = &res.stats;
+    let acc = st.used.finish();
     let by_estimator: serde_json::Map<String, serde_json::Value> = ESTIMATORS
         .iter()
-        .map(|&(name, pick)| (name.to_owned(), json!(accuracy_of(&res.estimates, pick))))
+        .zip(&st.by_estimator)
+        .map(|(&(name, _), a)| (name.to_owned(), json!(a.finish())))
         .collect();
-    let last = res.steps.last().map(|r| r.state);
+    let last = st.last_step.map(|r| r.state);
+    let (max_abs_roll_deg, max_abs_pitch_deg) = (st.max_abs_roll_deg, st.max_abs_pitch_deg);
+    let time_on_level_frac = st.time_on_level_frac();
     json!({
         "scenario": sc.name,
         "outcome": res.outcome.as_str(),
@@ -257,12 +359,17 @@ pub fn map_png(world: &worlds::World, runs: &[(&str, &RunResult)], title: &str) 
 
 /// Fig. 5: estimate against truth for the estimates the controller used.
 pub fn scatter_png(rows: &[EstimateRow], title: &str) -> Result<Option<Vec<u8>>> {
+    scatter_png_of(rows, &used_accuracy(rows), title)
+}
+
+/// [`scatter_png`] with the statistics (legend, fit line) given: those of
+/// the whole run when `rows` are a thinned sample of it.
+pub fn scatter_png_of(rows: &[EstimateRow], a: &Accuracy, title: &str) -> Result<Option<Vec<u8>>> {
     let (t, e): (Vec<f64>, Vec<f64>) = rows
         .iter()
         .filter(|r| r.truth_rad.is_finite() && r.slope_rad.is_finite())
         .map(|r| (r.truth_rad.to_degrees(), r.slope_rad.to_degrees()))
         .unzip();
-    let a = stats::accuracy(t.iter().copied().zip(e.iter().copied()));
     let (Some(slope), Some(icpt)) = (a.fit_slope, a.fit_intercept_deg) else {
         return Ok(None);
     };
@@ -364,28 +471,31 @@ pub struct Written {
     pub summary: serde_json::Value,
 }
 
-/// Writes every output of a finished run into `dir`; `summary.json` last.
+/// Writes the outputs of a finished run that come after its rows into
+/// `dir`: `map.png`, `scatter.png` and, last, `summary.json`. The CSV files
+/// must already be in place ([`CsvStreams::commit`]).
 pub fn write_run(
     dir: &Path,
     sc: &Scenario,
     world: &worlds::World,
     res: &RunResult,
 ) -> Result<Written> {
-    write_atomic(&dir.join("path.csv"), path_csv(&res.steps).as_bytes())?;
-    write_atomic(
-        &dir.join("estimates.csv"),
-        estimates_csv(&res.estimates).as_bytes(),
-    )?;
     let map = map_png(
         world,
         &[(&sc.name, res)],
         &format!("{}: path over elevation", sc.name),
     )?;
     write_atomic(&dir.join("map.png"), &map)?;
-    if let Some(sc_png) = scatter_png(
-        &res.estimates,
-        &format!("{}: estimate vs ground truth", sc.name),
-    )? {
+    let used = res.stats.used.finish();
+    let title = if res.estimates_stride > 1 {
+        format!(
+            "{}: estimate vs ground truth (every {}th point shown)",
+            sc.name, res.estimates_stride
+        )
+    } else {
+        format!("{}: estimate vs ground truth", sc.name)
+    };
+    if let Some(sc_png) = scatter_png_of(&res.estimates, &used, &title)? {
         write_atomic(&dir.join("scatter.png"), &sc_png)?;
     }
     let summary = summary(sc, res);

@@ -4,7 +4,10 @@
 //! What a user opening the recording sees (entity paths):
 //! - `world/terrain`: the heightfield as a static mesh, coloured by height;
 //! - `world/rover`: the rover pose (world_from_rover) and a box for its body;
-//! - `world/path`: the path driven so far;
+//! - `world/path`: the latest stretch of the path driven (up to
+//!   [`PATH_CHUNK_POINTS`] points, logged every fifth step); the stretches
+//!   before it, once full, as `world/path/<k>` (k = 0, 1, …), each logged
+//!   once, so a recording grows linearly with the run;
 //! - `world/camera`: the camera pose and pinhole, with each processed frame;
 //!   `world/camera/slopes`: one line per cell estimate, coloured by the fuzzy
 //!   set of its slope (red/orange = positive steep/sloped, grey = flat,
@@ -65,10 +68,16 @@ fn check_listening(url: &str) -> Result<()> {
     bail!("--connect {url}: no Rerun viewer is listening at {hostport} (start one with `rerun`, or use --spawn)")
 }
 
+/// Points in one logged stretch of the path.
+pub const PATH_CHUNK_POINTS: usize = 500;
+
 /// The recorder.
 pub struct Recorder {
     streams: Vec<RecordingStream>,
+    /// The path's latest stretch.
     path: Vec<[f32; 3]>,
+    /// Full stretches logged so far.
+    path_chunks: usize,
     step: usize,
 }
 
@@ -120,6 +129,7 @@ impl Recorder {
         let r = Recorder {
             streams,
             path: Vec::new(),
+            path_chunks: 0,
             step: 0,
         };
         r.log_static(world)?;
@@ -238,7 +248,14 @@ impl Recorder {
         let every = 5;
         let log_path = self.step.is_multiple_of(every);
         self.step += 1;
-        let path = self.path.clone();
+        let full = (self.path.len() >= PATH_CHUNK_POINTS).then(|| {
+            // The stretch is full: log it once under its own name and go on
+            // from its last point.
+            let done = std::mem::replace(&mut self.path, vec![p]);
+            self.path_chunks += 1;
+            (format!("world/path/{}", self.path_chunks - 1), done)
+        });
+        let path = &self.path;
         self.each(|s| {
             s.set_duration_secs("sim_time", t);
             s.log(
@@ -257,7 +274,14 @@ impl Recorder {
                 "plots/attitude/yaw_rate_cmd_deg_s",
                 &rerun::Scalars::single(row.yaw_rate_cmd_rad_s.to_degrees()),
             )?;
-            if log_path {
+            if let Some((name, done)) = &full {
+                s.log(
+                    name.as_str(),
+                    &rerun::LineStrips3D::new([done.clone()])
+                        .with_colors([rerun::Color::from_rgb(220, 30, 30)]),
+                )?;
+            }
+            if log_path || full.is_some() {
                 s.log(
                     "world/path",
                     &rerun::LineStrips3D::new([path.clone()])

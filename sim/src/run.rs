@@ -13,6 +13,14 @@
 //! rendered only for observers that want them. Outputs: a
 //! [`RunResult`] with one row per step and one per estimate.
 //!
+//! Memory: [`simulate_into`] hands every row to a [`RowSink`] as it is made
+//! (the CLI streams them to `path.csv` and `estimates.csv`), folds them into
+//! constant-size running statistics ([`RunStats`], from which `summary.json`
+//! is written), and keeps in the [`RunResult`] at most [`Keep`]'s number of
+//! rows, thinned evenly (every 2ᵏ-th row from the first, plus the last step)
+//! when a run is longer. Peak memory is then independent of the run's
+//! length. [`simulate`] keeps every row.
+//!
 //! Snow tracks: frames show a per-run track set, the world's own tracks
 //! plus (with `rover.leaves_tracks`) the ruts the rover leaves as it drives,
 //! grown one point every [`TRACK_POINT_SPACING_M`] of travel; runs may share
@@ -162,10 +170,18 @@ impl Observer for NoObserver {
 pub struct RunResult {
     /// How it ended.
     pub outcome: Outcome,
-    /// One row per step, starting with the initial state.
+    /// One row per step, starting with the initial state; with a [`Keep`]
+    /// limit, every `steps_stride`-th row from the first, and the last.
     pub steps: Vec<StepRow>,
-    /// One row per cell estimate per frame.
+    /// One row per cell estimate per frame; with a [`Keep`] limit, every
+    /// `estimates_stride`-th row from the first.
     pub estimates: Vec<EstimateRow>,
+    /// 1 when `steps` holds every step; else the thinning stride.
+    pub steps_stride: usize,
+    /// 1 when `estimates` holds every estimate; else the thinning stride.
+    pub estimates_stride: usize,
+    /// Statistics over every row of the run, thinned or not.
+    pub stats: RunStats,
     /// Simulated time at the end, seconds.
     pub sim_time_s: f64,
     /// Horizontal distance driven, metres.
@@ -191,6 +207,168 @@ pub enum RunError {
     /// The rover's own tracks cannot be made from its parameters.
     #[error("rover tracks: {0}")]
     Tracks(#[from] worlds::TrackError),
+    /// The row sink failed (a full disk, a vanished folder); the message
+    /// names the file.
+    #[error("{0:#}")]
+    Sink(anyhow::Error),
+}
+
+/// Terrain under the rover flatter than this counts as level (the trials'
+/// level-ground criterion), degrees.
+pub const LEVEL_SLOPE_DEG: f64 = 5.0;
+
+/// Picks one slope estimate (radians) out of an estimate row.
+pub type Pick = fn(&EstimateRow) -> f64;
+
+/// The slope estimators every row carries, by the names `summary.json` and
+/// the study use.
+pub const ESTIMATORS: [(&str, Pick); 4] = [
+    ("paper", |r| r.paper_slope_rad),
+    ("perspective", |r| r.perspective_slope_rad),
+    ("bands", |r| r.bands_slope_rad),
+    ("vanishing", |r| r.vanishing_slope_rad),
+];
+
+/// Where a run's rows go as they are made, in order. An error stops the run.
+pub trait RowSink {
+    /// One step's row.
+    fn step(&mut self, row: &StepRow) -> anyhow::Result<()>;
+    /// One processed frame's estimate rows (possibly none).
+    fn estimates(&mut self, rows: &[EstimateRow]) -> anyhow::Result<()>;
+}
+
+/// A sink that drops every row (the rows kept in the [`RunResult`] are all
+/// a caller needs).
+pub struct NoSink;
+
+impl RowSink for NoSink {
+    fn step(&mut self, _row: &StepRow) -> anyhow::Result<()> {
+        Ok(())
+    }
+    fn estimates(&mut self, _rows: &[EstimateRow]) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+/// How many rows a [`RunResult`] keeps in memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Keep {
+    /// Most step rows kept (at least 2).
+    pub max_steps: usize,
+    /// Most estimate rows kept (at least 2).
+    pub max_estimates: usize,
+}
+
+impl Keep {
+    /// Every row, however long the run.
+    pub const ALL: Keep = Keep {
+        max_steps: usize::MAX,
+        max_estimates: usize::MAX,
+    };
+    /// Enough for full-resolution figures and trial checks of runs up to
+    /// about 25 minutes at 20 steps per second; a few MiB.
+    pub const BOUNDED: Keep = Keep {
+        max_steps: 1 << 15,
+        max_estimates: 1 << 15,
+    };
+}
+
+/// An evenly thinned list: holds every `stride`-th item pushed, from the
+/// first; when it would pass `cap` items, it drops every other one and
+/// doubles the stride. Deterministic, constant memory.
+#[derive(Clone, Debug)]
+struct Thinned<T> {
+    items: Vec<T>,
+    stride: usize,
+    pushed: usize,
+    cap: usize,
+}
+
+impl<T: Copy> Thinned<T> {
+    fn new(cap: usize) -> Self {
+        Self {
+            items: Vec::new(),
+            stride: 1,
+            pushed: 0,
+            cap: cap.max(2),
+        }
+    }
+
+    fn push(&mut self, x: T) {
+        if self.pushed.is_multiple_of(self.stride) {
+            if self.items.len() == self.cap {
+                let mut k = 0;
+                self.items.retain(|_| {
+                    k += 1;
+                    k % 2 == 1
+                });
+                self.stride *= 2;
+                if !self.pushed.is_multiple_of(self.stride) {
+                    self.pushed += 1;
+                    return;
+                }
+            }
+            self.items.push(x);
+        }
+        self.pushed += 1;
+    }
+
+    /// Whether the last item pushed is among those kept.
+    fn holds_last(&self) -> bool {
+        self.pushed > 0 && (self.pushed - 1).is_multiple_of(self.stride)
+    }
+}
+
+/// Statistics over every row of a run, in constant memory: what
+/// `summary.json` reports.
+#[derive(Clone, Debug, Default)]
+pub struct RunStats {
+    /// Step rows seen.
+    pub steps: usize,
+    /// Steps on terrain flatter than [`LEVEL_SLOPE_DEG`].
+    pub level_steps: usize,
+    /// Largest |roll| over the steps, degrees.
+    pub max_abs_roll_deg: f64,
+    /// Largest |pitch| over the steps, degrees.
+    pub max_abs_pitch_deg: f64,
+    /// The last step's row.
+    pub last_step: Option<StepRow>,
+    /// Estimate rows seen.
+    pub estimates: usize,
+    /// Accuracy of the slopes the controller used.
+    pub used: crate::stats::AccuracyAcc,
+    /// Accuracy of each of [`ESTIMATORS`], in that order.
+    pub by_estimator: [crate::stats::AccuracyAcc; ESTIMATORS.len()],
+}
+
+impl RunStats {
+    /// Folds in one step.
+    pub fn push_step(&mut self, r: &StepRow) {
+        self.steps += 1;
+        if r.terrain_slope_rad.to_degrees() < LEVEL_SLOPE_DEG {
+            self.level_steps += 1;
+        }
+        self.max_abs_roll_deg = self.max_abs_roll_deg.max(r.state.roll_rad.to_degrees().abs());
+        self.max_abs_pitch_deg = self
+            .max_abs_pitch_deg
+            .max(r.state.pitch_rad.to_degrees().abs());
+        self.last_step = Some(*r);
+    }
+
+    /// Folds in one estimate.
+    pub fn push_estimate(&mut self, r: &EstimateRow) {
+        self.estimates += 1;
+        let t = r.truth_rad.to_degrees();
+        self.used.push(t, r.slope_rad.to_degrees());
+        for (acc, (_, pick)) in self.by_estimator.iter_mut().zip(ESTIMATORS) {
+            acc.push(t, pick(r).to_degrees());
+        }
+    }
+
+    /// Fraction of steps on level terrain.
+    pub fn time_on_level_frac(&self) -> f64 {
+        self.level_steps as f64 / self.steps.max(1) as f64
+    }
 }
 
 /// Travel between two points of the rover's own track, metres.
@@ -224,16 +402,29 @@ pub fn simulate(
     simulate_with_tracks(sc, world, &mut tracks, observer)
 }
 
-/// [`simulate`] on a track set that outlives the run (start it from
-/// [`worlds::World::tracks`] or [`worlds::World::empty_tracks`]): frames
-/// show `tracks`, and with `rover.leaves_tracks` the rover's ruts are
-/// added to it, so a later run given the same set sees them. Runs sharing a
-/// set run one after the other, so results stay deterministic.
+/// [`simulate_into`] with no sink, keeping every row.
 pub fn simulate_with_tracks(
     sc: &Scenario,
     world: &worlds::World,
     tracks: &mut worlds::Tracks,
     observer: &mut dyn Observer,
+) -> Result<RunResult, RunError> {
+    simulate_into(sc, world, tracks, observer, &mut NoSink, Keep::ALL)
+}
+
+/// Runs a scenario on a track set that outlives the run (start it from
+/// [`worlds::World::tracks`] or [`worlds::World::empty_tracks`]): frames
+/// show `tracks`, and with `rover.leaves_tracks` the rover's ruts are
+/// added to it, so a later run given the same set sees them. Runs sharing a
+/// set run one after the other, so results stay deterministic. Every row
+/// goes to `sink` as it is made; the result keeps at most `keep` rows.
+pub fn simulate_into(
+    sc: &Scenario,
+    world: &worlds::World,
+    tracks: &mut worlds::Tracks,
+    observer: &mut dyn Observer,
+    sink: &mut dyn RowSink,
+    keep: Keep,
 ) -> Result<RunResult, RunError> {
     let controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
     let vparams = estimator_params(sc);
@@ -263,8 +454,9 @@ pub fn simulate_with_tracks(
     let n_steps = (sc.duration_s / sc.dt_s).round().max(1.0) as usize;
     let steps_per_frame = ((1.0 / sc.control.rate_hz) / sc.dt_s).round().max(1.0) as usize;
 
-    let mut steps = Vec::with_capacity(n_steps + 1);
-    let mut estimates = Vec::new();
+    let mut steps = Thinned::new(keep.max_steps);
+    let mut estimates = Thinned::new(keep.max_estimates);
+    let mut stats = RunStats::default();
     let mut cmd = 0.0;
     // The controller's one piece of state: its last output (lock-previous).
     let mut memory = nav::Memory::default();
@@ -354,7 +546,11 @@ pub fn simulate_with_tracks(
                     roll_measured_rad: measured.roll_rad,
                 });
             }
-            estimates.extend_from_slice(&rows);
+            sink.estimates(&rows).map_err(RunError::Sink)?;
+            for r in &rows {
+                stats.push_estimate(r);
+                estimates.push(*r);
+            }
             frames += 1;
         }
         if let Some(d) = &sc.drive {
@@ -378,6 +574,8 @@ pub fn simulate_with_tracks(
             terrain_slope_rad: terrain_slope_rad(world, state.position_in_world),
         };
         observer.on_step(&row);
+        sink.step(&row).map_err(RunError::Sink)?;
+        stats.push_step(&row);
         steps.push(row);
         if outcome.is_some() || i >= n_steps {
             break;
@@ -420,10 +618,19 @@ pub fn simulate_with_tracks(
         }
         i += 1;
     }
+    let steps_stride = steps.stride;
+    let holds_last = steps.holds_last();
+    let mut steps = steps.items;
+    if let (false, Some(last)) = (holds_last, stats.last_step) {
+        steps.push(last);
+    }
     Ok(RunResult {
         outcome: outcome.unwrap_or(Outcome::Completed),
         steps,
-        estimates,
+        estimates: estimates.items,
+        steps_stride,
+        estimates_stride: estimates.stride,
+        stats,
         sim_time_s: t_s,
         distance_m,
         frames,
@@ -684,4 +891,31 @@ fn pure_pursuit(
         speed_m_s * curvature
     };
     (rate, false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Thinned;
+
+    #[test]
+    fn thinned_keeps_every_stride_th_item_within_its_cap() {
+        let mut checked = 0;
+        for cap in [2usize, 3, 4, 7, 16] {
+            for n in [0usize, 1, 2, 5, 16, 17, 100, 1000] {
+                let mut t = Thinned::new(cap);
+                for i in 0..n {
+                    t.push(i);
+                }
+                assert!(t.items.len() <= cap, "cap {cap} n {n}: {}", t.items.len());
+                let want: Vec<usize> = (0..n).step_by(t.stride).collect();
+                assert_eq!(t.items, want, "cap {cap} n {n} stride {}", t.stride);
+                assert_eq!(t.holds_last(), n > 0 && want.last() == Some(&(n - 1)));
+                if n <= cap {
+                    assert_eq!(t.stride, 1, "cap {cap} n {n}");
+                }
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 40);
+    }
 }

@@ -30,61 +30,109 @@ pub struct Accuracy {
     pub truth_max_deg: Option<f64>,
 }
 
-/// Computes [`Accuracy`] over `(truth_deg, estimate_deg)` pairs.
+/// Computes [`Accuracy`] over `(truth_deg, estimate_deg)` pairs, in one
+/// pass with [`AccuracyAcc`].
 pub fn accuracy(pairs: impl IntoIterator<Item = (f64, f64)>) -> Accuracy {
-    let v: Vec<(f64, f64)> = pairs
-        .into_iter()
-        .filter(|(t, e)| t.is_finite() && e.is_finite())
-        .collect();
-    let n = v.len();
-    let nf = n as f64;
-    let some = |x: f64| if x.is_finite() { Some(x) } else { None };
-    if n == 0 {
-        return Accuracy {
-            n,
-            correlation: None,
-            fit_slope: None,
-            fit_intercept_deg: None,
-            error_mean_deg: None,
-            error_std_deg: None,
-            truth_min_deg: None,
-            truth_max_deg: None,
-        };
+    let mut acc = AccuracyAcc::default();
+    for (t, e) in pairs {
+        acc.push(t, e);
     }
-    let mt = v.iter().map(|p| p.0).sum::<f64>() / nf;
-    let me = v.iter().map(|p| p.1).sum::<f64>() / nf;
-    let (mut stt, mut see, mut ste) = (0.0, 0.0, 0.0);
-    for &(t, e) in &v {
-        stt += (t - mt) * (t - mt);
-        see += (e - me) * (e - me);
-        ste += (t - mt) * (e - me);
-    }
-    let err_mean = v.iter().map(|p| p.1 - p.0).sum::<f64>() / nf;
-    let err_var = v
-        .iter()
-        .map(|p| (p.1 - p.0 - err_mean).powi(2))
-        .sum::<f64>()
-        / nf;
-    let (correlation, fit_slope, fit_intercept_deg) = if n >= 2 && stt > 0.0 {
-        let slope = ste / stt;
-        let r = if see > 0.0 {
-            some(ste / (stt * see).sqrt())
+    acc.finish()
+}
+
+/// A running [`Accuracy`]: constant memory however many pairs are pushed,
+/// so a run of any length can be summarised while it streams its rows to
+/// disk. Means and centred sums are updated with Welford's recurrences
+/// (B. P. Welford, "Note on a method for calculating corrected sums of
+/// squares and products", Technometrics 4(3), 1962), which stay accurate
+/// where the textbook sums of squares cancel.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AccuracyAcc {
+    n: usize,
+    mean_t: f64,
+    mean_e: f64,
+    mean_d: f64,
+    /// Centred sums: truth², estimate², truth·estimate, error².
+    s_tt: f64,
+    s_ee: f64,
+    s_te: f64,
+    s_dd: f64,
+    min_t: f64,
+    max_t: f64,
+}
+
+impl AccuracyAcc {
+    /// Adds one pair; pairs with a non-finite member are skipped.
+    pub fn push(&mut self, truth_deg: f64, estimate_deg: f64) {
+        let (t, e) = (truth_deg, estimate_deg);
+        if !(t.is_finite() && e.is_finite()) {
+            return;
+        }
+        if self.n == 0 {
+            self.min_t = t;
+            self.max_t = t;
         } else {
-            None
+            self.min_t = self.min_t.min(t);
+            self.max_t = self.max_t.max(t);
+        }
+        self.n += 1;
+        let nf = self.n as f64;
+        let dt = t - self.mean_t;
+        self.mean_t += dt / nf;
+        let de = e - self.mean_e;
+        self.mean_e += de / nf;
+        self.s_tt += dt * (t - self.mean_t);
+        self.s_ee += de * (e - self.mean_e);
+        self.s_te += dt * (e - self.mean_e);
+        let d = e - t;
+        let dd = d - self.mean_d;
+        self.mean_d += dd / self.n as f64;
+        self.s_dd += dd * (d - self.mean_d);
+    }
+
+    /// Pairs pushed so far (finite ones).
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// The statistics of the pairs pushed so far.
+    pub fn finish(&self) -> Accuracy {
+        let n = self.n;
+        let nf = n as f64;
+        let some = |x: f64| if x.is_finite() { Some(x) } else { None };
+        if n == 0 {
+            return Accuracy {
+                n,
+                correlation: None,
+                fit_slope: None,
+                fit_intercept_deg: None,
+                error_mean_deg: None,
+                error_std_deg: None,
+                truth_min_deg: None,
+                truth_max_deg: None,
+            };
+        }
+        let (correlation, fit_slope, fit_intercept_deg) = if n >= 2 && self.s_tt > 0.0 {
+            let slope = self.s_te / self.s_tt;
+            let r = if self.s_ee > 0.0 {
+                some(self.s_te / (self.s_tt * self.s_ee).sqrt())
+            } else {
+                None
+            };
+            (r, some(slope), some(self.mean_e - slope * self.mean_t))
+        } else {
+            (None, None, None)
         };
-        (r, some(slope), some(me - slope * mt))
-    } else {
-        (None, None, None)
-    };
-    Accuracy {
-        n,
-        correlation,
-        fit_slope,
-        fit_intercept_deg,
-        error_mean_deg: some(err_mean),
-        error_std_deg: some(err_var.sqrt()),
-        truth_min_deg: v.iter().map(|p| p.0).reduce(f64::min),
-        truth_max_deg: v.iter().map(|p| p.0).reduce(f64::max),
+        Accuracy {
+            n,
+            correlation,
+            fit_slope,
+            fit_intercept_deg,
+            error_mean_deg: some(self.mean_d),
+            error_std_deg: some((self.s_dd.max(0.0) / nf).sqrt()),
+            truth_min_deg: Some(self.min_t),
+            truth_max_deg: Some(self.max_t),
+        }
     }
 }
 
@@ -112,5 +160,46 @@ mod tests {
         assert_eq!(a.error_mean_deg, Some(1.0));
         assert_eq!(a.error_std_deg, Some(0.0));
         assert_eq!(accuracy([]).n, 0);
+    }
+
+    /// The textbook two-pass formulas, as an independent reference.
+    fn two_pass(v: &[(f64, f64)]) -> (f64, f64, f64, f64) {
+        let nf = v.len() as f64;
+        let mt = v.iter().map(|p| p.0).sum::<f64>() / nf;
+        let me = v.iter().map(|p| p.1).sum::<f64>() / nf;
+        let (mut stt, mut see, mut ste) = (0.0, 0.0, 0.0);
+        for &(t, e) in v {
+            stt += (t - mt) * (t - mt);
+            see += (e - me) * (e - me);
+            ste += (t - mt) * (e - me);
+        }
+        let dm = v.iter().map(|p| p.1 - p.0).sum::<f64>() / nf;
+        let dv = v.iter().map(|p| (p.1 - p.0 - dm).powi(2)).sum::<f64>() / nf;
+        (ste / (stt * see).sqrt(), ste / stt, dm, dv.sqrt())
+    }
+
+    #[test]
+    fn running_sums_match_two_pass_formulas() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut checked = 0;
+        for len in [2usize, 3, 10, 1000, 100_000] {
+            // An offset far from zero is where one-pass sums of squares fail.
+            let v: Vec<(f64, f64)> = (0..len)
+                .map(|_| {
+                    let t = 1.0e4 + rng.random_range(-10.0..10.0);
+                    (t, 0.9 * t + rng.random_range(-2.0..2.0))
+                })
+                .collect();
+            let a = accuracy(v.iter().copied());
+            let (r, slope, dm, ds) = two_pass(&v);
+            let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * (1.0 + y.abs());
+            assert!(close(a.correlation.unwrap(), r), "n {len}: r");
+            assert!(close(a.fit_slope.unwrap(), slope), "n {len}: slope");
+            assert!(close(a.error_mean_deg.unwrap(), dm), "n {len}: mean");
+            assert!(close(a.error_std_deg.unwrap(), ds), "n {len}: std");
+            checked += 1;
+        }
+        assert_eq!(checked, 5);
     }
 }
