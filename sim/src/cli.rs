@@ -832,7 +832,10 @@ struct FileEstimate {
 
 /// A working-resolution estimate with its size and cell coordinates in the
 /// original image's pixels.
-fn in_original_px(est: &vision::FrameEstimate, p: &crate::picture::Picture) -> vision::FrameEstimate {
+fn in_original_px(
+    est: &vision::FrameEstimate,
+    p: &crate::picture::Picture,
+) -> vision::FrameEstimate {
     let mut e = est.clone();
     e.width = p.width_px;
     e.height = p.height_px;

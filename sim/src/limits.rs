@@ -7,7 +7,8 @@
 //! limit it breaks. The limits (also listed in `scenarios/README.md`):
 //!
 //! - at most [`MAX_STEPS`] simulation steps (`duration_s / dt_s`): the run
-//!   keeps one row per step, so more is a typo, not an experiment;
+//!   writes one row per step to disk (tens of GB at that count), so more
+//!   is a typo, not an experiment;
 //! - `rover.speed_m_s` at most [`MAX_SPEED_M_S`] (a fast snowmobile is
 //!   ~30 m/s) and `rover.max_yaw_rate_deg_s` at most [`MAX_YAW_RATE_DEG_S`];
 //! - a camera that can see the ground: on level ground the lowest image row
@@ -47,18 +48,6 @@ pub fn check(sc: &Scenario) -> Result<()> {
             sc.dt_s
         );
     }
-    if sc.rover.speed_m_s > MAX_SPEED_M_S {
-        bail!(
-            "{f}: `rover.speed_m_s` ({}) is above {MAX_SPEED_M_S} m/s",
-            sc.rover.speed_m_s
-        );
-    }
-    if sc.rover.max_yaw_rate_deg_s > MAX_YAW_RATE_DEG_S {
-        bail!(
-            "{f}: `rover.max_yaw_rate_deg_s` ({}) is above {MAX_YAW_RATE_DEG_S} deg/s",
-            sc.rover.max_yaw_rate_deg_s
-        );
-    }
     let c = &sc.camera;
     let k = crate::camera::Intrinsics::from_hfov(c.width_px, c.height_px, c.hfov_deg);
     let half_vfov_deg = (0.5 * f64::from(c.height_px) / k.fy_px).atan().to_degrees();
@@ -75,26 +64,46 @@ pub fn check(sc: &Scenario) -> Result<()> {
             c.pitch_down_deg
         );
     }
-    if c.height_m > MAX_CAMERA_HEIGHT_M {
-        bail!(
-            "{f}: `camera.height_m` ({}) is above {MAX_CAMERA_HEIGHT_M} m",
-            c.height_m
-        );
-    }
-    if c.pixel_noise_std > MAX_PIXEL_NOISE_STD {
-        bail!(
-            "{f}: `camera.pixel_noise_std` ({}) is larger than the whole gray range (at most {MAX_PIXEL_NOISE_STD})",
-            c.pixel_noise_std
-        );
-    }
+    // Upper bounds: key, value, largest allowed, what passing it means.
     let s = &sc.sensor;
-    for (key, v) in [
-        ("sensor.roll_noise_std_deg", s.roll_noise_std_deg),
-        ("sensor.pitch_noise_std_deg", s.pitch_noise_std_deg),
-        ("sensor.yaw_noise_std_deg", s.yaw_noise_std_deg),
-    ] {
-        if v > MAX_ATTITUDE_NOISE_STD_DEG {
-            bail!("{f}: `{key}` ({v}) is above {MAX_ATTITUDE_NOISE_STD_DEG} deg: the noise would swamp any attitude");
+    let noise = "the noise would swamp any attitude";
+    let bounds: [(&str, f64, f64, &str); 7] = [
+        ("rover.speed_m_s", sc.rover.speed_m_s, MAX_SPEED_M_S, "m/s"),
+        (
+            "rover.max_yaw_rate_deg_s",
+            sc.rover.max_yaw_rate_deg_s,
+            MAX_YAW_RATE_DEG_S,
+            "deg/s",
+        ),
+        ("camera.height_m", c.height_m, MAX_CAMERA_HEIGHT_M, "m"),
+        (
+            "camera.pixel_noise_std",
+            c.pixel_noise_std,
+            MAX_PIXEL_NOISE_STD,
+            "gray levels: larger than the whole gray range",
+        ),
+        (
+            "sensor.roll_noise_std_deg",
+            s.roll_noise_std_deg,
+            MAX_ATTITUDE_NOISE_STD_DEG,
+            noise,
+        ),
+        (
+            "sensor.pitch_noise_std_deg",
+            s.pitch_noise_std_deg,
+            MAX_ATTITUDE_NOISE_STD_DEG,
+            noise,
+        ),
+        (
+            "sensor.yaw_noise_std_deg",
+            s.yaw_noise_std_deg,
+            MAX_ATTITUDE_NOISE_STD_DEG,
+            noise,
+        ),
+    ];
+    for (key, v, max, what) in bounds {
+        if v > max {
+            bail!("{f}: `{key}` ({v}) is above {max} ({what})");
         }
     }
     Ok(())

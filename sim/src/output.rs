@@ -23,8 +23,8 @@ use serde_json::json;
 
 use crate::config::Scenario;
 use crate::plot;
-pub use crate::run::{Pick, ESTIMATORS, LEVEL_SLOPE_DEG};
 use crate::run::{EstimateRow, RowSink, RunResult, StepRow};
+pub use crate::run::{Pick, ESTIMATORS, LEVEL_SLOPE_DEG};
 use crate::stats::{self, Accuracy};
 
 /// The header of `path.csv`.
@@ -137,7 +137,11 @@ impl CsvFile {
     fn create(path: PathBuf, header: &str) -> Result<Self> {
         let tmp = path.with_extension("tmp");
         let f = std::fs::File::create(&tmp).with_context(|| {
-            format!("cannot write {} (through {})", path.display(), tmp.display())
+            format!(
+                "cannot write {} (through {})",
+                path.display(),
+                tmp.display()
+            )
         })?;
         let mut me = Self {
             path,

@@ -7,8 +7,10 @@
 //! resolution and the integer factor `scale` by which it was reduced (1 when
 //! the image fits). Images above the cap are reduced by the smallest integer
 //! factor k that brings them under it, with a k×k box (area) filter: working
-//! pixel (u, v) is the mean of original pixels [k·u, k·u + k) × [k·v, k·v + k),
-//! so its centre lies at original pixel k·u + (k − 1)/2 ([`Picture::to_original_px`]).
+//! pixel (i, j) is the mean of original pixels [k·i, k·i + k) × [k·j, k·j + k).
+//! With the project's pixel convention (pixel i covers [i, i + 1)), a
+//! working-resolution coordinate x is the original coordinate k·x
+//! ([`Picture::to_original_px`]).
 //! The last `width mod k` columns and `height mod k` rows are not used.
 //!
 //! Memory: images up to [`MAX_DECODE_PIXELS`] are decoded whole (at most a
@@ -51,11 +53,10 @@ pub struct Picture {
 }
 
 impl Picture {
-    /// A working-resolution coordinate in original pixels (pixel centres at
-    /// integers on both).
+    /// A working-resolution coordinate (pixel i covering [i, i + 1)) in
+    /// original pixels.
     pub fn to_original_px(&self, working_px: f64) -> f64 {
-        let k = f64::from(self.scale);
-        k * working_px + 0.5 * (k - 1.0)
+        f64::from(self.scale) * working_px
     }
 }
 
@@ -65,11 +66,19 @@ pub fn reduction_factor(width_px: u32, height_px: u32, max_pixels: u64) -> u32 {
     if w * h <= max_pixels {
         return 1;
     }
-    let mut k = ((w * h) as f64 / max_pixels.max(1) as f64).sqrt().floor().max(1.0) as u64;
-    while (w / k) * (h / k) > max_pixels {
-        k += 1;
+    // ⌊w/k⌋·⌊h/k⌋ never grows with k: bisect for the first k that fits
+    // (k = max(w, h) always does: at most one pixel).
+    let fits = |k: u64| (w / k) * (h / k) <= max_pixels;
+    let (mut lo, mut hi) = (1u64, w.max(h));
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if fits(mid) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
     }
-    k as u32
+    lo as u32
 }
 
 /// Reads `path` and brings it under `max_pixels` (see the module doc).
@@ -174,12 +183,8 @@ pub fn jpeg_is_complete(bytes: &[u8]) -> bool {
 fn reduce_png_by_rows(path: &Path, w: u32, h: u32, k: u32) -> Result<image::RgbImage> {
     let shown = path.display();
     let f = std::fs::File::open(path).with_context(|| format!("{shown}: cannot open"))?;
-    let mut dec = png::Decoder::new_with_limits(
-        BufReader::new(f),
-        png::Limits {
-            bytes: 256 << 20,
-        },
-    );
+    let mut dec =
+        png::Decoder::new_with_limits(BufReader::new(f), png::Limits { bytes: 256 << 20 });
     dec.set_transformations(png::Transformations::normalize_to_color8());
     let mut reader = dec
         .read_info()
@@ -201,10 +206,7 @@ fn reduce_png_by_rows(path: &Path, w: u32, h: u32, k: u32) -> Result<image::RgbI
     {
         let data = row.data();
         match channels {
-            1 | 2 => red.push_rgb_row(
-                data.chunks_exact(channels)
-                    .flat_map(|p| [p[0], p[0], p[0]]),
-            ),
+            1 | 2 => red.push_rgb_row(data.chunks_exact(channels).flat_map(|p| [p[0], p[0], p[0]])),
             _ => red.push_rgb_row(data.chunks_exact(channels).flat_map(|p| [p[0], p[1], p[2]])),
         }
         rows += 1;
@@ -278,12 +280,21 @@ mod tests {
     #[test]
     fn reduction_factor_is_the_smallest_that_fits() {
         let mut checked = 0;
-        for (w, h) in [(640u32, 480u32), (4000, 3000), (20000, 20000), (1, 100_000), (7, 3)] {
+        for (w, h) in [
+            (640u32, 480u32),
+            (4000, 3000),
+            (20000, 20000),
+            (1, 100_000),
+            (7, 3),
+        ] {
             for max in [1u64, 100, 300_000, 4_000_000] {
                 let k = reduction_factor(w, h, max);
                 let fits = |k: u32| u64::from(w / k) * u64::from(h / k) <= max;
                 assert!(fits(k), "{w}x{h} max {max}: k {k}");
-                assert!(k == 1 || !fits(k - 1), "{w}x{h} max {max}: k {k} not smallest");
+                assert!(
+                    k == 1 || !fits(k - 1),
+                    "{w}x{h} max {max}: k {k} not smallest"
+                );
                 checked += 1;
             }
         }
@@ -313,7 +324,8 @@ mod tests {
             height_px: 4,
             scale: 2,
         };
-        assert_eq!(p.to_original_px(0.0), 0.5);
-        assert_eq!(p.to_original_px(1.0), 2.5);
+        // The centre of working pixel 0 is the centre of original block [0, 2).
+        assert_eq!(p.to_original_px(0.5), 1.0);
+        assert_eq!(p.to_original_px(1.5), 3.0);
     }
 }

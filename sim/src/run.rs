@@ -348,7 +348,9 @@ impl RunStats {
         if r.terrain_slope_rad.to_degrees() < LEVEL_SLOPE_DEG {
             self.level_steps += 1;
         }
-        self.max_abs_roll_deg = self.max_abs_roll_deg.max(r.state.roll_rad.to_degrees().abs());
+        self.max_abs_roll_deg = self
+            .max_abs_roll_deg
+            .max(r.state.roll_rad.to_degrees().abs());
         self.max_abs_pitch_deg = self
             .max_abs_pitch_deg
             .max(r.state.pitch_rad.to_degrees().abs());

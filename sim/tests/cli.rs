@@ -53,9 +53,10 @@ fn run_texts(tag: &str, world: &str, scenario: &str) -> (Output, PathBuf) {
     (o, out)
 }
 
-fn assert_bad(tag: &str, world: &str, scenario: &str, must_mention: &[&str]) {
-    let (o, out) = run_texts(tag, world, scenario);
-    let e = stderr(&o);
+/// A refused command: a non-zero exit that is not a panic, an error that
+/// mentions every one of `must_mention`, and no `summary.json` in `out`.
+fn assert_refused(tag: &str, o: &Output, out: &Path, must_mention: &[&str]) {
+    let e = stderr(o);
     assert!(!o.status.success(), "{tag}: succeeded");
     assert_ne!(o.status.code(), Some(101), "{tag}: panicked: {e}");
     assert!(!e.contains("panicked"), "{tag}: panicked: {e}");
@@ -66,6 +67,11 @@ fn assert_bad(tag: &str, world: &str, scenario: &str, must_mention: &[&str]) {
         !out.join("summary.json").exists(),
         "{tag}: left a summary.json"
     );
+}
+
+fn assert_bad(tag: &str, world: &str, scenario: &str, must_mention: &[&str]) {
+    let (o, out) = run_texts(tag, world, scenario);
+    assert_refused(tag, &o, &out, must_mention);
 }
 
 #[test]
@@ -517,15 +523,7 @@ fn run_set_overrides() {
         ("no_equals", "seed", "seed"),
     ] {
         let (o, out) = run(tag, &[set]);
-        let e = stderr(&o);
-        assert!(!o.status.success(), "{tag}: succeeded");
-        assert_ne!(o.status.code(), Some(101), "{tag}: panicked: {e}");
-        assert!(!e.contains("panicked"), "{tag}: {e}");
-        assert!(e.contains(key), "{tag}: error does not name {key:?}: {e}");
-        assert!(
-            !out.join("summary.json").exists(),
-            "{tag}: left a summary.json"
-        );
+        assert_refused(tag, &o, &out, &[key]);
         assert!(!out.join("path.csv").exists(), "{tag}: wrote path.csv");
     }
 }
@@ -542,12 +540,6 @@ fn trials_set_bad_key_writes_nothing() {
         "--set",
         "vision.estimator=nonsense",
     ]);
-    let e = stderr(&o);
-    assert!(!o.status.success());
-    assert_ne!(o.status.code(), Some(101), "panicked: {e}");
-    assert!(
-        e.contains("vision.estimator") && e.contains("trial1.toml"),
-        "{e}"
-    );
+    assert_refused("trials", &o, &out, &["vision.estimator", "trial1.toml"]);
     assert!(!out.exists(), "wrote {}", out.display());
 }

@@ -35,7 +35,13 @@ fn stripes(w: u32, h: u32, angle_deg: f64, period_px: f64) -> image::GrayImage {
 }
 
 fn vision_json(path: &Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec!["vision", "--json", "--mask", "paper", path.to_str().unwrap()];
+    let mut args = vec![
+        "vision",
+        "--json",
+        "--mask",
+        "paper",
+        path.to_str().unwrap(),
+    ];
     args.extend_from_slice(extra);
     let o = sim(&args);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -54,7 +60,10 @@ fn check_reduced(j: &serde_json::Value, w: u32, h: u32, scale: u64, angle_deg: f
     let mut near = 0;
     for c in cells {
         let (u, v) = (c["u_px"].as_f64().unwrap(), c["v_px"].as_f64().unwrap());
-        assert!((0.0..w as f64).contains(&u) && (0.0..h as f64).contains(&v), "{c}");
+        assert!(
+            (0.0..w as f64).contains(&u) && (0.0..h as f64).contains(&v),
+            "{c}"
+        );
         if (c["angle_deg"].as_f64().unwrap() - angle_deg).abs() < 3.0 {
             near += 1;
         }
@@ -115,7 +124,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= u32::from(b);
         for _ in 0..8 {
-            c = if c & 1 == 1 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            c = if c & 1 == 1 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -141,7 +154,10 @@ fn headers_that_promise_more_than_the_file_holds_are_named_errors() {
         .unwrap();
     let mut jpg = std::fs::read(&jpg_small).unwrap();
     // The SOF0 segment: FF C0, length (2), precision (1), height, width.
-    let sof = jpg.windows(2).position(|w| w == [0xFF, 0xC0]).expect("SOF0");
+    let sof = jpg
+        .windows(2)
+        .position(|w| w == [0xFF, 0xC0])
+        .expect("SOF0");
     jpg[sof + 5..sof + 7].copy_from_slice(&60_000u16.to_be_bytes());
     jpg[sof + 7..sof + 9].copy_from_slice(&60_000u16.to_be_bytes());
     let liar_jpg = d.join("liar.jpg");

@@ -32,7 +32,10 @@ fn scenario(duration_s: f64) -> (sim::config::Scenario, worlds::World) {
 
 /// Rows compared bit for bit (NaN fields compare equal to themselves).
 fn same<T: std::fmt::Debug>(a: &[T], b: &[T]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| format!("{x:?}") == format!("{y:?}"))
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(x, y)| format!("{x:?}") == format!("{y:?}"))
 }
 
 /// A sink that keeps every row, as an independent record of the run.
@@ -63,10 +66,20 @@ fn thinned_runs_keep_an_even_sample_and_the_same_summary() {
     };
     let mut all = All::default();
     let mut tracks = world.tracks().clone();
-    let thin =
-        run::simulate_into(&sc, &world, &mut tracks, &mut run::NoObserver, &mut all, keep)
-            .expect("run");
-    assert!(full.steps.len() > 4 * keep.max_steps, "{} steps", full.steps.len());
+    let thin = run::simulate_into(
+        &sc,
+        &world,
+        &mut tracks,
+        &mut run::NoObserver,
+        &mut all,
+        keep,
+    )
+    .expect("run");
+    assert!(
+        full.steps.len() > 4 * keep.max_steps,
+        "{} steps",
+        full.steps.len()
+    );
     assert!(
         full.estimates.len() > 4 * keep.max_estimates,
         "{} estimates",
@@ -82,14 +95,22 @@ fn thinned_runs_keep_an_even_sample_and_the_same_summary() {
     if !(full.steps.len() - 1).is_multiple_of(thin.steps_stride) {
         want_steps.push(*full.steps.last().unwrap());
     }
-    assert!(same(&thin.steps, &want_steps), "stride {}", thin.steps_stride);
+    assert!(
+        same(&thin.steps, &want_steps),
+        "stride {}",
+        thin.steps_stride
+    );
     let want_est: Vec<EstimateRow> = full
         .estimates
         .iter()
         .step_by(thin.estimates_stride)
         .copied()
         .collect();
-    assert!(same(&thin.estimates, &want_est), "stride {}", thin.estimates_stride);
+    assert!(
+        same(&thin.estimates, &want_est),
+        "stride {}",
+        thin.estimates_stride
+    );
     assert!(thin.steps_stride > 1 && thin.estimates_stride > 1);
     // The summary comes from statistics over every row: the same bytes.
     assert_eq!(
@@ -108,8 +129,14 @@ fn thinned_runs_keep_an_even_sample_and_the_same_summary() {
         (Some(a), Some(b)) => (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
         (a, b) => a.is_none() && b.is_none(),
     };
-    assert!(close(got.correlation, acc.correlation), "{got:?} vs {acc:?}");
-    assert!(close(got.error_std_deg, acc.error_std_deg), "{got:?} vs {acc:?}");
+    assert!(
+        close(got.correlation, acc.correlation),
+        "{got:?} vs {acc:?}"
+    );
+    assert!(
+        close(got.error_std_deg, acc.error_std_deg),
+        "{got:?} vs {acc:?}"
+    );
     let max_roll = full
         .steps
         .iter()
@@ -148,17 +175,29 @@ fn streamed_csv_files_hold_every_row_and_agree_with_the_summary() {
     let est = std::fs::read_to_string(dir.join("estimates.csv")).unwrap();
     assert_eq!(path.lines().count() - 1, res.stats.steps);
     assert_eq!(est.lines().count() - 1, res.stats.estimates);
-    assert!(res.stats.estimates > 500, "{} estimates", res.stats.estimates);
+    assert!(
+        res.stats.estimates > 500,
+        "{} estimates",
+        res.stats.estimates
+    );
     // No temporary file is left once the run has ended.
     for f in std::fs::read_dir(&dir).unwrap() {
         let name = f.unwrap().file_name();
-        assert!(!name.to_string_lossy().ends_with(".tmp"), "{name:?} left behind");
+        assert!(
+            !name.to_string_lossy().ends_with(".tmp"),
+            "{name:?} left behind"
+        );
     }
     let (t, e) = (column(&est, "truth_deg"), column(&est, "slope_deg"));
     let acc = sim::stats::accuracy(t.into_iter().zip(e));
     let s = &summary["accuracy"];
     assert_eq!(s["n"].as_u64().unwrap() as usize, acc.n);
-    for key in ["correlation", "fit_slope", "error_mean_deg", "error_std_deg"] {
+    for key in [
+        "correlation",
+        "fit_slope",
+        "error_mean_deg",
+        "error_std_deg",
+    ] {
         let got = s[key].as_f64().unwrap();
         let want = match key {
             "correlation" => acc.correlation,
@@ -167,7 +206,10 @@ fn streamed_csv_files_hold_every_row_and_agree_with_the_summary() {
             _ => acc.error_std_deg,
         }
         .unwrap();
-        assert!((got - want).abs() <= 1e-9 * (1.0 + want.abs()), "{key}: {got} vs {want}");
+        assert!(
+            (got - want).abs() <= 1e-9 * (1.0 + want.abs()),
+            "{key}: {got} vs {want}"
+        );
     }
     let roll = column(&path, "roll_deg")
         .into_iter()
