@@ -1,5 +1,6 @@
 //! Property tests over every parser and entry point: scenario TOML, world
-//! TOML, heightmap PNG, the FLL rule base, images, and `--set` overrides.
+//! TOML, heightmap PNG, the FLL rule base, images, `--set` overrides and
+//! campaign specs.
 //!
 //! Each target starts from valid input and mutates it (bytes, keys, numbers,
 //! nesting), or generates arbitrary input, and asserts that the result is a
@@ -40,6 +41,7 @@ const CASES_HEIGHTMAP: u32 = 600;
 const CASES_FLL: u32 = 1500;
 const CASES_IMAGE: u32 = 600;
 const CASES_SET: u32 = 1500;
+const CASES_SPEC: u32 = 1500;
 
 const WORLD: &str = r#"size_m = [24.0, 16.0]
 cell_m = 0.5
@@ -539,4 +541,79 @@ fn scenario_mutations_reach_both_outcomes() {
         }
     }
     assert!(ok >= 30 && err >= 30, "{ok} valid runs, {err} errors");
+}
+
+/// A valid campaign spec over the props scenario: every section used.
+const SPEC: &str = "scenario = \"s.toml\"
+name = \"props\"
+seeds = [1, 2]
+
+[set]
+duration_s = 1
+
+[grid]
+\"start.x_m\" = [2.0, 3.0]
+\"vision.estimator\" = [\"paper\", \"bands\"]
+
+[random]
+samples = 3
+seed = 7
+\"camera.pixel_noise_std\" = { uniform = [0.0, 8.0] }
+\"sensor.roll_bias_deg\" = { normal = [0.0, 0.5] }
+\"vision.striation_azimuth_deg\" = { choice = [80.0, 90.0] }
+
+[report]
+success = [\"outcome == completed\", \"final_pose.y_m >= 2\"]
+metrics = [\"accuracy.error_std_deg\", \"max_abs_roll_deg\"]
+plot = [\"success\"]
+heatmap = [\"start.x_m\", \"vision.estimator\"]
+bins = 5
+";
+
+/// Loads a spec file and, when it is valid, expands its plan and applies
+/// the first runs' overrides to the base scenario, as `sim sweep` does
+/// before it writes anything.
+fn load_spec(d: &Path, spec: &[u8]) -> Result<usize, String> {
+    std::fs::write(d.join("w.toml"), WORLD).unwrap();
+    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    let p = d.join("spec.toml");
+    std::fs::write(&p, spec).unwrap();
+    let spec = sim::sweep::spec::load(&p).map_err(|e| format!("{e:#}"))?;
+    let plan = sim::sweep::plan::expand(&spec, 1).map_err(|e| format!("{e:#}"))?;
+    for run in plan.runs.iter().take(3) {
+        let ovs: Vec<sim::config::Override> = run
+            .overrides(&plan)
+            .into_iter()
+            .map(|(key, value)| sim::config::Override { key, value })
+            .collect();
+        // A bad value is that run's error; it must still be a named one.
+        if let Err(e) = sim::config::load_scenario_with(&spec.scenario, &ovs) {
+            let e = format!("{e:#}");
+            if !named(&e) {
+                return Err(String::new());
+            }
+        }
+    }
+    Ok(plan.runs.len())
+}
+
+#[test]
+fn the_unmutated_spec_is_valid() {
+    let d = dir("spec-ok");
+    assert_eq!(load_spec(&d, SPEC.as_bytes()), Ok(2 * 2 * 3 * 2));
+}
+
+proptest! {
+    #![proptest_config(cases(CASES_SPEC))]
+    #[test]
+    fn spec_mutations_give_a_named_error_or_a_plan(ms in proptest::collection::vec(mutation(), 1..4)) {
+        let d = dir("spec");
+        let mut text = SPEC.to_owned();
+        for m in &ms {
+            text = String::from_utf8_lossy(&apply(&text, m)).into_owned();
+        }
+        if let Err(e) = load_spec(&d, text.as_bytes()) {
+            prop_assert!(named(&e), "empty error for {text:?}");
+        }
+    }
 }
