@@ -5,7 +5,7 @@
 //! reports errors with the file, key or line at fault. Progress bars appear
 //! only when stderr is a terminal. Nothing here changes simulation results.
 
-use std::io::{BufRead, IsTerminal, Write};
+use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -15,9 +15,11 @@ use clap::{Parser, Subcommand};
 use rayon::prelude::*;
 use serde_json::json;
 
-use crate::config::{self, Override, Scenario};
-use crate::record::{self, RecordingObserver, Sinks};
-use crate::run::{self, FrameRecord, Observer, RunResult, StepRow};
+use crate::config::{load, load_with, Override, Scenario};
+use crate::photo::{estimate_file, in_original_px, vision_json, FileEstimate, VisionOpts};
+use crate::record::Sinks;
+use crate::report::run_into;
+use crate::run::{self, RunResult};
 use crate::{output, render};
 
 /// Single-camera terrain-slope estimation and fuzzy navigation, simulated.
@@ -169,7 +171,7 @@ struct RunArgs {
     #[arg(long)]
     spawn: bool,
     /// Stream to a running viewer (default rerun+http://127.0.0.1:9876/proxy).
-    #[arg(long, num_args = 0..=1, default_missing_value = record::DEFAULT_CONNECT_URL)]
+    #[arg(long, num_args = 0..=1, default_missing_value = crate::record::DEFAULT_CONNECT_URL)]
     connect: Option<String>,
     /// Override a scenario key (repeatable): a dotted key and a TOML value
     /// (text that is not valid TOML is taken as a string), e.g.
@@ -238,169 +240,6 @@ pub fn run() -> Result<ExitCode> {
         } => cmd_bench(&scenario, json, reps.max(1)),
         Command::Sweep(a) => crate::sweep::run(a),
     }
-}
-
-/// Loads a scenario and builds its world.
-pub fn load(path: &Path) -> Result<(Scenario, worlds::World)> {
-    load_with(path, &[])
-}
-
-/// Loads a scenario with `--set` overrides and builds its world.
-pub fn load_with(path: &Path, overrides: &[Override]) -> Result<(Scenario, worlds::World)> {
-    let sc = config::load_scenario_with(path, overrides)?;
-    let world = worlds::World::new(sc.world.clone())
-        .with_context(|| format!("{}: invalid world", sc.world_path.display()))?;
-    Ok((sc, world))
-}
-
-/// A progress bar over simulated time, drawn only on a terminal.
-struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-    last: u64,
-}
-
-impl Progress {
-    fn new(label: &str, duration_s: f64) -> Self {
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let b = indicatif::ProgressBar::new(duration_s.ceil() as u64);
-            if let Ok(style) = indicatif::ProgressStyle::with_template(
-                "{prefix:>10} [{bar:40}] {pos}/{len} s sim time ({elapsed})",
-            ) {
-                b.set_style(style.progress_chars("=> "));
-            }
-            b.set_prefix(label.to_owned());
-            b
-        });
-        Self { bar, last: 0 }
-    }
-}
-
-impl Observer for Progress {
-    fn wants_frame(&self, _t_s: f64) -> bool {
-        false
-    }
-    fn on_step(&mut self, row: &StepRow) {
-        if let Some(b) = &self.bar {
-            let t = row.t_s as u64;
-            if t != self.last {
-                self.last = t;
-                b.set_position(t);
-            }
-        }
-    }
-}
-
-/// Keeps the processed frame nearest the middle of the run, for
-/// `frame.png` (Fig. 4c).
-struct FrameGrab {
-    target_t_s: f64,
-    /// Frames further than this from the target are not wanted, seconds.
-    window_s: f64,
-    best: Option<output::AnnotatedFrame>,
-}
-
-impl Observer for FrameGrab {
-    fn wants_frame(&self, t_s: f64) -> bool {
-        // The first frame (so a run that ends early still has one), then
-        // the frames around the middle of the run.
-        self.best.is_none() || (t_s - self.target_t_s).abs() <= self.window_s
-    }
-    fn on_frame(&mut self, f: &FrameRecord<'_>) {
-        let closer = self
-            .best
-            .as_ref()
-            .is_none_or(|b| (f.t_s - self.target_t_s).abs() < (b.t_s - self.target_t_s).abs());
-        if closer {
-            self.best = Some(output::AnnotatedFrame {
-                t_s: f.t_s,
-                gray: f.frame.gray.clone(),
-                rows: f.rows.to_vec(),
-                grid_cols: f.grid_cols,
-                command_deg_s: f.decision.map(|d| d.yaw_rate_deg_s),
-                roll_deg: f.roll_measured_rad.to_degrees(),
-            });
-        }
-    }
-}
-
-/// Fans one run's events out to several observers.
-struct Fan<'a>(Vec<&'a mut dyn Observer>);
-impl Observer for Fan<'_> {
-    fn wants_frame(&self, t_s: f64) -> bool {
-        self.0.iter().any(|o| o.wants_frame(t_s))
-    }
-    fn on_step(&mut self, row: &StepRow) {
-        for o in &mut self.0 {
-            o.on_step(row);
-        }
-    }
-    fn on_frame(&mut self, f: &FrameRecord<'_>) {
-        for o in &mut self.0 {
-            o.on_frame(f);
-        }
-    }
-}
-
-/// Runs one scenario into `dir` with the given recording sinks. The rows
-/// stream to `path.csv` and `estimates.csv` as the run goes; the returned
-/// result keeps at most [`run::Keep::BOUNDED`] of them (evenly thinned in
-/// longer runs), and its statistics cover every row.
-pub fn run_into(
-    sc: &Scenario,
-    world: &worlds::World,
-    dir: &Path,
-    sinks: &Sinks,
-    progress: bool,
-) -> Result<(RunResult, serde_json::Value)> {
-    output::begin(dir)?;
-    let mut rec =
-        record::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
-            recorder,
-            error: None,
-        });
-    let mut prog = if progress {
-        Some(Progress::new(&sc.name, sc.duration_s))
-    } else {
-        None
-    };
-    let mut grab = FrameGrab {
-        target_t_s: 0.5 * sc.duration_s,
-        window_s: 1.0 / sc.control.rate_hz,
-        best: None,
-    };
-    let mut obs: Vec<&mut dyn Observer> = vec![&mut grab];
-    if let Some(r) = rec.as_mut() {
-        obs.push(r);
-    }
-    if let Some(p) = prog.as_mut() {
-        obs.push(p);
-    }
-    let mut csv = output::CsvStreams::create(dir)?;
-    let mut tracks = world.tracks().clone();
-    let res = run::simulate_into(
-        sc,
-        world,
-        &mut tracks,
-        &mut Fan(obs),
-        &mut csv,
-        run::Keep::BOUNDED,
-    )
-    .with_context(|| format!("{}: run failed", sc.path.display()))?;
-    if let Some(p) = prog.and_then(|p| p.bar) {
-        p.finish_and_clear();
-    }
-    if let Some(r) = rec {
-        if let Some(e) = r.error {
-            return Err(e.context("recording failed"));
-        }
-        r.recorder.finish()?;
-    }
-    csv.commit()?;
-    if let Some(f) = &grab.best {
-        output::write_atomic(&dir.join("frame.png"), &output::annotated_frame_png(f)?)?;
-    }
-    let written = output::write_run(dir, sc, world, &res)?;
-    Ok((res, written.summary))
 }
 
 fn cmd_run(a: RunArgs) -> Result<ExitCode> {
@@ -694,77 +533,6 @@ fn save_image(img: &image::DynamicImage, out: &Path) -> Result<()> {
     output::write_atomic(out, &bytes.into_inner())
 }
 
-/// The `sim vision` JSON object of one image.
-pub fn vision_json(name: &str, est: &vision::FrameEstimate) -> serde_json::Value {
-    json!({
-        "image": name,
-        "width": est.width,
-        "height": est.height,
-        "mask_thresholds": [est.mask_thresholds[0], est.mask_thresholds[1]],
-        "mask_fraction": est.mask_fraction,
-        "cells": est.cells.iter().map(|c| json!({
-            "row": c.row,
-            "col": c.col,
-            "angle_deg": c.angle_rad.to_degrees(),
-            "confidence": c.confidence,
-            "u_px": c.u_px,
-            "v_px": c.v_px,
-        })).collect::<Vec<_>>(),
-    })
-}
-
-/// The estimator options of `sim vision`.
-struct VisionOpts {
-    mask: vision::MaskMode,
-    min_confidence: Option<f64>,
-    rows: usize,
-    cols: usize,
-    max_pixels: u64,
-}
-
-impl VisionOpts {
-    fn parse(mask: &str, min_confidence: Option<f64>, grid: &str) -> Result<Self> {
-        let mask = vision::MaskMode::from_name(mask)
-            .with_context(|| format!("--mask: expected `auto` or `paper`, got `{mask}`"))?;
-        if let Some(c) = min_confidence {
-            if !(0.0..=1.0).contains(&c) {
-                bail!("--min-confidence: expected a number in [0, 1], got {c}");
-            }
-        }
-        let parsed = grid
-            .split_once(['x', 'X'])
-            .and_then(|(r, c)| Some((r.trim().parse().ok()?, c.trim().parse().ok()?)));
-        let Some((rows, cols)) = parsed
-            .filter(|&(r, c): &(usize, usize)| (1..=256).contains(&r) && (1..=256).contains(&c))
-        else {
-            bail!("--grid: expected ROWSxCOLS with 1 to 256 each (e.g. 8x8), got `{grid}`");
-        };
-        Ok(Self {
-            mask,
-            min_confidence,
-            rows,
-            cols,
-            max_pixels: crate::picture::DEFAULT_MAX_PIXELS,
-        })
-    }
-
-    fn params(&self, w: u32, h: u32) -> vision::EstimatorParams {
-        let mut p = vision::EstimatorParams::for_size(w, h);
-        if self.mask == vision::MaskMode::Paper {
-            p = p.paper();
-        }
-        p.grid.rows = self.rows;
-        p.grid.cols = self.cols;
-        if let Some(c) = self.min_confidence {
-            p.min_confidence = c;
-        }
-        p
-    }
-}
-
-/// Smallest cell side, pixels, that `sim vision` accepts.
-const MIN_CELL_PX: u32 = 8;
-
 fn cmd_vision(
     images: &[PathBuf],
     as_json: bool,
@@ -812,79 +580,6 @@ fn cmd_vision(
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// `sim vision` on one file with the default options and mask `mask`
-/// (`"auto"` or `"paper"`): decoding, the checks for bad input, the estimate.
-pub fn vision_file(path: &Path, mask: &str) -> Result<vision::FrameEstimate> {
-    let opts = VisionOpts::parse(mask, None, "8x8")?;
-    let f = estimate_file(path, &opts)?;
-    Ok(in_original_px(&f.estimate, &f.picture))
-}
-
-/// One file's estimate at its working resolution.
-struct FileEstimate {
-    picture: crate::picture::Picture,
-    params: vision::EstimatorParams,
-    estimate: vision::FrameEstimate,
-    stages: vision::Stages,
-}
-
-/// A working-resolution estimate with its size and cell coordinates in the
-/// original image's pixels.
-fn in_original_px(
-    est: &vision::FrameEstimate,
-    p: &crate::picture::Picture,
-) -> vision::FrameEstimate {
-    let mut e = est.clone();
-    e.width = p.width_px;
-    e.height = p.height_px;
-    for c in &mut e.cells {
-        c.u_px = p.to_original_px(c.u_px);
-        c.v_px = p.to_original_px(c.v_px);
-    }
-    e
-}
-
-fn estimate_file(path: &Path, opts: &VisionOpts) -> Result<FileEstimate> {
-    let picture = crate::picture::read(path, opts.max_pixels)?;
-    let img = &picture.image;
-    let gray = vision::to_gray(img);
-    let (w, h) = gray.dimensions();
-    if w < opts.cols as u32 * MIN_CELL_PX || h < opts.rows as u32 * MIN_CELL_PX {
-        bail!(
-            "{}: {w}x{h} pixels is smaller than the {}x{} grid needs (at least {}x{}: \
-             {MIN_CELL_PX} pixels per cell); use a larger image or a coarser --grid",
-            path.display(),
-            opts.rows,
-            opts.cols,
-            opts.cols as u32 * MIN_CELL_PX,
-            opts.rows as u32 * MIN_CELL_PX
-        );
-    }
-    let raw = gray.as_raw();
-    let (lo, hi) = raw
-        .iter()
-        .fold((u8::MAX, u8::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    if hi - lo <= 2 {
-        bail!(
-            "{}: the image is blank (gray levels {lo} to {hi} only): no striations to estimate",
-            path.display()
-        );
-    }
-    let params = opts.params(w, h);
-    let rgb = img.to_rgb8();
-    let cues = vision::FrameCues {
-        rgb: Some(&rgb),
-        horizon: None,
-    };
-    let (estimate, stages) = vision::estimate_with_cues_and_stages(&gray, &cues, &params);
-    Ok(FileEstimate {
-        picture,
-        params,
-        estimate,
-        stages,
-    })
 }
 
 fn vision_one(

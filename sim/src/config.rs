@@ -611,6 +611,19 @@ pub fn check_overrides(path: &Path, overrides: &[Override]) -> Result<()> {
     read_scenario(path, overrides).map(|_| ())
 }
 
+/// Loads a scenario and builds its world.
+pub fn load(path: &Path) -> Result<(Scenario, worlds::World)> {
+    load_with(path, &[])
+}
+
+/// Loads a scenario with `--set` overrides and builds its world.
+pub fn load_with(path: &Path, overrides: &[Override]) -> Result<(Scenario, worlds::World)> {
+    let sc = load_scenario_with(path, overrides)?;
+    let world = worlds::World::new(sc.world.clone())
+        .with_context(|| format!("{}: invalid world", sc.world_path.display()))?;
+    Ok((sc, world))
+}
+
 /// Reads and validates a scenario file and the world it names.
 pub fn load_scenario(path: &Path) -> Result<Scenario> {
     load_scenario_with(path, &[])

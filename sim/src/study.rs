@@ -332,8 +332,8 @@ fn heading_study(
 /// Runs the whole study from `scenario` (and the heading study from
 /// `winding`) into `dir`.
 pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
-    let (base, _) = crate::cli::load(scenario)?;
-    let (wind, _) = crate::cli::load(winding)?;
+    let (base, _) = crate::config::load(scenario)?;
+    let (wind, _) = crate::config::load(winding)?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut variants = vec![Variant {
         factor: "base",

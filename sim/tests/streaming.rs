@@ -27,7 +27,7 @@ fn scenario(duration_s: f64) -> (sim::config::Scenario, worlds::World) {
     .iter()
     .map(|s| Override::parse(s).unwrap())
     .collect();
-    sim::cli::load_with(&repo().join("scenarios/trial4.toml"), &sets).expect("scenario")
+    sim::config::load_with(&repo().join("scenarios/trial4.toml"), &sets).expect("scenario")
 }
 
 /// Rows compared bit for bit (NaN fields compare equal to themselves).
@@ -170,7 +170,7 @@ fn streamed_csv_files_hold_every_row_and_agree_with_the_summary() {
     let dir = std::env::temp_dir().join(format!("sim-streaming-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let (res, summary) =
-        sim::cli::run_into(&sc, &world, &dir, &Default::default(), false).expect("run");
+        sim::report::run_into(&sc, &world, &dir, &Default::default(), false).expect("run");
     let path = std::fs::read_to_string(dir.join("path.csv")).unwrap();
     let est = std::fs::read_to_string(dir.join("estimates.csv")).unwrap();
     assert_eq!(path.lines().count() - 1, res.stats.steps);

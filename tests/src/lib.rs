@@ -44,12 +44,13 @@ pub fn run_scenario_with(
         .map(|o| sim::config::Override::parse(o).expect("override parses"))
         .collect();
     let (sc, world) =
-        sim::cli::load_with(&repo_root().join(scenario), &ovs).expect("scenario loads");
+        sim::config::load_with(&repo_root().join(scenario), &ovs).expect("scenario loads");
     let sinks = sim::record::Sinks {
         rrd: record.then(|| dir.join("recording.rrd")),
         ..Default::default()
     };
-    let (_, summary) = sim::cli::run_into(&sc, &world, dir, &sinks, false).expect("run succeeds");
+    let (_, summary) =
+        sim::report::run_into(&sc, &world, dir, &sinks, false).expect("run succeeds");
     summary
 }
 

@@ -65,7 +65,7 @@ fn perspective_estimator_beats_the_paper() {
 
 #[test]
 fn known_bands_estimator_is_not_fooled_by_bands_off_the_view() {
-    let (mut sc, _) = sim::cli::load(&tests::repo_root().join("scenarios/traverse.toml"))
+    let (mut sc, _) = sim::config::load(&tests::repo_root().join("scenarios/traverse.toml"))
         .expect("scenario loads");
     sc.world.texture.stripe_direction_deg += 30.0;
     sc.vision.striation_azimuth_deg = Some(sc.world.texture.stripe_direction_deg);
@@ -73,7 +73,7 @@ fn known_bands_estimator_is_not_fooled_by_bands_off_the_view() {
     let world = worlds::World::new(sc.world.clone()).expect("world");
     let dir = out_dir("traverse_bands30");
     let (_, s) =
-        sim::cli::run_into(&sc, &world, &dir, &Default::default(), false).expect("run succeeds");
+        sim::report::run_into(&sc, &world, &dir, &Default::default(), false).expect("run succeeds");
     check_range(&dir);
     let get = |est: &str, k: &str| {
         s["accuracy_by_estimator"][est][k]

@@ -19,7 +19,7 @@ use sim::run::{FrameRecord, Observer};
 use tests::{count_above_horizon, frames_along_drive, repo_root};
 
 fn cloudy() -> (sim::config::Scenario, worlds::World) {
-    sim::cli::load(&repo_root().join("scenarios/cloudy.toml")).expect("scenario loads")
+    sim::config::load(&repo_root().join("scenarios/cloudy.toml")).expect("scenario loads")
 }
 
 /// `(above, total)` estimates over the frames, with `params`.
@@ -108,7 +108,7 @@ impl Observer for AboveHorizon {
 
 /// Closed-loop estimates above the true horizon, with `mask`.
 fn closed_loop(mask: &str) -> (AboveHorizon, usize) {
-    let (sc, world) = sim::cli::load_with(
+    let (sc, world) = sim::config::load_with(
         &repo_root().join("scenarios/cloudy.toml"),
         &[sim::config::Override::parse(&format!("vision.mask={mask}")).unwrap()],
     )

@@ -17,7 +17,7 @@ fn run_with(dir: &Path, threads: usize, record: bool, sets: &[&str]) -> (Vec<u8>
         .map(|s| sim::config::Override::parse(s).unwrap())
         .collect();
     let (mut sc, world) =
-        sim::cli::load_with(&repo_root().join("scenarios/trial4.toml"), &ovs).unwrap();
+        sim::config::load_with(&repo_root().join("scenarios/trial4.toml"), &ovs).unwrap();
     sc.duration_s = 15.0;
     let sinks = sim::record::Sinks {
         rrd: record.then(|| dir.join("recording.rrd")),
@@ -27,7 +27,7 @@ fn run_with(dir: &Path, threads: usize, record: bool, sets: &[&str]) -> (Vec<u8>
         .num_threads(threads)
         .build()
         .unwrap();
-    pool.install(|| sim::cli::run_into(&sc, &world, dir, &sinks, false))
+    pool.install(|| sim::report::run_into(&sc, &world, dir, &sinks, false))
         .unwrap();
     (
         std::fs::read(dir.join("path.csv")).unwrap(),

@@ -103,7 +103,7 @@ fn measure(test: &str) -> Option<Results> {
             let per_mode: Vec<(Count, f64)> = ["auto", "paper"]
                 .iter()
                 .map(|mode| {
-                    let est = sim::cli::vision_file(&dir.join(name), mode)
+                    let est = sim::photo::vision_file(&dir.join(name), mode)
                         .unwrap_or_else(|e| panic!("{name}: {e:#}"));
                     let mut c = Count::default();
                     for cell in &est.cells {

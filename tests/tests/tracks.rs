@@ -41,10 +41,10 @@ fn traverse_stds() -> [f64; 3] {
     let out: Vec<(f64, u64)> = runs
         .par_iter()
         .map(|&(label, path, detector)| {
-            let (mut sc, world) = sim::cli::load(&repo_root().join(path)).expect("scenario");
+            let (mut sc, world) = sim::config::load(&repo_root().join(path)).expect("scenario");
             sc.vision.track_detector = detector;
             let dir = out_dir(&format!("tracks-{}", label.replace([' ', ','], "_")));
-            let (_, s) = sim::cli::run_into(&sc, &world, &dir, &Default::default(), false)
+            let (_, s) = sim::report::run_into(&sc, &world, &dir, &Default::default(), false)
                 .expect("run succeeds");
             std_of(&s)
         })
@@ -101,7 +101,7 @@ fn darker(a: &image::GrayImage, b: &image::GrayImage) -> usize {
 /// outbound ruts in view on the left of the way back.
 fn loop_scenario(leaves: bool) -> (sim::config::Scenario, worlds::World) {
     let (mut sc, _) =
-        sim::cli::load(&repo_root().join("scenarios/traverse.toml")).expect("scenario");
+        sim::config::load(&repo_root().join("scenarios/traverse.toml")).expect("scenario");
     let flat =
         sim::config::load_world(&repo_root().join("worlds/presets/flat.toml")).expect("flat");
     let world = worlds::World::new(flat).expect("world");

@@ -1,4 +1,4 @@
-//! Running a campaign's shard: each run through [`crate::cli::run_into`],
+//! Running a campaign's shard: each run through [`crate::report::run_into`],
 //! the same library entry as `sim run`, into `DIR/runs/<id>/`.
 //!
 //! Before anything is written, [`prepare`] reads the spec, expands the plan
@@ -232,7 +232,7 @@ fn run_one(
         rrd: opts.rrd.then(|| dir.join("recording.rrd")),
         ..Default::default()
     };
-    let (_res, summary) = crate::cli::run_into(&sc, &world, dir, &sinks, false)?;
+    let (_res, summary) = crate::report::run_into(&sc, &world, dir, &sinks, false)?;
     prune(dir, opts.keep)?;
     Ok(summary)
 }

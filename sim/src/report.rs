@@ -1,0 +1,171 @@
+//! Running one scenario into an output folder, as `sim run`, `sim trials`
+//! and `sim sweep` do: the observers of a run (progress bar, the frame kept
+//! for `frame.png`, the Rerun recording) and [`run_into`], which streams the
+//! rows to `path.csv` and `estimates.csv` and writes the figures and
+//! `summary.json` last.
+//!
+//! Input: a loaded scenario and world ([`crate::config::load_with`]), an
+//! output folder and the recording sinks. Output: the files listed in
+//! README.md, and the run's result with its summary. Observers never change
+//! a run: outputs are identical with and without a recording or progress
+//! bar. Does not parse command lines.
+
+use std::io::IsTerminal;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use crate::config::Scenario;
+use crate::output;
+use crate::record::{self, RecordingObserver, Sinks};
+use crate::run::{self, FrameRecord, Observer, RunResult, StepRow};
+
+/// A progress bar over simulated time, drawn only on a terminal.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    last: u64,
+}
+
+impl Progress {
+    fn new(label: &str, duration_s: f64) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(duration_s.ceil() as u64);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{prefix:>10} [{bar:40}] {pos}/{len} s sim time ({elapsed})",
+            ) {
+                b.set_style(style.progress_chars("=> "));
+            }
+            b.set_prefix(label.to_owned());
+            b
+        });
+        Self { bar, last: 0 }
+    }
+}
+
+impl Observer for Progress {
+    fn wants_frame(&self, _t_s: f64) -> bool {
+        false
+    }
+    fn on_step(&mut self, row: &StepRow) {
+        if let Some(b) = &self.bar {
+            let t = row.t_s as u64;
+            if t != self.last {
+                self.last = t;
+                b.set_position(t);
+            }
+        }
+    }
+}
+
+/// Keeps the processed frame nearest the middle of the run, for
+/// `frame.png` (Fig. 4c).
+struct FrameGrab {
+    target_t_s: f64,
+    /// Frames further than this from the target are not wanted, seconds.
+    window_s: f64,
+    best: Option<output::AnnotatedFrame>,
+}
+
+impl Observer for FrameGrab {
+    fn wants_frame(&self, t_s: f64) -> bool {
+        // The first frame (so a run that ends early still has one), then
+        // the frames around the middle of the run.
+        self.best.is_none() || (t_s - self.target_t_s).abs() <= self.window_s
+    }
+    fn on_frame(&mut self, f: &FrameRecord<'_>) {
+        let closer = self
+            .best
+            .as_ref()
+            .is_none_or(|b| (f.t_s - self.target_t_s).abs() < (b.t_s - self.target_t_s).abs());
+        if closer {
+            self.best = Some(output::AnnotatedFrame {
+                t_s: f.t_s,
+                gray: f.frame.gray.clone(),
+                rows: f.rows.to_vec(),
+                grid_cols: f.grid_cols,
+                command_deg_s: f.decision.map(|d| d.yaw_rate_deg_s),
+                roll_deg: f.roll_measured_rad.to_degrees(),
+            });
+        }
+    }
+}
+
+/// Fans one run's events out to several observers.
+struct Fan<'a>(Vec<&'a mut dyn Observer>);
+impl Observer for Fan<'_> {
+    fn wants_frame(&self, t_s: f64) -> bool {
+        self.0.iter().any(|o| o.wants_frame(t_s))
+    }
+    fn on_step(&mut self, row: &StepRow) {
+        for o in &mut self.0 {
+            o.on_step(row);
+        }
+    }
+    fn on_frame(&mut self, f: &FrameRecord<'_>) {
+        for o in &mut self.0 {
+            o.on_frame(f);
+        }
+    }
+}
+
+/// Runs one scenario into `dir` with the given recording sinks. The rows
+/// stream to `path.csv` and `estimates.csv` as the run goes; the returned
+/// result keeps at most [`run::Keep::BOUNDED`] of them (evenly thinned in
+/// longer runs), and its statistics cover every row.
+pub fn run_into(
+    sc: &Scenario,
+    world: &worlds::World,
+    dir: &Path,
+    sinks: &Sinks,
+    progress: bool,
+) -> Result<(RunResult, serde_json::Value)> {
+    output::begin(dir)?;
+    let mut rec =
+        record::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
+            recorder,
+            error: None,
+        });
+    let mut prog = if progress {
+        Some(Progress::new(&sc.name, sc.duration_s))
+    } else {
+        None
+    };
+    let mut grab = FrameGrab {
+        target_t_s: 0.5 * sc.duration_s,
+        window_s: 1.0 / sc.control.rate_hz,
+        best: None,
+    };
+    let mut obs: Vec<&mut dyn Observer> = vec![&mut grab];
+    if let Some(r) = rec.as_mut() {
+        obs.push(r);
+    }
+    if let Some(p) = prog.as_mut() {
+        obs.push(p);
+    }
+    let mut csv = output::CsvStreams::create(dir)?;
+    let mut tracks = world.tracks().clone();
+    let res = run::simulate_into(
+        sc,
+        world,
+        &mut tracks,
+        &mut Fan(obs),
+        &mut csv,
+        run::Keep::BOUNDED,
+    )
+    .with_context(|| format!("{}: run failed", sc.path.display()))?;
+    if let Some(p) = prog.and_then(|p| p.bar) {
+        p.finish_and_clear();
+    }
+    if let Some(r) = rec {
+        if let Some(e) = r.error {
+            return Err(e.context("recording failed"));
+        }
+        r.recorder.finish()?;
+    }
+    csv.commit()?;
+    if let Some(f) = &grab.best {
+        output::write_atomic(&dir.join("frame.png"), &output::annotated_frame_png(f)?)?;
+    }
+    let written = output::write_run(dir, sc, world, &res)?;
+    Ok((res, written.summary))
+}
