@@ -1037,10 +1037,29 @@ fn cmd_bench(scenario: &Path, as_json: bool, reps: usize) -> Result<ExitCode> {
     let mut short = sc.clone();
     short.duration_s = 20.0_f64.min(sc.duration_s);
     let t = Instant::now();
-    let res = run::simulate(&short, &world, &mut run::NoObserver)?;
+    let (res, times) = run::simulate_timed(&short, &world, &mut run::NoObserver)?;
     let wall_s = t.elapsed().as_secs_f64();
-    let loop_ms = 1e3 * wall_s / res.frames.max(1) as f64;
+    let per_frame_ms = 1e3 / res.frames.max(1) as f64;
+    let loop_ms = wall_s * per_frame_ms;
     let real_time_factor = res.sim_time_s / wall_s;
+    // One control step, part by part (each measured on its own; the parts
+    // should add up to `loop_ms`, and `unaccounted` says how far they miss).
+    let parts = [
+        ("setup", times.setup_s),
+        ("render", times.render_s),
+        ("vision", times.vision_s),
+        ("slopes", times.slopes_s),
+        ("ground_truth", times.truth_s),
+        ("controller", times.controller_s),
+        ("rover", times.rover_s),
+        ("bookkeeping", times.bookkeeping_s),
+    ];
+    let mut breakdown = serde_json::Map::new();
+    for (name, s) in parts {
+        breakdown.insert(name.into(), json!(s * per_frame_ms));
+    }
+    let named_s: f64 = parts.iter().map(|(_, s)| s).sum();
+    breakdown.insert("unaccounted".into(), json!((wall_s - named_s) * per_frame_ms));
     let v = json!({
         "scenario": sc.name,
         "threads": rayon::current_num_threads(),
@@ -1051,6 +1070,8 @@ fn cmd_bench(scenario: &Path, as_json: bool, reps: usize) -> Result<ExitCode> {
         "render_speedup_vs_parry": parry_render_ms / render_ms,
         "vision_ms": vision_ms,
         "loop_ms": loop_ms,
+        "loop_frames": res.frames,
+        "step_breakdown_ms": breakdown,
         "real_time_factor": real_time_factor,
     });
     if as_json {

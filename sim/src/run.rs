@@ -21,7 +21,10 @@
 //!
 //! Observers ([`Observer`]) see every step and frame but cannot change the
 //! run, so recordings and progress bars never alter results. Time is simulated
-//! time only; nothing here reads a clock.
+//! time only; the wall clock is read only to fill [`StepTimes`] (what
+//! `sim bench` reports), which nothing in the run reads back.
+
+use std::time::Instant;
 
 use glam::{DVec2, DVec3};
 
@@ -174,6 +177,43 @@ pub struct RunResult {
     pub frames: usize,
 }
 
+/// Wall-clock time a run spent in each part of its closed loop, seconds
+/// (filled by [`simulate_timed`]; `sim bench` divides by the frame count).
+/// The parts are measured separately, so `total_s` minus their sum is what
+/// no part names.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTimes {
+    /// Before the first step: controller, vision parameters, the ground
+    /// truth's heightfield, the start pose.
+    pub setup_s: f64,
+    /// Rendering frames.
+    pub render_s: f64,
+    /// The vision pipeline on each frame (`vision::estimate_with`).
+    pub vision_s: f64,
+    /// Turning cell lines into slopes for every estimator (paper,
+    /// perspective, bands, vanishing fit and fusion), ground truth excluded.
+    pub slopes_s: f64,
+    /// Ground truth per estimate (or per cell under `truth`).
+    pub truth_s: f64,
+    /// The controller's grid and its evaluation (or pure pursuit).
+    pub controller_s: f64,
+    /// Rover integration (`rover::step`) and its own track points.
+    pub rover_s: f64,
+    /// The rest of each step: attitude reading, camera pose, the terrain
+    /// slope under the rover, rows and observers.
+    pub bookkeeping_s: f64,
+    /// The whole call, setup included.
+    pub total_s: f64,
+}
+
+/// Adds the time since `t` to `acc` and returns now.
+#[inline]
+fn lap(acc: &mut f64, t: Instant) -> Instant {
+    let now = Instant::now();
+    *acc += (now - t).as_secs_f64();
+    now
+}
+
 /// Errors that stop a run before it starts.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -235,6 +275,31 @@ pub fn simulate_with_tracks(
     tracks: &mut worlds::Tracks,
     observer: &mut dyn Observer,
 ) -> Result<RunResult, RunError> {
+    simulate_timed_with_tracks(sc, world, tracks, observer, &mut StepTimes::default())
+}
+
+/// [`simulate`] that also reports where its wall time went (see
+/// [`StepTimes`]); the result is identical to [`simulate`]'s.
+pub fn simulate_timed(
+    sc: &Scenario,
+    world: &worlds::World,
+    observer: &mut dyn Observer,
+) -> Result<(RunResult, StepTimes), RunError> {
+    let mut tracks = world.tracks().clone();
+    let mut times = StepTimes::default();
+    let res = simulate_timed_with_tracks(sc, world, &mut tracks, observer, &mut times)?;
+    Ok((res, times))
+}
+
+/// [`simulate_with_tracks`] adding its wall time, part by part, to `times`.
+fn simulate_timed_with_tracks(
+    sc: &Scenario,
+    world: &worlds::World,
+    tracks: &mut worlds::Tracks,
+    observer: &mut dyn Observer,
+    times: &mut StepTimes,
+) -> Result<RunResult, RunError> {
+    let t_start = Instant::now();
     let controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
     let vparams = estimator_params(sc);
     let truth = GroundTruth::new(world, sc.truth.offset_m);
@@ -279,6 +344,7 @@ pub fn simulate_with_tracks(
     let mut waypoint = 0usize;
     let mut t_s;
     let mut i = 0usize;
+    let mut t = lap(&mut times.setup_s, t_start);
     loop {
         t_s = i as f64 * sc.dt_s;
         if outcome.is_none() && i.is_multiple_of(steps_per_frame) {
@@ -290,6 +356,7 @@ pub fn simulate_with_tracks(
                 state.roll_rad,
                 state.pitch_rad,
             );
+            t = lap(&mut times.bookkeeping_s, t);
             // The truth oracle needs no pixels: render only for observers.
             let frame = (!truth_mode || observer.wants_frame(t_s)).then(|| {
                 crate::render::render_with_tracks(
@@ -300,6 +367,8 @@ pub fn simulate_with_tracks(
                     crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
                 )
             });
+            t = lap(&mut times.render_s, t);
+            let truth_before_s = times.truth_s;
             let (est, rows) = match (&frame, truth_mode) {
                 (Some(f), false) => {
                     // The horizon from what the rover knows: intrinsics,
@@ -309,6 +378,7 @@ pub fn simulate_with_tracks(
                         horizon: vision::Horizon::from_camera(&known_camera_model(sc, &measured)),
                     };
                     let est = vision::estimate_with(&f.gray, &cues, &vparams);
+                    t = lap(&mut times.vision_s, t);
                     let rows = estimate_rows(
                         sc,
                         &camera,
@@ -318,6 +388,7 @@ pub fn simulate_with_tracks(
                         &mut tracker,
                         t_s,
                         frames,
+                        &mut times.truth_s,
                     );
                     (est, rows)
                 }
@@ -329,9 +400,13 @@ pub fn simulate_with_tracks(
                         mask_fraction: 0.0,
                         cells: Vec::new(),
                     },
-                    truth_rows(sc, &camera, &truth, t_s, frames),
+                    truth_rows(sc, &camera, &truth, t_s, frames, &mut times.truth_s),
                 ),
             };
+            // The conversion's time less the truth inside it: slopes.
+            let now = Instant::now();
+            times.slopes_s += (now - t).as_secs_f64() - (times.truth_s - truth_before_s);
+            t = now;
             let decision = match &sc.drive {
                 None => {
                     let grid = slope_grid(sc, &rows);
@@ -341,6 +416,7 @@ pub fn simulate_with_tracks(
                 }
                 Some(_) => None,
             };
+            t = lap(&mut times.controller_s, t);
             if let Some(frame) = &frame {
                 observer.on_frame(&FrameRecord {
                     index: frames,
@@ -356,6 +432,7 @@ pub fn simulate_with_tracks(
             }
             estimates.extend_from_slice(&rows);
             frames += 1;
+            t = lap(&mut times.bookkeeping_s, t);
         }
         if let Some(d) = &sc.drive {
             let (c, done) = pure_pursuit(
@@ -369,6 +446,7 @@ pub fn simulate_with_tracks(
             if done && outcome.is_none() {
                 outcome = Some(Outcome::Completed);
             }
+            t = lap(&mut times.controller_s, t);
         }
         let row = StepRow {
             t_s,
@@ -379,6 +457,7 @@ pub fn simulate_with_tracks(
         };
         observer.on_step(&row);
         steps.push(row);
+        t = lap(&mut times.bookkeeping_s, t);
         if outcome.is_some() || i >= n_steps {
             break;
         }
@@ -414,12 +493,15 @@ pub fn simulate_with_tracks(
                     state = s;
                 }
                 outcome = Some(Outcome::TippedOver);
+                t = lap(&mut times.rover_s, t);
                 i += 1;
                 continue;
             }
         }
+        t = lap(&mut times.rover_s, t);
         i += 1;
     }
+    times.total_s += t_start.elapsed().as_secs_f64();
     Ok(RunResult {
         outcome: outcome.unwrap_or(Outcome::Completed),
         steps,
@@ -482,6 +564,7 @@ fn estimate_rows(
     tracker: &mut vision::vanishing::AzimuthTracker,
     t_s: f64,
     frame: usize,
+    truth_s: &mut f64,
 ) -> Vec<EstimateRow> {
     let model = known_camera_model(sc, measured);
     let pparams = vision::perspective::PerspectiveParams::default();
@@ -554,9 +637,11 @@ fn estimate_rows(
                 // Truth rows come from `truth_rows`; never reached.
                 Estimator::Truth => f64::NAN,
             };
+            let t = Instant::now();
             let (truth_rad, range_m) = truth
                 .slope_at_pixel(camera, c.u_px, c.v_px)
                 .unwrap_or((f64::NAN, f64::NAN));
+            lap(truth_s, t);
             EstimateRow {
                 t_s,
                 frame,
@@ -590,7 +675,9 @@ fn truth_rows(
     truth: &GroundTruth,
     t_s: f64,
     frame: usize,
+    truth_s: &mut f64,
 ) -> Vec<EstimateRow> {
+    let t = Instant::now();
     let grid = vision::GridParams {
         rows: sc.vision.grid_rows,
         cols: sc.vision.grid_cols,
@@ -629,6 +716,7 @@ fn truth_rows(
             });
         }
     }
+    lap(truth_s, t);
     out
 }
 
