@@ -259,23 +259,77 @@ fn shade_hit_pair(
     ]
 }
 
-/// Renders every pixel with `cast(origin, unnormalised dir, max_s) ->
-/// Option<(s, facet normal)>`, rows in parallel; `rows` yields one output
-/// slot per image row (top first), which `store(row, slot, samples)` fills;
-/// `classify` fills [`Sample::kind`] of misses (only RGB needs it).
+/// A per-pixel ray caster for [`render_rows`]; every ray starts at the
+/// camera centre.
+trait Caster: Sync {
+    /// Whether [`Caster::start`] can bound rays (then each band of rows also
+    /// casts the row below it, to seed the bounds of its bottom row).
+    const COHERENT: bool;
+    /// First hit `(s, facet normal)` of the un-normalised ray `d` for
+    /// `s ∈ [t_min, max_s]`, the ray being known to be above the terrain
+    /// for `s < t_min`; a miss is `Err(clear_s)`, see
+    /// [`worlds::World::raycast_coherent`].
+    fn cast(&self, d: DVec3, t_min: f64, max_s: f64) -> Result<(f64, DVec3), f64>;
+    /// A `t_min` for `d` from the ray `below` of the pixel below and its
+    /// hit or clear `s` ([`worlds::World::coherent_start`]).
+    fn start(&self, d: DVec3, below: DVec3, below_clear_s: f64) -> f64;
+}
+
+/// Our cast: the world's hierarchical ray cast from the camera centre. The
+/// origin-dependent set-up (grid scaling, the fast path's start block) is
+/// done once per frame.
+struct WorldCaster<'w> {
+    world: &'w worlds::World,
+    origin: worlds::RayOrigin,
+}
+
+impl<'w> WorldCaster<'w> {
+    fn new(world: &'w worlds::World, camera: &Camera) -> Self {
+        WorldCaster {
+            world,
+            origin: world.ray_origin(camera.world_from_camera.translation),
+        }
+    }
+}
+
+impl Caster for WorldCaster<'_> {
+    const COHERENT: bool = true;
+    #[inline]
+    fn cast(&self, d: DVec3, t_min: f64, max_s: f64) -> Result<(f64, DVec3), f64> {
+        self.world.raycast_coherent(&self.origin, d, t_min, max_s)
+    }
+    #[inline]
+    fn start(&self, d: DVec3, below: DVec3, below_clear_s: f64) -> f64 {
+        self.world
+            .coherent_start(&self.origin, d, below, below_clear_s)
+    }
+}
+
+/// Rows per parallel task. Within a band rows are cast bottom-up, each ray
+/// starting where the pixel below proves it clear
+/// ([`worlds::World::coherent_start`]); the band's bottom row is seeded by
+/// casting the row below the band (unshaded). Bands are fixed, so frames do
+/// not depend on the thread count.
+const BAND_ROWS: usize = 16;
+
+/// Renders every pixel with `caster`, bands of rows in parallel; `rows`
+/// yields one output slot per image row (top first), which `store(row,
+/// slot, samples)` fills; `classify` fills [`Sample::kind`] of misses (only
+/// RGB needs it).
 #[allow(clippy::too_many_arguments)]
 fn render_rows<C, R, S>(
     world: &worlds::World,
     tracks: &worlds::Tracks,
     camera: &Camera,
     params: &RenderParams,
-    cast: C,
+    caster: &C,
     classify: bool,
     rows: R,
     store: S,
 ) where
-    C: Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync,
+    C: Caster,
     R: IndexedParallelIterator,
+    R::Item: Send,
     S: Fn(usize, R::Item, &[Sample]) + Sync,
 {
     let k = camera.intrinsics;
@@ -287,77 +341,99 @@ fn render_rows<C, R, S>(
     let o = camera.world_from_camera.translation;
     let dd_du = rot.x_axis / k.fx_px;
     let dd_dv = rot.y_axis / k.fy_px;
-    // One task per row: row costs differ twentyfold (horizon vs. snow in
-    // front of the rover) and finer tasks balance the two cores better
-    // than rayon's default split (-4 % frame time, measured A/B).
-    rows.enumerate().with_max_len(1).for_each(|(row, chunk)| {
-        let v = row as f64 + 0.5;
-        let d_row = rot * camera.dir_in_camera(0.0, v);
-        let hood_half = hood_half_width(params, w as f64, h as f64, v);
-        // Hits are shaded in pairs (see `shade_hit_pair`): a hit waits in
-        // `pending` (its sample a placeholder) until the next one arrives.
-        let dd = (dd_du, dd_dv);
-        let mut samples = Vec::with_capacity(w);
-        let mut pending: Option<(usize, Hit)> = None;
-        // Pixel centre u = col + 0.5, counted in f64 (exact: small
-        // half-integers), which saves an integer conversion per pixel.
-        let mut u = -0.5;
-        for col in 0..w {
-            u += 1.0;
-            if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
-                samples.push(Sample {
-                    radiance: params.hood_brightness,
-                    depth_m: f32::INFINITY,
-                    kind: Kind::Hood,
-                });
-                continue;
+    let row_dir = |row: usize| rot * camera.dir_in_camera(0.0, row as f64 + 0.5);
+    // One task per band: row costs differ twentyfold (horizon vs. snow in
+    // front of the rover), and 30 bands balance two cores.
+    rows.enumerate()
+        .chunks(BAND_ROWS)
+        .with_max_len(1)
+        .for_each(|band| {
+            let Some(&(last_row, _)) = band.last() else {
+                return;
+            };
+            // Per column: the ray of the pixel below and its clear `s`.
+            let mut clear = vec![0.0f64; w];
+            let mut below_row: Option<DVec3> = None;
+            if C::COHERENT && last_row + 1 < h {
+                let d_row = row_dir(last_row + 1);
+                let mut u = -0.5;
+                for c in clear.iter_mut() {
+                    u += 1.0;
+                    let d = d_row + dd_du * u;
+                    let max_s = params.max_distance_m / d.length();
+                    *c = match caster.cast(d, 0.0, max_s) {
+                        Ok((s, _)) => s,
+                        Err(c) => c,
+                    };
+                }
+                below_row = Some(d_row);
             }
-            // Linear in u: the row's ray at u = 0 plus u steps of dD/du.
-            let d = d_row + dd_du * u;
-            let d_len = d.length();
-            let max_s = params.max_distance_m / d_len;
-            match cast(o, d, max_s) {
-                Some((s, n)) => {
-                    let hit = Hit { d, d_len, s, n };
-                    match pending.take() {
-                        Some((col0, hit0)) => {
-                            let [a, b] = shade_hit_pair(world, tracks, o, [&hit0, &hit], dd);
-                            samples[col0] = a;
-                            samples.push(b);
+            let mut samples = Vec::with_capacity(w);
+            for (row, chunk) in band.into_iter().rev() {
+                let v = row as f64 + 0.5;
+                let d_row = row_dir(row);
+                let hood_half = hood_half_width(params, w as f64, h as f64, v);
+                // Hits are shaded in pairs (see `shade_hit_pair`): a hit waits in
+                // `pending` (its sample a placeholder) until the next one arrives.
+                let dd = (dd_du, dd_dv);
+                samples.clear();
+                let mut pending: Option<(usize, Hit)> = None;
+                // Pixel centre u = col + 0.5, counted in f64 (exact: small
+                // half-integers), which saves an integer conversion per pixel.
+                let mut u = -0.5;
+                for col in 0..w {
+                    u += 1.0;
+                    if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
+                        clear[col] = 0.0;
+                        samples.push(Sample {
+                            radiance: params.hood_brightness,
+                            depth_m: f32::INFINITY,
+                            kind: Kind::Hood,
+                        });
+                        continue;
+                    }
+                    // Linear in u: the row's ray at u = 0 plus u steps of dD/du.
+                    let d = d_row + dd_du * u;
+                    let d_len = d.length();
+                    let max_s = params.max_distance_m / d_len;
+                    let t_min = match below_row {
+                        Some(b) if C::COHERENT => caster.start(d, b + dd_du * u, clear[col]),
+                        _ => 0.0,
+                    };
+                    match caster.cast(d, t_min, max_s) {
+                        Ok((s, n)) => {
+                            clear[col] = s;
+                            let hit = Hit { d, d_len, s, n };
+                            match pending.take() {
+                                Some((col0, hit0)) => {
+                                    let [a, b] =
+                                        shade_hit_pair(world, tracks, o, [&hit0, &hit], dd);
+                                    samples[col0] = a;
+                                    samples.push(b);
+                                }
+                                None => {
+                                    pending = Some((col, hit));
+                                    samples.push(Sample {
+                                        radiance: 0.0,
+                                        depth_m: f32::INFINITY,
+                                        kind: Kind::Terrain,
+                                    });
+                                }
+                            }
                         }
-                        None => {
-                            pending = Some((col, hit));
-                            samples.push(Sample {
-                                radiance: 0.0,
-                                depth_m: f32::INFINITY,
-                                kind: Kind::Terrain,
-                            });
+                        Err(c) => {
+                            clear[col] = c;
+                            samples.push(miss(world, d, classify));
                         }
                     }
                 }
-                None => samples.push(miss(world, d, classify)),
+                if let Some((col, hit)) = pending {
+                    samples[col] = shade_hit(world, tracks, o, &hit, dd);
+                }
+                below_row = Some(d_row);
+                store(row, chunk, &samples);
             }
-        }
-        if let Some((col, hit)) = pending {
-            samples[col] = shade_hit(world, tracks, o, &hit, dd);
-        }
-        store(row, chunk, &samples);
-    });
-}
-
-/// Our cast: the world's hierarchical ray cast from the camera centre. The
-/// origin-dependent set-up (grid scaling, the fast path's start block) is
-/// done once per frame; every ray of a frame starts at the camera centre.
-fn world_cast<'w>(
-    world: &'w worlds::World,
-    camera: &Camera,
-) -> impl Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync + 'w {
-    let centre = camera.world_from_camera.translation;
-    let origin = world.ray_origin(centre);
-    move |o, d, max_s| {
-        debug_assert_eq!(o, centre);
-        world.raycast_from(&origin, d, max_s)
-    }
+        });
 }
 
 fn to_gray(
@@ -404,11 +480,11 @@ fn render_with<C>(
     tracks: &worlds::Tracks,
     camera: &Camera,
     params: &RenderParams,
-    cast: C,
+    caster: &C,
     rng_seed: Option<u64>,
 ) -> Frame
 where
-    C: Fn(DVec3, DVec3, f64) -> Option<(f64, DVec3)> + Sync,
+    C: Caster,
 {
     let k = camera.intrinsics;
     let (w, h) = (k.width_px as usize, k.height_px as usize);
@@ -424,7 +500,7 @@ where
             tracks,
             camera,
             params,
-            cast,
+            caster,
             false,
             rows,
             |row, (gray_row, depth_row), samples| {
@@ -471,7 +547,7 @@ pub fn render_with_tracks(
         tracks,
         camera,
         params,
-        world_cast(world, camera),
+        &WorldCaster::new(world, camera),
         Some(rng_seed),
     )
 }
@@ -491,7 +567,7 @@ pub fn render_rgb(world: &worlds::World, camera: &Camera, params: &RenderParams)
         world.tracks(),
         camera,
         params,
-        world_cast(world, camera),
+        &WorldCaster::new(world, camera),
         true,
         buf.par_chunks_mut(w),
         |_, chunk, samples| {
@@ -520,17 +596,35 @@ pub fn render_parry(
     camera: &Camera,
     params: &RenderParams,
 ) -> Frame {
-    let cast = |o: DVec3, d: DVec3, max_s: f64| {
-        let ray = Ray::new(parry_point(world, o), parry_dir(d));
-        heightfield
+    let caster = ParryCaster {
+        heightfield,
+        origin: parry_point(world, camera.world_from_camera.translation),
+    };
+    render_with(world, world.tracks(), camera, params, &caster, None)
+}
+
+/// The peer's cast: one parry ray per pixel, no bounds between rays.
+struct ParryCaster<'a> {
+    heightfield: &'a parry3d::shape::HeightField,
+    origin: parry3d::math::Vector,
+}
+
+impl Caster for ParryCaster<'_> {
+    const COHERENT: bool = false;
+    fn cast(&self, d: DVec3, _t_min: f64, max_s: f64) -> Result<(f64, DVec3), f64> {
+        let ray = Ray::new(self.origin, parry_dir(d));
+        self.heightfield
             .cast_local_ray_and_get_normal(&ray, max_s as f32, true)
             .map(|hit| {
                 let n = world_dir_from_parry(hit.normal);
                 let n = if n.z < 0.0 { -n } else { n };
                 (f64::from(hit.time_of_impact), n)
             })
-    };
-    render_with(world, world.tracks(), camera, params, cast, None)
+            .ok_or(0.0)
+    }
+    fn start(&self, _d: DVec3, _below: DVec3, _below_clear_s: f64) -> f64 {
+        0.0
+    }
 }
 
 /// A parry3d `HeightField` with exactly the world's vertex heights and

@@ -329,6 +329,9 @@ pub struct World {
     /// small margin so rays ending exactly on the lowest or highest surface
     /// point stay inside the clipped interval despite rounding.
     z_clip_m: [f64; 2],
+    /// The steepest facet gradient (metres per metre), widened a little
+    /// for rounding: the `G` of [`World::coherent_start`].
+    coherence_gradient: f64,
     texture: texture::Texture,
     /// The second band family, if any (its albedo is a deviation only).
     texture2: Option<texture::Texture>,
@@ -589,6 +592,8 @@ impl World {
         let (zlo, zhi) = (f64::from(zlo), f64::from(zhi));
         let margin = 1e-6 * (1.0 + zlo.abs().max(zhi.abs()));
         let z_clip_m = [zlo - margin, zhi + margin];
+        let coherence_gradient =
+            raycast::max_facet_gradient(&heights, nx, ny, cell) * (1.0 + 1e-6) + 1e-12;
         let b = &spec.backdrop;
         let (az, el) = (
             b.sun_azimuth_deg.to_radians(),
@@ -633,6 +638,7 @@ impl World {
             levels,
             meta,
             z_clip_m,
+            coherence_gradient,
             texture,
             texture2,
             backdrop,
@@ -813,6 +819,41 @@ impl World {
     #[inline]
     pub fn raycast_from(&self, origin: &RayOrigin, dir: DVec3, max_t: f64) -> Option<(f64, DVec3)> {
         self.raycast_t_normal_from_impl(origin, dir, max_t)
+    }
+
+    /// [`World::raycast_from`] for a ray known to stay above the surface for
+    /// `t < t_min` (from [`World::coherent_start`]): the same hit, found
+    /// from `t_min` on. A miss is `Err(clear_t)`: the ray stays over the
+    /// world and above its surface for `t ∈ [0, clear_t]` (0 when that is
+    /// not known), the input of [`World::coherent_start`] for the next ray.
+    #[inline]
+    pub fn raycast_coherent(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        t_min: f64,
+        max_t: f64,
+    ) -> Result<(f64, DVec3), f64> {
+        self.raycast_coherent_impl(origin, dir, t_min, max_t)
+    }
+
+    /// A `t` below which the ray `dir` from `origin` is certainly above the
+    /// surface, given a neighbouring ray `below` from the same origin that
+    /// is (its hit `t`, or a miss's `clear_t`, as `below_clear_t`); 0 when
+    /// nothing is known. `below` must point lower than `dir` (the next
+    /// pixel down); the bound holds when both rays lie in one vertical
+    /// plane and, for tilted pairs, as far as the world's steepest facet
+    /// allows (see the `raycast` module docs). The origin must be over the
+    /// world and above its surface, else 0.
+    #[inline]
+    pub fn coherent_start(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        below: DVec3,
+        below_clear_t: f64,
+    ) -> f64 {
+        self.coherent_start_impl(origin, dir, below, below_clear_t)
     }
 
     /// Snow albedo in `[0, 1]` at `(x_m, y_m)`, pre-filtered for an isotropic

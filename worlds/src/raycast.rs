@@ -33,6 +33,21 @@
 //! [`World::raycast_from`](crate::World::raycast_from) casts from it with
 //! exactly the same arithmetic as [`World::raycast`](crate::World::raycast).
 //!
+//! Coherent rays ([`World::raycast_coherent`], [`World::coherent_start`]):
+//! a ray may start its traversal at a `t_min` below which it is known to be
+//! above the terrain. For two rays from one origin above the terrain, `d`
+//! and a lower neighbour `b` with `e = d − b`, take `w = μ d + e` with
+//! `μ = −(d_h·e_h)/|d_h|²` (the horizontal part `w_h` as small as it gets;
+//! `w_h = 0` when both rays lie in one vertical plane). If `w_z ≥ G |w_h|`,
+//! `G` the steepest facet gradient of the world, then a point on or below
+//! the surface stays on or below it when moved by `−λ w` (`λ ≥ 0`): the
+//! height drops by `λ w_z`, the terrain by at most `G λ |w_h|`. Moving
+//! `o + t d` by `−s w` with `s = t / (1 + μ)` lands on `o + s b`; so if `b`
+//! stays above the terrain over the world for `s < s_b`, then `d` does for
+//! `t < s_b (1 + μ)` (the voxel-space renderers' column coherence,
+//! generalised to tilted columns). The hit is still found by the exact
+//! traversal from there, so frames are unchanged.
+//!
 //! Deliberately not done: no SIMD or ray packets, no hits from below the
 //! surface are filtered (a ray starting underground hits the underside).
 //! The block walk's branches are kept (a branch-free x/y step measured 10 %
@@ -155,6 +170,23 @@ pub(crate) fn build_pyramid(heights: &[f32], nx: usize, ny: usize) -> Vec<Level>
     levels
 }
 
+/// The steepest facet gradient of the triangulated surface, metres per
+/// metre (cells split south-west → north-east, as `cell_hit`).
+pub(crate) fn max_facet_gradient(heights: &[f32], nx: usize, ny: usize, cell_m: f64) -> f64 {
+    let mut g2 = 0.0f64;
+    for cy in 0..ny.saturating_sub(1) {
+        let (south, north) = (&heights[cy * nx..(cy + 1) * nx], &heights[(cy + 1) * nx..(cy + 2) * nx]);
+        for cx in 0..nx - 1 {
+            let (h00, h10) = (f64::from(south[cx]), f64::from(south[cx + 1]));
+            let (h01, h11) = (f64::from(north[cx]), f64::from(north[cx + 1]));
+            for (a, b) in [(h11 - h01, h01 - h00), (h10 - h00, h11 - h10)] {
+                g2 = g2.max(a * a + b * b);
+            }
+        }
+    }
+    g2.sqrt() / cell_m
+}
+
 /// Clips `[t0, t1]` to the slab `lo ≤ o + t·d ≤ hi` of one axis (`inv` =
 /// `1/d`); `false` if the ray misses the slab. Plain comparisons (inputs
 /// are finite) keep this cheap: it runs once per ray.
@@ -184,6 +216,9 @@ pub struct RayOrigin {
     o: DVec3,
     finite: bool,
     flat_start: Option<FlatStart>,
+    /// Over the world rectangle and strictly above the surface there (the
+    /// condition for [`World::coherent_start`]).
+    above_surface: bool,
 }
 
 /// The flat start-level block under a ray origin: plane height minus the
@@ -288,11 +323,47 @@ impl World {
                 }
             }
         }
+        let above_surface = origin.is_finite()
+            && self
+                .height_m(origin.x, origin.y)
+                .is_some_and(|h| origin.z > h);
         RayOrigin {
             o,
             finite: origin.is_finite(),
             flat_start,
+            above_surface,
         }
+    }
+
+    /// See [`World::coherent_start`].
+    #[inline]
+    pub(crate) fn coherent_start_impl(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        below: DVec3,
+        below_clear_t: f64,
+    ) -> f64 {
+        if !(origin.above_surface && below_clear_t > 0.0) {
+            return 0.0;
+        }
+        let e = dir - below;
+        let (dx, dy) = (dir.x, dir.y);
+        let dh2 = dx * dx + dy * dy;
+        if !(dh2 > 0.0) {
+            return 0.0;
+        }
+        let mu = -(dx * e.x + dy * e.y) / dh2;
+        if !(mu > -1.0 && mu < 1.0) {
+            return 0.0;
+        }
+        let (wx, wy, wz) = (e.x + mu * dx, e.y + mu * dy, e.z + mu * dir.z);
+        let g = self.coherence_gradient;
+        if !(wz > 0.0 && wz * wz >= g * g * (wx * wx + wy * wy)) {
+            return 0.0;
+        }
+        // A relative margin far above the rounding of the lines above.
+        below_clear_t * (1.0 + mu) * (1.0 - 1e-9)
     }
 
     /// The hierarchical traversal from a prepared origin; returns `t` along
@@ -304,12 +375,27 @@ impl World {
         dir: DVec3,
         max_t: f64,
     ) -> Option<GridHit> {
+        self.traverse_after(origin, dir, 0.0, max_t).ok()
+    }
+
+    /// [`World::traverse_from`] for a ray known to be above the surface for
+    /// `t < t_min`; on a miss, `Err(t)` with the ray over the world and above
+    /// the surface for `[0, t]` (the exit from the world rectangle, at most
+    /// `max_t`; 0 when that is not known).
+    #[inline]
+    pub(crate) fn traverse_after(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        t_min: f64,
+        max_t: f64,
+    ) -> Result<GridHit, f64> {
         // `v - v` is 0 for finite `v` and NaN otherwise: one comparison
         // tests all three components (same verdict as `dir.is_finite()`).
         #[allow(clippy::eq_op)] // `v - v` is the point, see above.
         let dir_finite = (dir.x - dir.x) + (dir.y - dir.y) + (dir.z - dir.z) == 0.0;
         if !(origin.finite && dir_finite && max_t >= 0.0) || dir == DVec3::ZERO {
-            return None;
+            return Err(0.0);
         }
         let inv_cell = self.inv_cell_m;
         let o = origin.o;
@@ -324,7 +410,7 @@ impl World {
                 let tp = f.h_minus_oz * inv_dz;
                 let (qx, qy) = (o.x + d.x * tp, o.y + d.y * tp);
                 if tp <= max_t && qx >= f.x[0] && qx <= f.x[1] && qy >= f.y[0] && qy <= f.y[1] {
-                    return Some(GridHit {
+                    return Ok(GridHit {
                         t: tp,
                         grad: [0.0, 0.0],
                     });
@@ -336,15 +422,20 @@ impl World {
         let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
         // Clip to the world box (z range with a small margin, see `z_clip_m`).
         let [zmin, zmax] = self.z_clip_m;
-        let mut t0: f64 = 0.0;
+        let mut t0: f64 = t_min.max(0.0);
         let mut t1: f64 = max_t;
         let [ncx, ncy] = self.grid_extent;
-        if !(slab(o.x, d.x, inv_dx, 0.0, ncx, &mut t0, &mut t1)
-            && slab(o.y, d.y, inv_dy, 0.0, ncy, &mut t0, &mut t1)
-            && slab(o.z, d.z, inv_dz, zmin, zmax, &mut t0, &mut t1))
-            || t0 > t1
-        {
-            return None;
+        let in_xy = slab(o.x, d.x, inv_dx, 0.0, ncx, &mut t0, &mut t1)
+            && slab(o.y, d.y, inv_dy, 0.0, ncy, &mut t0, &mut t1);
+        // From an origin over the world, `t1` is now where the ray leaves
+        // the rectangle (or `max_t`): a miss is clear up to there.
+        let clear_t = if origin.above_surface && in_xy {
+            t1
+        } else {
+            0.0
+        };
+        if !(in_xy && slab(o.z, d.z, inv_dz, zmin, zmax, &mut t0, &mut t1)) || t0 > t1 {
+            return Err(clear_t);
         }
         // Level k: 0 = cells, k >= 1 = levels[k - 1]. Any start level gives
         // the same (exact) result; see START_LEVEL.
@@ -384,7 +475,7 @@ impl World {
             if tx <= t {
                 bx += step_x;
                 if bx < 0 || bx >= m.nbx {
-                    return None;
+                    return Err(clear_t);
                 }
                 tx = exit_x(bx);
             }
@@ -392,7 +483,7 @@ impl World {
             if ty <= t {
                 by += step_y;
                 if by < 0 || by >= m.nby {
-                    return None;
+                    return Err(clear_t);
                 }
                 ty = exit_y(by);
             }
@@ -416,7 +507,7 @@ impl World {
                 if level == 0 {
                     if let Some((th, a, bb)) = self.cell_hit(bx as usize, by as usize, o, d, max_t)
                     {
-                        return Some(GridHit {
+                        return Ok(GridHit {
                             t: th,
                             grad: [a * inv_cell, bb * inv_cell],
                         });
@@ -434,7 +525,7 @@ impl World {
                                 let tp = (hi - o.z) / d.z;
                                 let tol = 1e-9 * (1.0 + t_exit.abs());
                                 if tp >= t - tol && tp <= t_exit + tol && tp >= 0.0 && tp <= max_t {
-                                    return Some(GridHit {
+                                    return Ok(GridHit {
                                         t: tp,
                                         grad: [0.0, 0.0],
                                     });
@@ -447,21 +538,21 @@ impl World {
                     }
                 }
                 if t_exit >= t1 {
-                    return None;
+                    return Err(clear_t);
                 }
                 t = t_exit;
                 let (obx, oby) = (bx, by);
                 if tx <= t_exit {
                     bx += step_x;
                     if bx < 0 || bx >= m.nbx {
-                        return None;
+                        return Err(clear_t);
                     }
                     tx = exit_x(bx);
                 }
                 if ty <= t_exit {
                     by += step_y;
                     if by < 0 || by >= m.nby {
-                        return None;
+                        return Err(clear_t);
                     }
                     ty = exit_y(by);
                 }
@@ -481,6 +572,25 @@ impl World {
                 }
             }
         }
+    }
+
+    /// [`World::raycast_t_normal_from_impl`] from `t_min` (see
+    /// [`World::traverse_after`]).
+    #[inline]
+    pub(crate) fn raycast_coherent_impl(
+        &self,
+        origin: &RayOrigin,
+        dir: DVec3,
+        t_min: f64,
+        max_t: f64,
+    ) -> Result<(f64, DVec3), f64> {
+        let hit = self.traverse_after(origin, dir, t_min, max_t)?;
+        let normal = if hit.grad == [0.0, 0.0] {
+            DVec3::Z
+        } else {
+            DVec3::new(-hit.grad[0], -hit.grad[1], 1.0).normalize()
+        };
+        Ok((hit.t, normal))
     }
 
     /// The hit's `t` and unit up-facing facet normal, world frame, from a
