@@ -262,17 +262,14 @@ fn shade_hit_pair(
 /// A per-pixel ray caster for [`render_rows`]; every ray starts at the
 /// camera centre.
 trait Caster: Sync {
-    /// Whether [`Caster::start`] can bound rays (then each band of rows also
-    /// casts the row below it, to seed the bounds of its bottom row).
+    /// Whether the caster bounds a ray by the one below it (then each band
+    /// of rows also casts the row below it, to seed its bottom row).
     const COHERENT: bool;
     /// First hit `(s, facet normal)` of the un-normalised ray `d` for
-    /// `s ∈ [t_min, max_s]`, the ray being known to be above the terrain
-    /// for `s < t_min`; a miss is `Err(clear_s)`, see
+    /// `s ∈ [0, max_s]`, given the ray of the pixel below and its hit or
+    /// clear `s` if known; a miss is `Err(clear_s)`, see
     /// [`worlds::World::raycast_coherent`].
-    fn cast(&self, d: DVec3, t_min: f64, max_s: f64) -> Result<(f64, DVec3), f64>;
-    /// A `t_min` for `d` from the ray `below` of the pixel below and its
-    /// hit or clear `s` ([`worlds::World::coherent_start`]).
-    fn start(&self, d: DVec3, below: DVec3, below_clear_s: f64) -> f64;
+    fn cast(&self, d: DVec3, below: Option<(DVec3, f64)>, max_s: f64) -> Result<(f64, DVec3), f64>;
 }
 
 /// Our cast: the world's hierarchical ray cast from the camera centre. The
@@ -295,13 +292,8 @@ impl<'w> WorldCaster<'w> {
 impl Caster for WorldCaster<'_> {
     const COHERENT: bool = true;
     #[inline]
-    fn cast(&self, d: DVec3, t_min: f64, max_s: f64) -> Result<(f64, DVec3), f64> {
-        self.world.raycast_coherent(&self.origin, d, t_min, max_s)
-    }
-    #[inline]
-    fn start(&self, d: DVec3, below: DVec3, below_clear_s: f64) -> f64 {
-        self.world
-            .coherent_start(&self.origin, d, below, below_clear_s)
+    fn cast(&self, d: DVec3, below: Option<(DVec3, f64)>, max_s: f64) -> Result<(f64, DVec3), f64> {
+        self.world.raycast_coherent(&self.origin, d, below, max_s)
     }
 }
 
@@ -361,7 +353,7 @@ fn render_rows<C, R, S>(
                     u += 1.0;
                     let d = d_row + dd_du * u;
                     let max_s = params.max_distance_m / d.length();
-                    *c = match caster.cast(d, 0.0, max_s) {
+                    *c = match caster.cast(d, None, max_s) {
                         Ok((s, _)) => s,
                         Err(c) => c,
                     };
@@ -396,11 +388,8 @@ fn render_rows<C, R, S>(
                     let d = d_row + dd_du * u;
                     let d_len = d.length();
                     let max_s = params.max_distance_m / d_len;
-                    let t_min = match below_row {
-                        Some(b) if C::COHERENT => caster.start(d, b + dd_du * u, clear[col]),
-                        _ => 0.0,
-                    };
-                    match caster.cast(d, t_min, max_s) {
+                    let below = below_row.map(|b| (b + dd_du * u, clear[col]));
+                    match caster.cast(d, below, max_s) {
                         Ok((s, n)) => {
                             clear[col] = s;
                             let hit = Hit { d, d_len, s, n };
@@ -611,7 +600,7 @@ struct ParryCaster<'a> {
 
 impl Caster for ParryCaster<'_> {
     const COHERENT: bool = false;
-    fn cast(&self, d: DVec3, _t_min: f64, max_s: f64) -> Result<(f64, DVec3), f64> {
+    fn cast(&self, d: DVec3, _below: Option<(DVec3, f64)>, max_s: f64) -> Result<(f64, DVec3), f64> {
         let ray = Ray::new(self.origin, parry_dir(d));
         self.heightfield
             .cast_local_ray_and_get_normal(&ray, max_s as f32, true)
@@ -621,9 +610,6 @@ impl Caster for ParryCaster<'_> {
                 (f64::from(hit.time_of_impact), n)
             })
             .ok_or(0.0)
-    }
-    fn start(&self, _d: DVec3, _below: DVec3, _below_clear_s: f64) -> f64 {
-        0.0
     }
 }
 

@@ -821,20 +821,21 @@ impl World {
         self.raycast_t_normal_from_impl(origin, dir, max_t)
     }
 
-    /// [`World::raycast_from`] for a ray known to stay above the surface for
-    /// `t < t_min` (from [`World::coherent_start`]): the same hit, found
-    /// from `t_min` on. A miss is `Err(clear_t)`: the ray stays over the
-    /// world and above its surface for `t ∈ [0, clear_t]` (0 when that is
-    /// not known), the input of [`World::coherent_start`] for the next ray.
+    /// [`World::raycast_from`] given the ray of the pixel below and its
+    /// hit or clear `t` (`below`, from an earlier call): the same hit,
+    /// found from the bound [`World::coherent_start`] gives (worked out only
+    /// when the fast path does not apply). A miss is `Err(clear_t)`: the
+    /// ray stays over the world and above its surface for `t ∈ [0,
+    /// clear_t]` (0 when that is not known), the `below` of the next ray up.
     #[inline]
     pub fn raycast_coherent(
         &self,
         origin: &RayOrigin,
         dir: DVec3,
-        t_min: f64,
+        below: Option<(DVec3, f64)>,
         max_t: f64,
     ) -> Result<(f64, DVec3), f64> {
-        self.raycast_coherent_impl(origin, dir, t_min, max_t)
+        self.raycast_coherent_impl(origin, dir, below, max_t)
     }
 
     /// A `t` below which the ray `dir` from `origin` is certainly above the

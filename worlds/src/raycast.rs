@@ -63,6 +63,13 @@ pub(crate) const BRANCH: usize = 2;
 /// tuned on camera frames of the course by instruction counts).
 const START_LEVEL: usize = 6;
 
+/// Start level of a ray with a coherent bound ([`World::coherent_start`]):
+/// it starts close to the surface, where big blocks only make it descend
+/// (tuned on the course frame by instruction counts: levels 0-6 give 305,
+/// 296, 299, 302, 306, 317 M instructions per frame with the world's
+/// construction).
+const COHERENT_START_LEVEL: usize = 1;
+
 /// Consecutive skipped blocks needed before a ray may climb a level.
 const CLIMB_AFTER: u32 = 4;
 
@@ -375,19 +382,21 @@ impl World {
         dir: DVec3,
         max_t: f64,
     ) -> Option<GridHit> {
-        self.traverse_after(origin, dir, 0.0, max_t).ok()
+        self.traverse_after(origin, dir, None, max_t).ok()
     }
 
-    /// [`World::traverse_from`] for a ray known to be above the surface for
-    /// `t < t_min`; on a miss, `Err(t)` with the ray over the world and above
-    /// the surface for `[0, t]` (the exit from the world rectangle, at most
-    /// `max_t`; 0 when that is not known).
+    /// [`World::traverse_from`] with, for a coherent ray, the ray of the
+    /// pixel below and its hit or clear `t` (`below`, see
+    /// [`World::coherent_start`]; computed only past the fast path); on a
+    /// miss, `Err(t)` with the ray over the world and above the surface for
+    /// `[0, t]` (the exit from the world rectangle, at most `max_t`; 0 when
+    /// that is not known).
     #[inline]
     pub(crate) fn traverse_after(
         &self,
         origin: &RayOrigin,
         dir: DVec3,
-        t_min: f64,
+        below: Option<(DVec3, f64)>,
         max_t: f64,
     ) -> Result<GridHit, f64> {
         // `v - v` is 0 for finite `v` and NaN otherwise: one comparison
@@ -417,6 +426,10 @@ impl World {
                 }
             }
         }
+        let t_min = match below {
+            Some((b, clear_t)) => self.coherent_start_impl(origin, dir, b, clear_t),
+            None => 0.0,
+        };
         // Only now, as the fast path needs neither (a division each).
         let inv_dx = if d.x != 0.0 { 1.0 / d.x } else { f64::INFINITY };
         let inv_dy = if d.y != 0.0 { 1.0 / d.y } else { f64::INFINITY };
@@ -440,7 +453,12 @@ impl World {
         // Level k: 0 = cells, k >= 1 = levels[k - 1]. Any start level gives
         // the same (exact) result; see START_LEVEL.
         let top_level = self.levels.len();
-        let mut level = START_LEVEL.min(top_level);
+        let mut level = if t_min > 0.0 {
+            COHERENT_START_LEVEL
+        } else {
+            START_LEVEL
+        }
+        .min(top_level);
         let mut t = t0;
         let (pos_x, pos_y) = (d.x > 0.0, d.y > 0.0);
         let (zero_x, zero_y) = (d.x == 0.0, d.y == 0.0);
@@ -574,17 +592,17 @@ impl World {
         }
     }
 
-    /// [`World::raycast_t_normal_from_impl`] from `t_min` (see
+    /// [`World::raycast_t_normal_from_impl`] with a coherent bound (see
     /// [`World::traverse_after`]).
     #[inline]
     pub(crate) fn raycast_coherent_impl(
         &self,
         origin: &RayOrigin,
         dir: DVec3,
-        t_min: f64,
+        below: Option<(DVec3, f64)>,
         max_t: f64,
     ) -> Result<(f64, DVec3), f64> {
-        let hit = self.traverse_after(origin, dir, t_min, max_t)?;
+        let hit = self.traverse_after(origin, dir, below, max_t)?;
         let normal = if hit.grad == [0.0, 0.0] {
             DVec3::Z
         } else {
