@@ -581,3 +581,63 @@ fn second_band_family_is_off_by_default_and_adds_crossing_bands() {
     };
     assert!(msg.contains("second_stripe_contrast"), "{msg}");
 }
+
+/// Columns of rays cast bottom-up with the bound of the ray below
+/// (`raycast_coherent`) find exactly the hits of independent casts, and the
+/// bound never passes the true hit: upright and rolled columns (where the
+/// bound holds only as far as the steepest facet allows), origins above
+/// level snow, hill tops and slopes, near the edges, and outside the world
+/// (no bound there).
+#[test]
+fn coherent_columns_cast_the_same() {
+    let w = World::new(hilly_spec()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let origins = [
+        DVec3::new(2.0, 28.0, 1.2),
+        DVec3::new(12.0, 10.0, 4.0),
+        DVec3::new(9.0, 9.0, 2.6),
+        DVec3::new(39.5, 0.5, 1.0),
+        DVec3::new(20.0, 5.0, 0.2),
+        DVec3::new(-3.0, 12.0, 1.0),
+    ];
+    let (mut rays, mut bounded, mut hits) = (0usize, 0usize, 0usize);
+    for o in origins {
+        let prepared = w.ray_origin(o);
+        for _ in 0..60 {
+            let yaw: f64 = rng.random_range(-3.2..3.2);
+            let roll: f64 = rng.random_range(-0.6..0.6);
+            let fwd = DVec3::new(yaw.cos(), yaw.sin(), 0.0);
+            let right = DVec3::new(yaw.sin(), -yaw.cos(), 0.0);
+            // Camera "up" per pixel row, tilted sideways by the roll.
+            let up = (DVec3::Z * roll.cos() + right * roll.sin()) / 400.0;
+            let u_off: f64 = rng.random_range(-0.5..0.5);
+            let mut below: Option<(DVec3, f64)> = None;
+            // From 25° below the horizon up to 5° above, bottom first.
+            let mut d = fwd + right * u_off - DVec3::Z * 0.47;
+            for _ in 0..240 {
+                let want = w.raycast_from(&prepared, d, 80.0).map(|(t, n)| (t.to_bits(), n));
+                if let Some((b, c)) = below {
+                    let start = w.coherent_start(&prepared, d, b, c);
+                    if start > 0.0 {
+                        bounded += 1;
+                    }
+                    if let Some((t, _)) = want {
+                        assert!(start <= f64::from_bits(t), "{o} {d}: bound {start} past hit");
+                    }
+                }
+                let got = w.raycast_coherent(&prepared, d, below, 80.0);
+                let clear = match got {
+                    Ok((t, _)) => t,
+                    Err(c) => c,
+                };
+                assert_eq!(got.ok().map(|(t, n)| (t.to_bits(), n)), want, "{o} {d}");
+                rays += 1;
+                hits += usize::from(want.is_some());
+                below = Some((d, clear));
+                d += up;
+            }
+        }
+    }
+    eprintln!("{rays} rays, {bounded} with a bound, {hits} hits");
+    assert!(rays == 6 * 60 * 240 && bounded > rays / 3 && hits > rays / 3);
+}
