@@ -1059,7 +1059,10 @@ fn cmd_bench(scenario: &Path, as_json: bool, reps: usize) -> Result<ExitCode> {
         breakdown.insert(name.into(), json!(s * per_frame_ms));
     }
     let named_s: f64 = parts.iter().map(|(_, s)| s).sum();
-    breakdown.insert("unaccounted".into(), json!((wall_s - named_s) * per_frame_ms));
+    breakdown.insert(
+        "unaccounted".into(),
+        json!((wall_s - named_s) * per_frame_ms),
+    );
     let v = json!({
         "scenario": sc.name,
         "threads": rayon::current_num_threads(),

@@ -302,7 +302,7 @@ impl Caster for WorldCaster<'_> {
 /// ([`worlds::World::coherent_start`]); the band's bottom row is seeded by
 /// casting the row below the band (unshaded). Bands are fixed, so frames do
 /// not depend on the thread count.
-const BAND_ROWS: usize = 16;
+const BAND_ROWS: usize = 32;
 
 /// Renders every pixel with `caster`, bands of rows in parallel; `rows`
 /// yields one output slot per image row (top first), which `store(row,
@@ -335,7 +335,9 @@ fn render_rows<C, R, S>(
     let dd_dv = rot.y_axis / k.fy_px;
     let row_dir = |row: usize| rot * camera.dir_in_camera(0.0, row as f64 + 0.5);
     // One task per band: row costs differ twentyfold (horizon vs. snow in
-    // front of the rover), and 30 bands balance two cores.
+    // front of the rover); 15 bands of a 480-row frame still balance two
+    // cores, and fewer bands cast fewer seed rows (16-row bands: +1.7 %
+    // instructions per frame, 64-row bands: -0.9 %, measured).
     rows.enumerate()
         .chunks(BAND_ROWS)
         .with_max_len(1)
@@ -600,7 +602,12 @@ struct ParryCaster<'a> {
 
 impl Caster for ParryCaster<'_> {
     const COHERENT: bool = false;
-    fn cast(&self, d: DVec3, _below: Option<(DVec3, f64)>, max_s: f64) -> Result<(f64, DVec3), f64> {
+    fn cast(
+        &self,
+        d: DVec3,
+        _below: Option<(DVec3, f64)>,
+        max_s: f64,
+    ) -> Result<(f64, DVec3), f64> {
         let ray = Ray::new(self.origin, parry_dir(d));
         self.heightfield
             .cast_local_ray_and_get_normal(&ray, max_s as f32, true)

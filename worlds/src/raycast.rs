@@ -182,7 +182,10 @@ pub(crate) fn build_pyramid(heights: &[f32], nx: usize, ny: usize) -> Vec<Level>
 pub(crate) fn max_facet_gradient(heights: &[f32], nx: usize, ny: usize, cell_m: f64) -> f64 {
     let mut g2 = 0.0f64;
     for cy in 0..ny.saturating_sub(1) {
-        let (south, north) = (&heights[cy * nx..(cy + 1) * nx], &heights[(cy + 1) * nx..(cy + 2) * nx]);
+        let (south, north) = (
+            &heights[cy * nx..(cy + 1) * nx],
+            &heights[(cy + 1) * nx..(cy + 2) * nx],
+        );
         for cx in 0..nx - 1 {
             let (h00, h10) = (f64::from(south[cx]), f64::from(south[cx + 1]));
             let (h01, h11) = (f64::from(north[cx]), f64::from(north[cx + 1]));

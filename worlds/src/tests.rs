@@ -615,14 +615,19 @@ fn coherent_columns_cast_the_same() {
             // From 25° below the horizon up to 5° above, bottom first.
             let mut d = fwd + right * u_off - DVec3::Z * 0.47;
             for _ in 0..240 {
-                let want = w.raycast_from(&prepared, d, 80.0).map(|(t, n)| (t.to_bits(), n));
+                let want = w
+                    .raycast_from(&prepared, d, 80.0)
+                    .map(|(t, n)| (t.to_bits(), n));
                 if let Some((b, c)) = below {
                     let start = w.coherent_start(&prepared, d, b, c);
                     if start > 0.0 {
                         bounded += 1;
                     }
                     if let Some((t, _)) = want {
-                        assert!(start <= f64::from_bits(t), "{o} {d}: bound {start} past hit");
+                        assert!(
+                            start <= f64::from_bits(t),
+                            "{o} {d}: bound {start} past hit"
+                        );
                     }
                 }
                 let got = w.raycast_coherent(&prepared, d, below, 80.0);
