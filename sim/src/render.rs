@@ -375,10 +375,10 @@ fn render_rows<C, R, S>(
                 // Pixel centre u = col + 0.5, counted in f64 (exact: small
                 // half-integers), which saves an integer conversion per pixel.
                 let mut u = -0.5;
-                for col in 0..w {
+                for (col, clear_col) in clear.iter_mut().enumerate() {
                     u += 1.0;
                     if hood_half.is_some_and(|half| (u - 0.5 * w as f64).abs() <= half) {
-                        clear[col] = 0.0;
+                        *clear_col = 0.0;
                         samples.push(Sample {
                             radiance: params.hood_brightness,
                             depth_m: f32::INFINITY,
@@ -390,10 +390,10 @@ fn render_rows<C, R, S>(
                     let d = d_row + dd_du * u;
                     let d_len = d.length();
                     let max_s = params.max_distance_m / d_len;
-                    let below = below_row.map(|b| (b + dd_du * u, clear[col]));
+                    let below = below_row.map(|b| (b + dd_du * u, *clear_col));
                     match caster.cast(d, below, max_s) {
                         Ok((s, n)) => {
-                            clear[col] = s;
+                            *clear_col = s;
                             let hit = Hit { d, d_len, s, n };
                             match pending.take() {
                                 Some((col0, hit0)) => {
@@ -413,7 +413,7 @@ fn render_rows<C, R, S>(
                             }
                         }
                         Err(c) => {
-                            clear[col] = c;
+                            *clear_col = c;
                             samples.push(miss(world, d, classify));
                         }
                     }

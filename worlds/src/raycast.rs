@@ -360,7 +360,8 @@ impl World {
         let e = dir - below;
         let (dx, dy) = (dir.x, dir.y);
         let dh2 = dx * dx + dy * dy;
-        if !(dh2 > 0.0) {
+        // A vertical ray (or NaN): no bound.
+        if dh2.is_nan() || dh2 <= 0.0 {
             return 0.0;
         }
         let mu = -(dx * e.x + dy * e.y) / dh2;
