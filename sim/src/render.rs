@@ -15,13 +15,17 @@
 //! run's set that also holds the rover's tracks) multiply the albedo by
 //! their rut factor, filtered for the larger of the two per-pixel ground
 //! displacements. Misses show [`worlds::World::backdrop`]. Gray level =
-//! `round(255 · gain · radiance + noise)`, clamped to `[0, 255]`. Rows run in
-//! parallel (rayon, one task per row); each row's noise comes from its own
+//! `round(255 · gain · radiance + noise)`, clamped to `[0, 255]`. Bands of
+//! rows run in parallel (rayon, one task per band of 32 rows,
+//! cast bottom-up so that each ray starts where the pixel below proves it
+//! clear, [`worlds::World::coherent_start`]); each row's noise comes from its own
 //! ChaCha8 stream (seed `rng_seed`, stream = row index), so the output is
 //! bit-identical whatever the thread count.
 //!
 //! Speed (BENCHMARKS.md): the camera centre is prepared once per frame
-//! ([`worlds::World::ray_origin`]); within a row, hits are shaded in pairs,
+//! ([`worlds::World::ray_origin`]); a ray past the fast path starts from
+//! the coherent bound of the pixel below (exact: the traversal from there
+//! finds the same hit); within a row, hits are shaded in pairs,
 //! interleaved, so that two pixels' long dependency chains overlap; gray
 //! frames skip the sky/ridge classification that only RGB pictures need.
 //! Every such change keeps each pixel's arithmetic, so frames stay
