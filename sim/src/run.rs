@@ -29,7 +29,10 @@
 //!
 //! Observers ([`Observer`]) see every step and frame but cannot change the
 //! run, so recordings and progress bars never alter results. Time is simulated
-//! time only; nothing here reads a clock.
+//! time only; the wall clock is read only to fill [`StepTimes`] (what
+//! `sim bench` reports), which nothing in the run reads back.
+
+use std::time::Instant;
 
 use glam::{DVec2, DVec3};
 
@@ -188,6 +191,43 @@ pub struct RunResult {
     pub distance_m: f64,
     /// Frames processed.
     pub frames: usize,
+}
+
+/// Wall-clock time a run spent in each part of its closed loop, seconds
+/// (filled by [`simulate_timed`]; `sim bench` divides by the frame count).
+/// The parts are measured separately, so `total_s` minus their sum is what
+/// no part names.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepTimes {
+    /// Before the first step: controller, vision parameters, the ground
+    /// truth's heightfield, the start pose.
+    pub setup_s: f64,
+    /// Rendering frames.
+    pub render_s: f64,
+    /// The vision pipeline on each frame (`vision::estimate_with`).
+    pub vision_s: f64,
+    /// Turning cell lines into slopes for every estimator (paper,
+    /// perspective, bands, vanishing fit and fusion), ground truth excluded.
+    pub slopes_s: f64,
+    /// Ground truth per estimate (or per cell under `truth`).
+    pub truth_s: f64,
+    /// The controller's grid and its evaluation (or pure pursuit).
+    pub controller_s: f64,
+    /// Rover integration (`rover::step`) and its own track points.
+    pub rover_s: f64,
+    /// The rest of each step: attitude reading, camera pose, the terrain
+    /// slope under the rover, rows and observers.
+    pub bookkeeping_s: f64,
+    /// The whole call, setup included.
+    pub total_s: f64,
+}
+
+/// Adds the time since `t` to `acc` and returns now.
+#[inline]
+fn lap(acc: &mut f64, t: Instant) -> Instant {
+    let now = Instant::now();
+    *acc += (now - t).as_secs_f64();
+    now
 }
 
 /// Errors that stop a run before it starts.
@@ -414,6 +454,27 @@ pub fn simulate_with_tracks(
     simulate_into(sc, world, tracks, observer, &mut NoSink, Keep::ALL)
 }
 
+/// [`simulate`] that also reports where its wall time went (see
+/// [`StepTimes`]); the result is identical to [`simulate`]'s.
+pub fn simulate_timed(
+    sc: &Scenario,
+    world: &worlds::World,
+    observer: &mut dyn Observer,
+) -> Result<(RunResult, StepTimes), RunError> {
+    let mut tracks = world.tracks().clone();
+    let mut times = StepTimes::default();
+    let res = simulate_inner(
+        sc,
+        world,
+        &mut tracks,
+        observer,
+        &mut NoSink,
+        Keep::ALL,
+        &mut times,
+    )?;
+    Ok((res, times))
+}
+
 /// Runs a scenario on a track set that outlives the run (start it from
 /// [`worlds::World::tracks`] or [`worlds::World::empty_tracks`]): frames
 /// show `tracks`, and with `rover.leaves_tracks` the rover's ruts are
@@ -428,6 +489,21 @@ pub fn simulate_into(
     sink: &mut dyn RowSink,
     keep: Keep,
 ) -> Result<RunResult, RunError> {
+    let mut times = StepTimes::default();
+    simulate_inner(sc, world, tracks, observer, sink, keep, &mut times)
+}
+
+/// [`simulate_into`] adding its wall time, part by part, to `times`.
+fn simulate_inner(
+    sc: &Scenario,
+    world: &worlds::World,
+    tracks: &mut worlds::Tracks,
+    observer: &mut dyn Observer,
+    sink: &mut dyn RowSink,
+    keep: Keep,
+    times: &mut StepTimes,
+) -> Result<RunResult, RunError> {
+    let t_start = Instant::now();
     let controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
     let vparams = estimator_params(sc);
     let truth = GroundTruth::new(world, sc.truth.offset_m);
@@ -473,6 +549,7 @@ pub fn simulate_into(
     let mut waypoint = 0usize;
     let mut t_s;
     let mut i = 0usize;
+    let mut t = lap(&mut times.setup_s, t_start);
     loop {
         t_s = i as f64 * sc.dt_s;
         if outcome.is_none() && i.is_multiple_of(steps_per_frame) {
@@ -484,6 +561,7 @@ pub fn simulate_into(
                 state.roll_rad,
                 state.pitch_rad,
             );
+            t = lap(&mut times.bookkeeping_s, t);
             // The truth oracle needs no pixels: render only for observers.
             let frame = (!truth_mode || observer.wants_frame(t_s)).then(|| {
                 crate::render::render_with_tracks(
@@ -494,6 +572,8 @@ pub fn simulate_into(
                     crate::seeds::stream_seed(sc.seed, "pixel_noise", frames as u64),
                 )
             });
+            t = lap(&mut times.render_s, t);
+            let truth_before_s = times.truth_s;
             let (est, rows) = match (&frame, truth_mode) {
                 (Some(f), false) => {
                     // The horizon from what the rover knows: intrinsics,
@@ -503,6 +583,7 @@ pub fn simulate_into(
                         horizon: vision::Horizon::from_camera(&known_camera_model(sc, &measured)),
                     };
                     let est = vision::estimate_with(&f.gray, &cues, &vparams);
+                    t = lap(&mut times.vision_s, t);
                     let rows = estimate_rows(
                         sc,
                         &camera,
@@ -512,6 +593,7 @@ pub fn simulate_into(
                         &mut tracker,
                         t_s,
                         frames,
+                        &mut times.truth_s,
                     );
                     (est, rows)
                 }
@@ -523,9 +605,13 @@ pub fn simulate_into(
                         mask_fraction: 0.0,
                         cells: Vec::new(),
                     },
-                    truth_rows(sc, &camera, &truth, t_s, frames),
+                    truth_rows(sc, &camera, &truth, t_s, frames, &mut times.truth_s),
                 ),
             };
+            // The conversion's time less the truth inside it: slopes.
+            let now = Instant::now();
+            times.slopes_s += (now - t).as_secs_f64() - (times.truth_s - truth_before_s);
+            t = now;
             let decision = match &sc.drive {
                 None => {
                     let grid = slope_grid(sc, &rows);
@@ -535,6 +621,7 @@ pub fn simulate_into(
                 }
                 Some(_) => None,
             };
+            t = lap(&mut times.controller_s, t);
             if let Some(frame) = &frame {
                 observer.on_frame(&FrameRecord {
                     index: frames,
@@ -554,6 +641,7 @@ pub fn simulate_into(
                 estimates.push(*r);
             }
             frames += 1;
+            t = lap(&mut times.bookkeeping_s, t);
         }
         if let Some(d) = &sc.drive {
             let (c, done) = pure_pursuit(
@@ -567,6 +655,7 @@ pub fn simulate_into(
             if done && outcome.is_none() {
                 outcome = Some(Outcome::Completed);
             }
+            t = lap(&mut times.controller_s, t);
         }
         let row = StepRow {
             t_s,
@@ -579,6 +668,7 @@ pub fn simulate_into(
         sink.step(&row).map_err(RunError::Sink)?;
         stats.push_step(&row);
         steps.push(row);
+        t = lap(&mut times.bookkeeping_s, t);
         if outcome.is_some() || i >= n_steps {
             break;
         }
@@ -614,12 +704,15 @@ pub fn simulate_into(
                     state = s;
                 }
                 outcome = Some(Outcome::TippedOver);
+                t = lap(&mut times.rover_s, t);
                 i += 1;
                 continue;
             }
         }
+        t = lap(&mut times.rover_s, t);
         i += 1;
     }
+    times.total_s += t_start.elapsed().as_secs_f64();
     let steps_stride = steps.stride;
     let holds_last = steps.holds_last();
     let mut steps = steps.items;
@@ -691,6 +784,7 @@ fn estimate_rows(
     tracker: &mut vision::vanishing::AzimuthTracker,
     t_s: f64,
     frame: usize,
+    truth_s: &mut f64,
 ) -> Vec<EstimateRow> {
     let model = known_camera_model(sc, measured);
     let pparams = vision::perspective::PerspectiveParams::default();
@@ -763,9 +857,11 @@ fn estimate_rows(
                 // Truth rows come from `truth_rows`; never reached.
                 Estimator::Truth => f64::NAN,
             };
+            let t = Instant::now();
             let (truth_rad, range_m) = truth
                 .slope_at_pixel(camera, c.u_px, c.v_px)
                 .unwrap_or((f64::NAN, f64::NAN));
+            lap(truth_s, t);
             EstimateRow {
                 t_s,
                 frame,
@@ -799,7 +895,9 @@ fn truth_rows(
     truth: &GroundTruth,
     t_s: f64,
     frame: usize,
+    truth_s: &mut f64,
 ) -> Vec<EstimateRow> {
+    let t = Instant::now();
     let grid = vision::GridParams {
         rows: sc.vision.grid_rows,
         cols: sc.vision.grid_cols,
@@ -838,6 +936,7 @@ fn truth_rows(
             });
         }
     }
+    lap(truth_s, t);
     out
 }
 
