@@ -252,7 +252,7 @@ pub fn map_png(world: &worlds::World, runs: &[(&str, &RunResult)], title: &str) 
                 .collect(),
         })
         .collect();
-    plot::map_png(&map, &paths, &[], title, 1200).map_err(|e| anyhow::anyhow!("map plot: {e}"))
+    plot::map_png(&map, &paths, title, 1200).map_err(|e| anyhow::anyhow!("map plot: {e}"))
 }
 
 /// Fig. 5: estimate against truth for the estimates the controller used.
@@ -351,8 +351,7 @@ pub fn annotated_frame_png(f: &AnnotatedFrame) -> Result<Vec<u8>> {
         .map(|c| format!(" cmd {c:+.1} deg/s"))
         .unwrap_or_default();
     let caption = format!("t {:.1} s roll {:+.1}{cmd}", f.t_s, f.roll_deg);
-    plot::draw_text_rgb(&mut rgb, w, h, 9, 9, &caption, 2, plot::Rgb(0, 0, 0));
-    plot::draw_text_rgb(&mut rgb, w, h, 8, 8, &caption, 2, plot::Rgb(255, 255, 60));
+    plot::draw_text_rgb(&mut rgb, w, h, 6, 6, &caption, 16, plot::Rgb(255, 255, 60));
     plot::rgb_to_png(&rgb, w, h).map_err(|e| anyhow::anyhow!("annotated frame: {e}"))
 }
 

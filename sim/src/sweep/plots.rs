@@ -1,6 +1,7 @@
 //! PNG plots of a merged campaign, drawn with plotters' bitmap backend and
 //! the shipped Liberation Sans font (SIL Open Font License 1.1,
-//! `sim/assets/fonts/`), through ab_glyph.
+//! `sim/assets/fonts/`), through ab_glyph; the font, its registration and
+//! the supersampling are shared with the figures of [`crate::plot`].
 //!
 //! - [`line_png`]: a quantity against one swept key, one series per level
 //!   of another key, each point with a vertical bar (a Wilson interval or
@@ -20,23 +21,7 @@ use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-/// The font family name registered with plotters.
-const FAMILY: &str = "sans-serif";
-
-/// Liberation Sans Regular (OFL 1.1).
-static FONT: &[u8] = include_bytes!("../../assets/fonts/LiberationSans-Regular.ttf");
-
-/// Registers the font once per process.
-fn font() -> Result<()> {
-    static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    let ok = *DONE
-        .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
-    if ok {
-        Ok(())
-    } else {
-        Err(anyhow!("cannot load the plot font"))
-    }
-}
+use crate::plot::{downsample, fs, px};
 
 /// Tableau 10, as the project's other plots.
 const COLORS: [RGBColor; 10] = [
@@ -151,44 +136,16 @@ impl Ranged for Ticked {
 const WIDTH: u32 = 1000;
 const HEIGHT: u32 = 620;
 
-/// Supersampling: plots are drawn at S times the size and averaged down,
-/// which smooths lines and halves the text's per-glyph rounding.
-const S: u32 = 2;
-
-/// `n` output pixels in drawing pixels.
-const fn px(n: i32) -> i32 {
-    n * S as i32
-}
-
-/// A font size in drawing pixels.
-fn fs(n: i32) -> (&'static str, i32) {
-    (FAMILY, px(n))
-}
-
-/// Averages S × S blocks of an RGB8 buffer of `w × h` output pixels.
-fn downsample(big: &[u8], w: u32, h: u32) -> Vec<u8> {
-    let (w, h, s) = (w as usize, h as usize, S as usize);
-    let bw = w * s;
-    let mut out = vec![0u8; w * h * 3];
-    for y in 0..h {
-        for x in 0..w {
-            for c in 0..3 {
-                let mut sum = 0u32;
-                for dy in 0..s {
-                    for dx in 0..s {
-                        sum += u32::from(big[((y * s + dy) * bw + x * s + dx) * 3 + c]);
-                    }
-                }
-                let n = (s * s) as u32;
-                out[(y * w + x) * 3 + c] = ((sum + n / 2) / n) as u8;
-            }
-        }
-    }
-    out
-}
+/// Supersampling factor shared with the simulator's figures.
+const S: u32 = crate::plot::SUPERSAMPLE;
 
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plot: {e}")
+}
+
+/// Registers the shared plot font.
+fn font() -> Result<()> {
+    crate::plot::font().map_err(err)
 }
 
 /// Encodes an RGB8 buffer as PNG.
