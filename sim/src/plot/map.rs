@@ -338,9 +338,26 @@ pub(crate) fn map_figure(
             px(6) + lines.len() as i32 * s * 13 / 10 + px(4)
         }
     };
-    let span_max = (x1 - x0).max(y1 - y0);
-    let n_ticks = |span: f64| ((9.0 * span / span_max).round() as usize).clamp(2, 9);
-    let (nx_t, ny_t) = (n_ticks(x1 - x0), n_ticks(y1 - y0));
+    // About 9 ticks along the longer side, the same spacing along the other.
+    let (long, short) = if x1 - x0 >= y1 - y0 {
+        ((x0, x1), (y0, y1))
+    } else {
+        ((y0, y1), (x0, x1))
+    };
+    let kp = plotters::coord::ranged1d::Ranged::key_points(
+        &plotters::coord::types::RangedCoordf64::from(long.0..long.1),
+        9,
+    );
+    let step = kp
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(long.1 - long.0, f64::min);
+    let n_short = (((short.1 - short.0) / step * (1.0 + 1e-9)).floor() as usize + 1).max(2);
+    let (nx_t, ny_t) = if x1 - x0 >= y1 - y0 {
+        (9, n_short)
+    } else {
+        (n_short, 9)
+    };
     let fx = tick_format(x0, x1, nx_t);
     let fy = tick_format(y0, y1, ny_t);
     let y_label_w = plotters::coord::ranged1d::Ranged::key_points(
@@ -363,7 +380,8 @@ pub(crate) fn map_figure(
     let bar_col = bar_w + px(6) + bar_label_w + px(8) + desc * 3 / 2;
     let legend_col = if lw > 0 { lw + px(14) } else { 0 };
     let panel = px(14) + legend_col + bar_col;
-    let plot_w_max = wd - y_label_w - panel;
+    let left = px(10);
+    let plot_w_max = wd - left - y_label_w - panel;
     if plot_w_max < px(40) {
         return Err(bad_size);
     }
@@ -392,10 +410,11 @@ pub(crate) fn map_figure(
                 .into_drawing_area();
         draw_title(&root, title, px(19))?;
         let (_, lower) = root.split_vertically(title_h);
-        let (area, _) = lower.split_horizontally(y_label_w + pw);
+        let (area, _) = lower.split_horizontally(left + y_label_w + pw);
         let (area, _) = area.split_vertically(px(6) + ph + x_area_h);
         let mut chart = ChartBuilder::on(&area)
             .margin_top(px(6))
+            .margin_left(left)
             .x_label_area_size(x_area_h)
             .y_label_area_size(y_label_w)
             .build_cartesian_2d(x0..x1, y0..y1)

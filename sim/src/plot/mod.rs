@@ -564,7 +564,7 @@ pub fn draw_text_rgb(
     let back = if luma > 128_000 { BLACK } else { WHITE };
     let area = BitMapBackend::with_buffer(&mut rgb[..n], (width, height)).into_drawing_area();
     let (tw, _) = text_size(text, size);
-    let pad = (size / 4).max(2);
+    let pad = (size / 3).max(2);
     let (bw, bh) = (tw + 2 * pad, size * 5 / 4 + 2 * pad);
     // Drawing errors on a borrowed buffer cannot leave it half valid: ignore.
     let _ = area.draw(&Rectangle::new(

@@ -16,6 +16,9 @@ use super::{
     tick_format, Area, Frame, PlotError, Rgb, Series, Style, PALETTE, SCATTER_SIZE_PX, SUPERSAMPLE,
 };
 
+/// Left margin of a chart, drawing pixels: room for the rotated y description.
+const LEFT: i32 = px(10);
+
 type Chart<'a, 'b> =
     ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
@@ -67,6 +70,7 @@ fn build<'a, 'b>(
 ) -> Result<Chart<'a, 'b>, PlotError> {
     ChartBuilder::on(area)
         .margin_top(px(6))
+        .margin_left(LEFT)
         .margin_right(right)
         .x_label_area_size(px(sz.label) + px(sz.desc) * 2)
         .y_label_area_size(y_area_w(ax, sz))
@@ -374,12 +378,12 @@ pub(crate) fn scatter_figure(
             px(6) + lines.len() as i32 * s * 13 / 10 + px(4)
         }
     };
-    let side = wd - yw - px(16);
+    let side = wd - LEFT - yw - px(16);
     let hd = title_h + px(6) + side + xh;
     let h = (hd / px(1)) as u32 + 1;
     let r = px(3);
     // Where the points, the identity and the fit land on the plot, for the legend.
-    let (l, t) = (yw, title_h + px(6));
+    let (l, t) = (LEFT + yw, title_h + px(6));
     let to_px = |x: f64, y: f64| {
         (
             l + ((x - rg.0) / (rg.1 - rg.0) * f64::from(side)) as i32,
@@ -418,7 +422,7 @@ pub(crate) fn scatter_figure(
             .into_drawing_area();
         draw_title(&root, title, px(sz.title))?;
         let (_, lower) = root.split_vertically(title_h);
-        let (area, _) = lower.split_horizontally(yw + side + px(16));
+        let (area, _) = lower.split_horizontally(LEFT + yw + side + px(16));
         let (area, _) = area.split_vertically(px(6) + side + xh);
         let mut chart = build(&area, &ax, sz, px(16))?;
         decorate(&mut chart, &ax, sz)?;
