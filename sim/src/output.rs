@@ -358,7 +358,7 @@ pub fn map_png(world: &worlds::World, runs: &[(&str, &RunResult)], title: &str) 
                 .collect(),
         })
         .collect();
-    plot::map_png(&map, &paths, &[], title, 1200).map_err(|e| anyhow::anyhow!("map plot: {e}"))
+    plot::map_png(&map, &paths, title, 1200).map_err(|e| anyhow::anyhow!("map plot: {e}"))
 }
 
 /// Fig. 5: estimate against truth for the estimates the controller used.
@@ -442,28 +442,29 @@ pub fn annotated_frame_png(f: &AnnotatedFrame) -> Result<Vec<u8>> {
     let mut rgb: Vec<u8> = f.gray.as_raw().iter().flat_map(|&g| [g, g, g]).collect();
     let controller = nav::Controller::paper();
     let half = 0.42 * f64::from(w) / f.grid_cols.max(1) as f64;
-    for r in &f.rows {
-        // Truth-mode rows have no image line: drawn level, coloured by set.
-        let (s, c) = display_angle_rad(r).sin_cos();
-        let (du, dv) = (c * half, -s * half);
-        let [cr, cg, cb] = term_rgb(controller.input_term(r.slope_rad.to_degrees()));
-        plot::draw_line_rgb(
-            &mut rgb,
-            w,
-            h,
-            [r.u_px - du, r.v_px - dv],
-            [r.u_px + du, r.v_px + dv],
-            3.0,
-            plot::Rgb(cr, cg, cb),
-        );
-    }
+    let segments: Vec<plot::Segment> = f
+        .rows
+        .iter()
+        .map(|r| {
+            // Truth-mode rows have no image line: drawn level, coloured by set.
+            let (s, c) = display_angle_rad(r).sin_cos();
+            let (du, dv) = (c * half, -s * half);
+            let [cr, cg, cb] = term_rgb(controller.input_term(r.slope_rad.to_degrees()));
+            plot::Segment {
+                a: [r.u_px - du, r.v_px - dv],
+                b: [r.u_px + du, r.v_px + dv],
+                thickness_px: 3.0,
+                color: plot::Rgb(cr, cg, cb),
+            }
+        })
+        .collect();
+    plot::draw_lines_rgb(&mut rgb, w, h, &segments);
     let cmd = f
         .command_deg_s
         .map(|c| format!(" cmd {c:+.1} deg/s"))
         .unwrap_or_default();
     let caption = format!("t {:.1} s roll {:+.1}{cmd}", f.t_s, f.roll_deg);
-    plot::draw_text_rgb(&mut rgb, w, h, 9, 9, &caption, 2, plot::Rgb(0, 0, 0));
-    plot::draw_text_rgb(&mut rgb, w, h, 8, 8, &caption, 2, plot::Rgb(255, 255, 60));
+    plot::draw_text_rgb(&mut rgb, w, h, 6, 6, &caption, 16, plot::Rgb(255, 255, 60));
     plot::rgb_to_png(&rgb, w, h).map_err(|e| anyhow::anyhow!("annotated frame: {e}"))
 }
 
