@@ -68,6 +68,13 @@ fn check_listening(url: &str) -> Result<()> {
     bail!("--connect {url}: no Rerun viewer is listening at {hostport} (start one with `rerun`, or use --spawn)")
 }
 
+/// How the `.rrd` file sink batches rows into chunks: by size alone, 8 MiB.
+const FILE_BATCHER: rerun::log::ChunkBatcherConfig = rerun::log::ChunkBatcherConfig {
+    flush_tick: std::time::Duration::MAX,
+    flush_num_bytes: 8 << 20,
+    ..rerun::log::ChunkBatcherConfig::DEFAULT
+};
+
 /// Points in one logged stretch of the path.
 pub const PATH_CHUNK_POINTS: usize = 500;
 
@@ -97,8 +104,12 @@ impl Recorder {
                         .with_context(|| format!("cannot create {}", dir.display()))?;
                 }
             }
+            // Chunks cut by size only: the file's index of chunks (kept in
+            // memory until the file is closed) stays small however long the
+            // run, and chunking does not depend on the wall clock.
             let s = rerun::RecordingStreamBuilder::new("sim")
                 .recording_id(id.clone())
+                .batcher_config(FILE_BATCHER)
                 .save(p)
                 .with_context(|| format!("cannot open recording {}", p.display()))?;
             streams.push(s);
