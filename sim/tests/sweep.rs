@@ -359,3 +359,52 @@ fn slurm_array_campaign() {
         ),
     }
 }
+
+/// `--keep csv` and `--keep all` keep what they say, and the merged
+/// results do not depend on what was kept.
+#[test]
+fn keep_modes_keep_their_files_and_the_same_results() {
+    const SMALL: &str = "scenario = \"s.toml\"\nseeds = [1, 1]\n[set]\n\"control.rate_hz\" = 2\n[grid]\n\"start.x_m\" = [3, 6]\n";
+    let d = setup("keep", SMALL);
+    let spec = d.join("c.toml");
+    let mut results = Vec::new();
+    for (mode, want) in [
+        ("summary", &["summary.json"][..]),
+        ("csv", &["estimates.csv", "path.csv", "summary.json"][..]),
+        (
+            "all",
+            &[
+                "estimates.csv",
+                "frame.png",
+                "map.png",
+                "path.csv",
+                "scatter.png",
+                "summary.json",
+            ][..],
+        ),
+    ] {
+        let out = d.join(mode);
+        ok(&[
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--keep",
+            mode,
+        ]);
+        let mut runs = 0;
+        for e in std::fs::read_dir(out.join("runs")).unwrap() {
+            let p = e.unwrap().path();
+            let mut files: Vec<String> = std::fs::read_dir(&p)
+                .unwrap()
+                .map(|f| f.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            files.sort();
+            assert_eq!(files, want, "--keep {mode}: {}", p.display());
+            runs += 1;
+        }
+        assert_eq!(runs, 2, "--keep {mode}");
+        results.push(std::fs::read(out.join("results.csv")).unwrap());
+    }
+    assert!(results.windows(2).all(|w| w[0] == w[1]), "results differ by --keep");
+}
