@@ -68,10 +68,12 @@ fn check_listening(url: &str) -> Result<()> {
     bail!("--connect {url}: no Rerun viewer is listening at {hostport} (start one with `rerun`, or use --spawn)")
 }
 
-/// How the `.rrd` file sink batches rows into chunks: by size alone, 8 MiB.
+/// How the `.rrd` file sink batches rows into chunks: by size alone, 256
+/// KiB (pending rows cost several times their size in memory, so larger
+/// batches cost more memory than the smaller index saves).
 const FILE_BATCHER: rerun::log::ChunkBatcherConfig = rerun::log::ChunkBatcherConfig {
     flush_tick: std::time::Duration::MAX,
-    flush_num_bytes: 8 << 20,
+    flush_num_bytes: 256 << 10,
     ..rerun::log::ChunkBatcherConfig::DEFAULT
 };
 
@@ -105,8 +107,8 @@ impl Recorder {
                 }
             }
             // Chunks cut by size only: the file's index of chunks (kept in
-            // memory until the file is closed) stays small however long the
-            // run, and chunking does not depend on the wall clock.
+            // memory until the file is closed) grows slowly, and chunking
+            // does not depend on the wall clock.
             let s = rerun::RecordingStreamBuilder::new("sim")
                 .recording_id(id.clone())
                 .batcher_config(FILE_BATCHER)
