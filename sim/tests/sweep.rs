@@ -406,5 +406,8 @@ fn keep_modes_keep_their_files_and_the_same_results() {
         assert_eq!(runs, 2, "--keep {mode}");
         results.push(std::fs::read(out.join("results.csv")).unwrap());
     }
-    assert!(results.windows(2).all(|w| w[0] == w[1]), "results differ by --keep");
+    assert!(
+        results.windows(2).all(|w| w[0] == w[1]),
+        "results differ by --keep"
+    );
 }
