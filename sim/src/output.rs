@@ -102,26 +102,13 @@ fn estimate_line(s: &mut String, r: &EstimateRow) {
     nums_line(s, &vals);
 }
 
-/// The text of `path.csv` for a list of rows.
-pub fn path_csv(steps: &[StepRow]) -> String {
-    let mut s = String::with_capacity(steps.len() * 120);
-    s.push_str(PATH_HEADER);
-    s.push('\n');
-    for r in steps {
-        path_line(&mut s, r);
-    }
-    s
-}
-
-/// The text of `estimates.csv` for a list of rows.
-pub fn estimates_csv(rows: &[EstimateRow]) -> String {
-    let mut s = String::with_capacity(rows.len() * 120);
-    s.push_str(ESTIMATES_HEADER);
-    s.push('\n');
-    for r in rows {
-        estimate_line(&mut s, r);
-    }
-    s
+/// The error context of a failed write of `path` through its temporary `tmp`.
+fn cannot_write(path: &Path, tmp: &Path) -> String {
+    format!(
+        "cannot write {} (through {})",
+        path.display(),
+        tmp.display()
+    )
 }
 
 /// One CSV file growing under a temporary name. Dropped before
@@ -136,13 +123,7 @@ struct CsvFile {
 impl CsvFile {
     fn create(path: PathBuf, header: &str) -> Result<Self> {
         let tmp = path.with_extension("tmp");
-        let f = std::fs::File::create(&tmp).with_context(|| {
-            format!(
-                "cannot write {} (through {})",
-                path.display(),
-                tmp.display()
-            )
-        })?;
+        let f = std::fs::File::create(&tmp).with_context(|| cannot_write(&path, &tmp))?;
         let mut me = Self {
             path,
             tmp,
@@ -156,11 +137,7 @@ impl CsvFile {
     }
 
     fn error(&self, e: std::io::Error) -> anyhow::Error {
-        anyhow::Error::new(e).context(format!(
-            "cannot write {} (through {})",
-            self.path.display(),
-            self.tmp.display()
-        ))
+        anyhow::Error::new(e).context(cannot_write(&self.path, &self.tmp))
     }
 
     fn flush_line(&mut self) -> Result<()> {
@@ -302,13 +279,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Err(e) = written {
         // A partial temporary file is no output; do not leave it behind.
         let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| {
-            format!(
-                "cannot write {} (through {})",
-                path.display(),
-                tmp.display()
-            )
-        });
+        return Err(e).with_context(|| cannot_write(path, &tmp));
     }
     std::fs::rename(&tmp, path)
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
