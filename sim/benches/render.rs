@@ -8,7 +8,7 @@
 //! asserts on time.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use sim::camera::CameraParams;
+use sim::model::camera::CameraParams;
 use sim::render::{parry_heightfield, render, render_parry, RenderParams};
 use std::hint::black_box;
 use std::time::Duration;
@@ -18,10 +18,10 @@ fn benches(c: &mut Criterion) {
     let cp = CameraParams::default();
     let params = RenderParams::default();
 
-    let course = sim::fixtures::course_world().expect("course loads");
+    let course = sim::render::fixtures::course_world().expect("course loads");
     let hf = parry_heightfield(&course);
     // Trial 1 start: the entrance, looking east along the course.
-    let cam = sim::fixtures::course_entrance_camera(&cp);
+    let cam = sim::render::fixtures::course_entrance_camera(&cp);
     let mut g = c.benchmark_group("course_640x480");
     g.sample_size(20).measurement_time(Duration::from_secs(8));
     g.bench_function("render", |b| {
@@ -36,8 +36,8 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("flat_hill_640x480");
     g.sample_size(20).measurement_time(Duration::from_secs(8));
     for cells in [256usize, 4096] {
-        let world = sim::fixtures::flat_hill_world(cells).expect("valid flat world");
-        let cam = sim::fixtures::flat_hill_camera(cells, &cp);
+        let world = sim::render::fixtures::flat_hill_world(cells).expect("valid flat world");
+        let cam = sim::render::fixtures::flat_hill_camera(cells, &cp);
         g.bench_function(format!("render_{cells}"), |b| {
             b.iter(|| black_box(render(&world, &cam, &params, 1)))
         });

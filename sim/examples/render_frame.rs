@@ -19,7 +19,7 @@
 //!   minima in milliseconds and their ratio (same run, same load).
 
 use glam::DVec3;
-use sim::camera::{Camera, CameraParams};
+use sim::model::camera::{Camera, CameraParams};
 use sim::render::{parry_heightfield, render, render_parry, render_rgb, RenderParams};
 use std::hint::black_box;
 use std::time::Instant;
@@ -45,10 +45,10 @@ fn pose(world: &worlds::World, x: f64, y: f64, heading_deg: f64, tilt_rad: f64) 
 
 fn main() {
     let mode = std::env::args().nth(1).unwrap_or_else(|| "ours".into());
-    let world = sim::fixtures::course_world().expect("course loads");
+    let world = sim::render::fixtures::course_world().expect("course loads");
     let cp = CameraParams::default();
     let params = RenderParams::default();
-    let cam = sim::fixtures::course_entrance_camera(&cp);
+    let cam = sim::render::fixtures::course_entrance_camera(&cp);
     match mode.as_str() {
         "ours" => {
             black_box(render(&world, &cam, &params, 1));
@@ -66,8 +66,8 @@ fn main() {
         "flat256" | "flat4096" | "flatworld256" | "flatworld4096" => {
             // The bench's flat worlds; `flatworld*` only builds them.
             let cells = if mode.ends_with("4096") { 4096 } else { 256 };
-            let flat = sim::fixtures::flat_hill_world(cells).expect("valid flat world");
-            let cam = sim::fixtures::flat_hill_camera(cells, &cp);
+            let flat = sim::render::fixtures::flat_hill_world(cells).expect("valid flat world");
+            let cam = sim::render::fixtures::flat_hill_camera(cells, &cp);
             if mode.starts_with("flat2") || mode.starts_with("flat4") {
                 black_box(render(&flat, &cam, &params, 1));
             }

@@ -1,32 +1,33 @@
 //! `sim`: the glue of the single-camera slope-estimation simulator.
 //!
-//! It ties the leaf crates together: [`config`] reads scenarios and worlds,
-//! [`camera`] and [`render`] turn a rover pose into a frame, [`rover`] moves
-//! the rover over the terrain and senses its attitude, [`run`] is the closed
-//! loop, [`truth`] computes ground truth with parry, [`report`] runs a
-//! scenario into an output folder, [`output`], [`plot`] and [`record`] write
-//! CSV/JSON, PNG plots and Rerun recordings, [`picture`] and [`photo`] read
-//! photographs at a capped resolution and estimate on them, [`study`] is the
-//! accuracy study, [`sweep`] runs campaigns and [`cli`] is the command line
-//! (nothing else imports it). Only this crate does file IO.
+//! It ties the leaf crates (`worlds`, `vision`, `nav`) together, in rooms
+//! whose dependencies point one way:
+//!
+//! ```text
+//! cli → sweep → report → closed_loop → {render → model} → scenario
+//!                  photo ──────────────────────────────→ (vision only)
+//! ```
+//!
+//! - [`scenario`]: scenario and world files in, validated values out
+//!   (schema, loading, `--set` overrides, heightmaps, input limits);
+//! - [`model`]: the camera, the rover and its attitude sensor, the seeded
+//!   noise streams and the parry ground truth;
+//! - [`render`]: the ray-cast renderer, its parry peer and test fixtures;
+//! - [`closed_loop`]: the closed loop itself (world → frame → estimates →
+//!   controller → rover), its rows, sinks and observers;
+//! - [`report`]: a run into an output folder (CSV, `summary.json`, PNG
+//!   figures, Rerun recordings), the trial behaviours and the accuracy study;
+//! - [`photo`]: photographs read at a capped resolution and estimated on;
+//! - [`sweep`]: campaigns (grids and random sweeps, shards, merges);
+//! - [`cli`]: the command line, one file per command; nothing imports it.
+//!
+//! Only this crate does file IO.
 
-pub mod behaviour;
-pub mod camera;
 pub mod cli;
-pub mod config;
-pub mod fixtures;
-pub mod limits;
-pub mod output;
+pub mod closed_loop;
+pub mod model;
 pub mod photo;
-pub mod picture;
-pub mod plot;
-pub mod record;
 pub mod render;
 pub mod report;
-pub mod rover;
-pub mod run;
-pub mod seeds;
-pub mod stats;
-pub mod study;
+pub mod scenario;
 pub mod sweep;
-pub mod truth;

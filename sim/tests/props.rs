@@ -252,10 +252,11 @@ fn load_and_run(d: &Path, world: &[u8], scenario: &[u8]) -> Result<(), String> {
     std::fs::write(d.join("w.toml"), world).unwrap();
     let p = d.join("s.toml");
     std::fs::write(&p, scenario).unwrap();
-    let mut sc = sim::config::load_scenario(&p).map_err(|e| format!("{e:#}"))?;
+    let mut sc = sim::scenario::load_scenario(&p).map_err(|e| format!("{e:#}"))?;
     let world = worlds::World::new(sc.world.clone()).map_err(|e| e.to_string())?;
     sc.duration_s = sc.duration_s.min(1.0).max(sc.dt_s);
-    sim::run::simulate(&sc, &world, &mut sim::run::NoObserver).map_err(|e| e.to_string())?;
+    sim::closed_loop::simulate(&sc, &world, &mut sim::closed_loop::NoObserver)
+        .map_err(|e| e.to_string())?;
     Ok(())
 }
 
@@ -336,7 +337,7 @@ proptest! {
         );
         let p = d.join("w.toml");
         std::fs::write(&p, world).unwrap();
-        match sim::config::load_world(&p) {
+        match sim::scenario::load_world(&p) {
             Ok(spec) => { let _ = worlds::World::new(spec); }
             Err(e) => {
                 let msg = format!("{e:#}");
@@ -462,7 +463,7 @@ proptest! {
         texts.push(junk);
         let mut ovs = Vec::new();
         for t in &texts {
-            match sim::config::Override::parse(t) {
+            match sim::scenario::Override::parse(t) {
                 Ok(o) => ovs.push(o),
                 Err(e) => {
                 let msg = format!("{e:#}");
@@ -470,11 +471,11 @@ proptest! {
             }
             }
         }
-        match sim::config::load_scenario_with(&p, &ovs) {
+        match sim::scenario::load_scenario_with(&p, &ovs) {
             Ok(mut sc) => {
                 let world = worlds::World::new(sc.world.clone()).unwrap();
                 sc.duration_s = sc.duration_s.min(1.0).max(sc.dt_s);
-                let _ = sim::run::simulate(&sc, &world, &mut sim::run::NoObserver);
+                let _ = sim::closed_loop::simulate(&sc, &world, &mut sim::closed_loop::NoObserver);
             }
             Err(e) => {
                 let e = format!("{e:#}");
@@ -581,13 +582,13 @@ fn load_spec(d: &Path, spec: &[u8]) -> Result<usize, String> {
     let spec = sim::sweep::spec::load(&p).map_err(|e| format!("{e:#}"))?;
     let plan = sim::sweep::plan::expand(&spec, 1).map_err(|e| format!("{e:#}"))?;
     for run in plan.runs.iter().take(3) {
-        let ovs: Vec<sim::config::Override> = run
+        let ovs: Vec<sim::scenario::Override> = run
             .overrides(&plan)
             .into_iter()
-            .map(|(key, value)| sim::config::Override { key, value })
+            .map(|(key, value)| sim::scenario::Override { key, value })
             .collect();
         // A bad value is that run's error; it must still be a named one.
-        if let Err(e) = sim::config::load_scenario_with(&spec.scenario, &ovs) {
+        if let Err(e) = sim::scenario::load_scenario_with(&spec.scenario, &ovs) {
             let e = format!("{e:#}");
             if !named(&e) {
                 return Err(String::new());

@@ -10,7 +10,7 @@
 //! After rapier's snapshot-style determinism tests.
 
 use glam::DVec3;
-use sim::camera::{Camera, CameraParams};
+use sim::model::camera::{Camera, CameraParams};
 use sim::render::{render, Frame, RenderParams};
 
 fn fnv1a(bytes: impl IntoIterator<Item = u8>, mut h: u64) -> u64 {
@@ -37,7 +37,7 @@ const POSES: [Pose; 4] = [
 ];
 
 fn frames() -> Vec<(String, u64)> {
-    let world = sim::fixtures::flat_hill_world(256).expect("world");
+    let world = sim::render::fixtures::flat_hill_world(256).expect("world");
     let params = CameraParams::default();
     POSES
         .iter()

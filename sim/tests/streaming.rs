@@ -6,8 +6,8 @@
 
 use std::path::{Path, PathBuf};
 
-use sim::config::Override;
-use sim::run::{self, EstimateRow, Keep, RowSink, StepRow};
+use sim::closed_loop::{self, EstimateRow, Keep, RowSink, StepRow};
+use sim::scenario::Override;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -17,7 +17,7 @@ fn repo() -> PathBuf {
 }
 
 /// Trial 4 on a small camera and slow: many frames, little CPU.
-fn scenario(duration_s: f64) -> (sim::config::Scenario, worlds::World) {
+fn scenario(duration_s: f64) -> (sim::scenario::Scenario, worlds::World) {
     let sets: Vec<Override> = [
         format!("duration_s={duration_s}"),
         "camera.width_px=160".into(),
@@ -27,7 +27,7 @@ fn scenario(duration_s: f64) -> (sim::config::Scenario, worlds::World) {
     .iter()
     .map(|s| Override::parse(s).unwrap())
     .collect();
-    sim::config::load_with(&repo().join("scenarios/trial4.toml"), &sets).expect("scenario")
+    sim::scenario::load_with(&repo().join("scenarios/trial4.toml"), &sets).expect("scenario")
 }
 
 /// Rows compared bit for bit (NaN fields compare equal to themselves).
@@ -59,18 +59,18 @@ impl RowSink for All {
 #[test]
 fn thinned_runs_keep_an_even_sample_and_the_same_summary() {
     let (sc, world) = scenario(30.0);
-    let full = run::simulate(&sc, &world, &mut run::NoObserver).expect("run");
+    let full = closed_loop::simulate(&sc, &world, &mut closed_loop::NoObserver).expect("run");
     let keep = Keep {
         max_steps: 100,
         max_estimates: 150,
     };
     let mut all = All::default();
     let mut tracks = world.tracks().clone();
-    let thin = run::simulate_into(
+    let thin = closed_loop::simulate_into(
         &sc,
         &world,
         &mut tracks,
-        &mut run::NoObserver,
+        &mut closed_loop::NoObserver,
         &mut all,
         keep,
     )
@@ -114,11 +114,11 @@ fn thinned_runs_keep_an_even_sample_and_the_same_summary() {
     assert!(thin.steps_stride > 1 && thin.estimates_stride > 1);
     // The summary comes from statistics over every row: the same bytes.
     assert_eq!(
-        sim::output::summary(&sc, &thin).to_string(),
-        sim::output::summary(&sc, &full).to_string()
+        sim::report::summary::summary(&sc, &thin).to_string(),
+        sim::report::summary::summary(&sc, &full).to_string()
     );
     // And those statistics match an independent computation over all rows.
-    let acc = sim::stats::accuracy(
+    let acc = sim::closed_loop::stats::accuracy(
         full.estimates
             .iter()
             .map(|r| (r.truth_rad.to_degrees(), r.slope_rad.to_degrees())),
@@ -189,7 +189,7 @@ fn streamed_csv_files_hold_every_row_and_agree_with_the_summary() {
         );
     }
     let (t, e) = (column(&est, "truth_deg"), column(&est, "slope_deg"));
-    let acc = sim::stats::accuracy(t.into_iter().zip(e));
+    let acc = sim::closed_loop::stats::accuracy(t.into_iter().zip(e));
     let s = &summary["accuracy"];
     assert_eq!(s["n"].as_u64().unwrap() as usize, acc.n);
     for key in [

@@ -1,12 +1,12 @@
 //! Direct tests of the ground truth every accuracy figure rests on
-//! (`sim::truth::GroundTruth`): on a tilted plane `z = g · (x, y) + c` the
+//! (`sim::model::truth::GroundTruth`): on a tilted plane `z = g · (x, y) + c` the
 //! slope seen through any pixel must be `atan(g · r_h)`, with `r_h` the
 //! camera's horizontal right vector, and the range the distance to the
 //! plane along the pixel's ray; a ray into the sky has no truth.
 
 use glam::{DVec2, DVec3};
-use sim::camera::{Camera, CameraParams};
-use sim::truth::GroundTruth;
+use sim::model::camera::{Camera, CameraParams};
+use sim::model::truth::GroundTruth;
 
 const SIZE_M: f64 = 40.0;
 const CELL_M: f64 = 0.25;

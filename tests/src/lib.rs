@@ -39,13 +39,13 @@ pub fn run_scenario_with(
     record: bool,
     overrides: &[&str],
 ) -> serde_json::Value {
-    let ovs: Vec<sim::config::Override> = overrides
+    let ovs: Vec<sim::scenario::Override> = overrides
         .iter()
-        .map(|o| sim::config::Override::parse(o).expect("override parses"))
+        .map(|o| sim::scenario::Override::parse(o).expect("override parses"))
         .collect();
     let (sc, world) =
-        sim::config::load_with(&repo_root().join(scenario), &ovs).expect("scenario loads");
-    let sinks = sim::record::Sinks {
+        sim::scenario::load_with(&repo_root().join(scenario), &ovs).expect("scenario loads");
+    let sinks = sim::report::rrd::Sinks {
         rrd: record.then(|| dir.join("recording.rrd")),
         ..Default::default()
     };
@@ -102,10 +102,10 @@ impl Csv {
 }
 
 /// The track of a run directory's `path.csv` (and whether `summary.json`
-/// says it tipped over), for `sim::behaviour`.
-pub fn track_of(dir: &Path, summary: &serde_json::Value) -> sim::behaviour::Track {
+/// says it tipped over), for `sim::report::behaviour`.
+pub fn track_of(dir: &Path, summary: &serde_json::Value) -> sim::report::behaviour::Track {
     let c = Csv::read(&dir.join("path.csv"));
-    sim::behaviour::Track {
+    sim::report::behaviour::Track {
         t_s: c.col("t_s").to_vec(),
         x_m: c.col("x_m").to_vec(),
         y_m: c.col("y_m").to_vec(),
@@ -121,7 +121,7 @@ pub fn track_of(dir: &Path, summary: &serde_json::Value) -> sim::behaviour::Trac
 
 /// Elevation of the ray through image point `(u_px, v_px)` of `camera`
 /// above the true horizontal, radians: positive above the horizon.
-pub fn elevation_rad(camera: &sim::camera::Camera, u_px: f64, v_px: f64) -> f64 {
+pub fn elevation_rad(camera: &sim::model::camera::Camera, u_px: f64, v_px: f64) -> f64 {
     let (_, d) = camera.ray_through_px(u_px, v_px);
     d.z.clamp(-1.0, 1.0).asin()
 }
@@ -129,7 +129,7 @@ pub fn elevation_rad(camera: &sim::camera::Camera, u_px: f64, v_px: f64) -> f64 
 /// Counts `(above, total)`: of the image points `uv_px` seen by `camera`,
 /// those whose ray points above the true horizon.
 pub fn count_above_horizon(
-    camera: &sim::camera::Camera,
+    camera: &sim::model::camera::Camera,
     uv_px: impl IntoIterator<Item = (f64, f64)>,
 ) -> (usize, usize) {
     let (mut above, mut total) = (0, 0);
@@ -146,10 +146,10 @@ pub fn count_above_horizon(
 /// scripted drive (waypoint polyline from the start; rover attitude from
 /// the terrain), each with the camera that took it. Panics without a drive.
 pub fn frames_along_drive(
-    sc: &sim::config::Scenario,
+    sc: &sim::scenario::Scenario,
     world: &worlds::World,
     n: usize,
-) -> Vec<(sim::camera::Camera, image::GrayImage)> {
+) -> Vec<(sim::model::camera::Camera, image::GrayImage)> {
     use glam::DVec2;
     let drive = sc.drive.as_ref().expect("scenario has a [drive]");
     let mut pts = vec![DVec2::new(sc.start.x_m, sc.start.y_m)];
@@ -169,9 +169,9 @@ pub fn frames_along_drive(
             let dir = (pts[leg + 1] - pts[leg]).normalize();
             let xy = pts[leg] + dir * s;
             let heading = dir.y.atan2(dir.x);
-            let state =
-                sim::rover::place(world, &sc.rover, xy, heading, 0.0).expect("pose on the world");
-            let cam = sim::camera::Camera::from_rover_pose(
+            let state = sim::model::rover::place(world, &sc.rover, xy, heading, 0.0)
+                .expect("pose on the world");
+            let cam = sim::model::camera::Camera::from_rover_pose(
                 &sc.camera,
                 state.position_in_world,
                 state.heading_rad,

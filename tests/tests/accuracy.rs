@@ -65,11 +65,11 @@ fn perspective_estimator_beats_the_paper() {
 
 #[test]
 fn known_bands_estimator_is_not_fooled_by_bands_off_the_view() {
-    let (mut sc, _) = sim::config::load(&tests::repo_root().join("scenarios/traverse.toml"))
+    let (mut sc, _) = sim::scenario::load(&tests::repo_root().join("scenarios/traverse.toml"))
         .expect("scenario loads");
     sc.world.texture.stripe_direction_deg += 30.0;
     sc.vision.striation_azimuth_deg = Some(sc.world.texture.stripe_direction_deg);
-    sc.vision.estimator = sim::config::Estimator::Bands;
+    sc.vision.estimator = sim::scenario::Estimator::Bands;
     let world = worlds::World::new(sc.world.clone()).expect("world");
     let dir = out_dir("traverse_bands30");
     let (_, s) =

@@ -15,16 +15,16 @@
 //!   than the attitude noise above the true horizon. With the histogram
 //!   mask the share above the horizon is measured and printed.
 
-use sim::run::{FrameRecord, Observer};
+use sim::closed_loop::{FrameRecord, Observer};
 use tests::{count_above_horizon, frames_along_drive, repo_root};
 
-fn cloudy() -> (sim::config::Scenario, worlds::World) {
-    sim::config::load(&repo_root().join("scenarios/cloudy.toml")).expect("scenario loads")
+fn cloudy() -> (sim::scenario::Scenario, worlds::World) {
+    sim::scenario::load(&repo_root().join("scenarios/cloudy.toml")).expect("scenario loads")
 }
 
 /// `(above, total)` estimates over the frames, with `params`.
 fn above_horizon(
-    frames: &[(sim::camera::Camera, image::GrayImage)],
+    frames: &[(sim::model::camera::Camera, image::GrayImage)],
     params: &vision::EstimatorParams,
 ) -> (usize, usize) {
     frames.iter().fold((0, 0), |(a, t), (cam, gray)| {
@@ -108,13 +108,13 @@ impl Observer for AboveHorizon {
 
 /// Closed-loop estimates above the true horizon, with `mask`.
 fn closed_loop(mask: &str) -> (AboveHorizon, usize) {
-    let (sc, world) = sim::config::load_with(
+    let (sc, world) = sim::scenario::load_with(
         &repo_root().join("scenarios/cloudy.toml"),
-        &[sim::config::Override::parse(&format!("vision.mask={mask}")).unwrap()],
+        &[sim::scenario::Override::parse(&format!("vision.mask={mask}")).unwrap()],
     )
     .expect("scenario loads");
     let mut obs = AboveHorizon { above: 0, total: 0 };
-    let res = sim::run::simulate(&sc, &world, &mut obs).expect("run");
+    let res = sim::closed_loop::simulate(&sc, &world, &mut obs).expect("run");
     println!(
         "closed loop, mask {mask}: {} of {} estimates above the horizon over {} frames",
         obs.above, obs.total, res.frames

@@ -12,14 +12,14 @@ fn run(dir: &Path, threads: usize, record: bool) -> (Vec<u8>, Vec<u8>) {
 }
 
 fn run_with(dir: &Path, threads: usize, record: bool, sets: &[&str]) -> (Vec<u8>, Vec<u8>) {
-    let ovs: Vec<sim::config::Override> = sets
+    let ovs: Vec<sim::scenario::Override> = sets
         .iter()
-        .map(|s| sim::config::Override::parse(s).unwrap())
+        .map(|s| sim::scenario::Override::parse(s).unwrap())
         .collect();
     let (mut sc, world) =
-        sim::config::load_with(&repo_root().join("scenarios/trial4.toml"), &ovs).unwrap();
+        sim::scenario::load_with(&repo_root().join("scenarios/trial4.toml"), &ovs).unwrap();
     sc.duration_s = 15.0;
-    let sinks = sim::record::Sinks {
+    let sinks = sim::report::rrd::Sinks {
         rrd: record.then(|| dir.join("recording.rrd")),
         ..Default::default()
     };

@@ -10,7 +10,7 @@
 //!   frames that cannot see them are bit-identical to a run without tracks.
 
 use rayon::prelude::*;
-use sim::run::{FrameRecord, Observer};
+use sim::closed_loop::{FrameRecord, Observer};
 use tests::{out_dir, repo_root};
 
 fn std_of(s: &serde_json::Value) -> (f64, u64) {
@@ -41,7 +41,7 @@ fn traverse_stds() -> [f64; 3] {
     let out: Vec<(f64, u64)> = runs
         .par_iter()
         .map(|&(label, path, detector)| {
-            let (mut sc, world) = sim::config::load(&repo_root().join(path)).expect("scenario");
+            let (mut sc, world) = sim::scenario::load(&repo_root().join(path)).expect("scenario");
             sc.vision.track_detector = detector;
             let dir = out_dir(&format!("tracks-{}", label.replace([' ', ','], "_")));
             let (_, s) = sim::report::run_into(&sc, &world, &dir, &Default::default(), false)
@@ -99,21 +99,21 @@ fn darker(a: &image::GrayImage, b: &image::GrayImage) -> usize {
 
 /// A loop on the flat world: east, then back west 3 m to the north, the
 /// outbound ruts in view on the left of the way back.
-fn loop_scenario(leaves: bool) -> (sim::config::Scenario, worlds::World) {
+fn loop_scenario(leaves: bool) -> (sim::scenario::Scenario, worlds::World) {
     let (mut sc, _) =
-        sim::config::load(&repo_root().join("scenarios/traverse.toml")).expect("scenario");
+        sim::scenario::load(&repo_root().join("scenarios/traverse.toml")).expect("scenario");
     let flat =
-        sim::config::load_world(&repo_root().join("worlds/presets/flat.toml")).expect("flat");
+        sim::scenario::load_world(&repo_root().join("worlds/presets/flat.toml")).expect("flat");
     let world = worlds::World::new(flat).expect("world");
     sc.world = world.spec().clone();
-    sc.start = sim::config::StartPose {
+    sc.start = sim::scenario::StartPose {
         x_m: 10.0,
         y_m: 20.0,
         heading_rad: 0.0,
     };
     sc.duration_s = 40.0;
     sc.rover.leaves_tracks = leaves;
-    sc.drive = Some(sim::config::DriveParams {
+    sc.drive = Some(sim::scenario::DriveParams {
         waypoints_m: vec![[22.0, 20.0], [25.0, 21.5], [22.0, 23.0], [8.0, 23.0]],
         lookahead_m: 2.0,
     });
@@ -127,8 +127,8 @@ fn rover_sees_its_own_tracks_and_a_later_run_sees_them_too() {
     let mut a = Frames(Vec::new());
     let mut b = Frames(Vec::new());
     let mut shared = world.empty_tracks();
-    sim::run::simulate_with_tracks(&with, &world, &mut shared, &mut a).expect("run");
-    sim::run::simulate(&without, &world, &mut b).expect("run");
+    sim::closed_loop::simulate_with_tracks(&with, &world, &mut shared, &mut a).expect("run");
+    sim::closed_loop::simulate(&without, &world, &mut b).expect("run");
     assert_eq!(a.0.len(), b.0.len());
     assert!(a.0.len() >= 30, "{} frames", a.0.len());
     assert!(
@@ -155,8 +155,8 @@ fn rover_sees_its_own_tracks_and_a_later_run_sees_them_too() {
     again.duration_s = 3.0;
     let mut c = Frames(Vec::new());
     let mut d = Frames(Vec::new());
-    sim::run::simulate_with_tracks(&again, &world, &mut shared, &mut c).expect("run");
-    sim::run::simulate(&again, &world, &mut d).expect("run");
+    sim::closed_loop::simulate_with_tracks(&again, &world, &mut shared, &mut c).expect("run");
+    sim::closed_loop::simulate(&again, &world, &mut d).expect("run");
     let n = darker(&c.0[0], &d.0[0]);
     println!("later run, first frame: {n} pixels darkened by the earlier run's tracks");
     assert!(n > 2000, "{n} pixels");

@@ -7,7 +7,7 @@
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
-use sim::behaviour::{largest_turns, nearest_on_path};
+use sim::report::behaviour::{largest_turns, nearest_on_path};
 use tests::{out_dir, run_scenario, Csv};
 
 struct Trial {

@@ -151,7 +151,7 @@ impl Campaign {
         }
         let mut h = super::plan::hash_text(&fp);
         for bytes in inputs {
-            h = crate::seeds::splitmix64(
+            h = crate::model::seeds::splitmix64(
                 h ^ super::plan::hash_text(&String::from_utf8_lossy(bytes)),
             );
         }

@@ -204,7 +204,7 @@ fn prune(dir: &Path, keep: Keep) -> Result<()> {
 struct Worlds(Mutex<HashMap<PathBuf, Arc<worlds::World>>>);
 
 impl Worlds {
-    fn get(&self, sc: &crate::config::Scenario) -> Result<Arc<worlds::World>> {
+    fn get(&self, sc: &crate::scenario::Scenario) -> Result<Arc<worlds::World>> {
         let mut m = self.0.lock().map_err(|_| anyhow!("world cache poisoned"))?;
         if let Some(w) = m.get(&sc.world_path) {
             return Ok(w.clone());
@@ -228,7 +228,7 @@ fn run_one(
 ) -> Result<serde_json::Value> {
     let sc = scenario::load(&prep.spec.scenario, &run.overrides(&prep.plan))?;
     let world = worlds.get(&sc)?;
-    let sinks = crate::record::Sinks {
+    let sinks = crate::report::rrd::Sinks {
         rrd: opts.rrd.then(|| dir.join("recording.rrd")),
         ..Default::default()
     };

@@ -21,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::Distribution;
 
 use super::spec::{Dist, Seeds, Spec};
-use crate::seeds::{splitmix64, stream_seed};
+use crate::model::seeds::{splitmix64, stream_seed};
 
 /// One planned run.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,7 +1,7 @@
 //! PNG plots of a merged campaign, drawn with plotters' bitmap backend and
 //! the shipped Liberation Sans font (SIL Open Font License 1.1,
 //! `sim/assets/fonts/`), through ab_glyph; the font, its registration and
-//! the supersampling are shared with the figures of [`crate::plot`].
+//! the supersampling are shared with the figures of [`crate::report::plot`].
 //!
 //! - [`line_png`]: a quantity against one swept key, one series per level
 //!   of another key, each point with a vertical bar (a Wilson interval or
@@ -21,7 +21,7 @@ use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::plot::{downsample, fs, px};
+use crate::report::plot::{downsample, fs, px};
 
 /// Tableau 10, as the project's other plots.
 const COLORS: [RGBColor; 10] = [
@@ -137,7 +137,7 @@ const WIDTH: u32 = 1000;
 const HEIGHT: u32 = 620;
 
 /// Supersampling factor shared with the simulator's figures.
-const S: u32 = crate::plot::SUPERSAMPLE;
+const S: u32 = crate::report::plot::SUPERSAMPLE;
 
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plot: {e}")
@@ -145,12 +145,12 @@ fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {
 
 /// Registers the shared plot font.
 fn font() -> Result<()> {
-    crate::plot::font().map_err(err)
+    crate::report::plot::font().map_err(err)
 }
 
 /// Encodes an RGB8 buffer as PNG.
 fn encode(buf: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
-    crate::plot::rgb_to_png(buf, w, h).map_err(err)
+    crate::report::plot::rgb_to_png(buf, w, h).map_err(err)
 }
 
 /// A padded range around finite values.

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use crate::config::{self, Override, Scenario};
+use crate::scenario::{Override, Scenario};
 
 /// The overrides as `--set` values.
 fn to_overrides(overrides: &[(String, toml::Value)]) -> Vec<Override> {
@@ -27,10 +27,10 @@ fn to_overrides(overrides: &[(String, toml::Value)]) -> Vec<Override> {
 
 /// Fails when an override names an unknown key or has the wrong type.
 pub fn check(base: &Path, overrides: &[(String, toml::Value)]) -> Result<()> {
-    config::check_overrides(base, &to_overrides(overrides))
+    crate::scenario::check_overrides(base, &to_overrides(overrides))
 }
 
 /// The fully validated scenario of a run.
 pub fn load(base: &Path, overrides: &[(String, toml::Value)]) -> Result<Scenario> {
-    config::load_scenario_with(base, &to_overrides(overrides))
+    crate::scenario::load_scenario_with(base, &to_overrides(overrides))
 }

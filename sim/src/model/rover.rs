@@ -17,7 +17,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::config::{RoverParams, SensorParams};
+use crate::scenario::{RoverParams, SensorParams};
 
 /// Rover state, world frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -154,9 +154,9 @@ impl AttitudeSensor {
     pub fn new(params: SensorParams, seed: u64) -> Self {
         Self {
             params,
-            roll_rng: crate::seeds::stream(seed, "roll_sensor"),
-            pitch_rng: crate::seeds::stream(seed, "pitch_sensor"),
-            yaw_rng: crate::seeds::stream(seed, "yaw_sensor"),
+            roll_rng: crate::model::seeds::stream(seed, "roll_sensor"),
+            pitch_rng: crate::model::seeds::stream(seed, "pitch_sensor"),
+            yaw_rng: crate::model::seeds::stream(seed, "yaw_sensor"),
         }
     }
 

@@ -10,7 +10,8 @@
 //!
 //! Unknown keys are rejected; every error names the file and the key (TOML
 //! syntax errors give line and column). Degrees are converted to radians here,
-//! at the edge. This module does not run anything: it only reads and checks.
+//! at the edge, into the types of [`super::schema`]. This module does not
+//! run anything: it only reads and checks.
 //!
 //! Command-line overrides ([`Override`], `--set KEY=VALUE`): `KEY` is a dotted
 //! scenario key (`vision.estimator`, `start.heading_deg`), `VALUE` is parsed
@@ -19,411 +20,13 @@
 //! deserialisation, so an unknown key or a wrong type fails exactly as it
 //! would in the file, and the error names the key.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Deserialize;
 
-use crate::camera::CameraParams;
-
-/// A fully parsed and validated scenario, with its world.
-#[derive(Clone, Debug)]
-pub struct Scenario {
-    /// Scenario name (the `name` key, or the file stem).
-    pub name: String,
-    /// The scenario file this came from.
-    pub path: PathBuf,
-    /// The resolved world file path.
-    pub world_path: PathBuf,
-    /// The world specification (heights not yet built).
-    pub world: worlds::WorldSpec,
-    /// Simulated run length, seconds.
-    pub duration_s: f64,
-    /// Master seed; every noise source derives its own stream from it.
-    pub seed: u64,
-    /// Fixed simulation step, seconds.
-    pub dt_s: f64,
-    /// Start pose.
-    pub start: StartPose,
-    /// Rover geometry and limits.
-    pub rover: RoverParams,
-    /// Camera mount and intrinsics.
-    pub camera: CameraParams,
-    /// Roll-pitch-yaw sensor noise.
-    pub sensor: SensorParams,
-    /// Vision settings.
-    pub vision: VisionConfig,
-    /// Camera/vision/control rate.
-    pub control: ControlParams,
-    /// Ground-truth settings.
-    pub truth: TruthParams,
-    /// Optional scripted drive replacing the fuzzy controller.
-    pub drive: Option<DriveParams>,
-    /// The `--set` overrides applied on top of the file, in order.
-    pub overrides: Vec<Override>,
-}
-
-/// One `--set KEY=VALUE` override of a scenario key.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Override {
-    /// Dotted key path, e.g. `vision.estimator`.
-    pub key: String,
-    /// The value: `VALUE` parsed as TOML, or the raw text as a string.
-    pub value: toml::Value,
-}
-
-impl Override {
-    /// Parses `KEY=VALUE`. `KEY` is one or more dot-separated bare TOML keys
-    /// (letters, digits, `_`, `-`); `VALUE` is a TOML value (`3`, `-90.5`,
-    /// `true`, `"text"`, `[1, 2]`) or, when it is not valid TOML, the text
-    /// itself as a string (`truth`, `../worlds/flat.toml`).
-    pub fn parse(text: &str) -> Result<Override> {
-        let Some((key, value)) = text.split_once('=') else {
-            bail!("--set {text:?}: expected KEY=VALUE");
-        };
-        let key = key.trim();
-        let bare = |seg: &str| {
-            !seg.is_empty()
-                && seg
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        };
-        if !key.split('.').all(bare) {
-            bail!(
-                "--set {text:?}: `{key}` is not a dotted key (bare TOML keys joined by '.', e.g. vision.estimator)"
-            );
-        }
-        let value = value.trim();
-        let parsed = if value.contains(['\n', '\r']) {
-            None
-        } else {
-            toml::from_str::<toml::Table>(&format!("v = {value}"))
-                .ok()
-                .filter(|t| t.len() == 1)
-                .and_then(|mut t| t.remove("v"))
-        };
-        Ok(Override {
-            key: key.to_owned(),
-            value: parsed.unwrap_or_else(|| toml::Value::String(value.to_owned())),
-        })
-    }
-
-    /// `KEY=VALUE` with the value in TOML syntax.
-    pub fn to_text(&self) -> String {
-        format!("{}={}", self.key, self.value)
-    }
-
-    /// Writes the value into `table` at the dotted key, creating tables on
-    /// the way; fails when the path crosses a key that is not a table.
-    fn apply(&self, table: &mut toml::Table) -> Result<()> {
-        let mut segs: Vec<&str> = self.key.split('.').collect();
-        let last = segs.pop().unwrap_or_default();
-        let mut t = table;
-        let mut path = String::new();
-        for seg in segs {
-            if !path.is_empty() {
-                path.push('.');
-            }
-            path.push_str(seg);
-            let entry = t
-                .entry(seg.to_owned())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            t = match entry {
-                toml::Value::Table(inner) => inner,
-                other => bail!(
-                    "--set {}: `{path}` is a {}, not a table",
-                    self.to_text(),
-                    other.type_str()
-                ),
-            };
-        }
-        t.insert(last.to_owned(), self.value.clone());
-        Ok(())
-    }
-}
-
-/// Where and how the rover starts.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StartPose {
-    /// East coordinate of the rover origin, metres.
-    pub x_m: f64,
-    /// North coordinate of the rover origin, metres.
-    pub y_m: f64,
-    /// Heading, radians counter-clockwise from +x.
-    pub heading_rad: f64,
-}
-
-/// Rover geometry, speed and limits.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RoverParams {
-    /// Forward speed, m/s.
-    pub speed_m_s: f64,
-    /// Largest yaw rate the rover can turn at, deg/s.
-    pub max_yaw_rate_deg_s: f64,
-    /// Largest change of yaw rate, deg/s².
-    pub yaw_accel_deg_s2: f64,
-    /// Distance between front and rear contact points, metres.
-    pub wheelbase_m: f64,
-    /// Distance between left and right contact points, metres.
-    pub track_m: f64,
-    /// Roll beyond which the rover tips over, degrees.
-    pub tip_roll_deg: f64,
-    /// Pitch beyond which the rover tips over, degrees.
-    pub tip_pitch_deg: f64,
-    /// Whether the rover's wheels leave tracks in the snow that its camera
-    /// sees later in the run (two ruts `track_m` apart).
-    pub leaves_tracks: bool,
-    /// Width of each rut the rover leaves, metres.
-    pub rut_width_m: f64,
-    /// Albedo reduction inside the rover's ruts, `[0, 1]`.
-    pub rut_darkness: f64,
-}
-
-impl Default for RoverParams {
-    fn default() -> Self {
-        Self {
-            speed_m_s: 1.0,
-            max_yaw_rate_deg_s: 20.0,
-            yaw_accel_deg_s2: 40.0,
-            wheelbase_m: 1.0,
-            track_m: 0.8,
-            tip_roll_deg: 30.0,
-            tip_pitch_deg: 35.0,
-            leaves_tracks: false,
-            rut_width_m: 0.25,
-            rut_darkness: 0.35,
-        }
-    }
-}
-
-/// Roll-pitch-yaw sensor: Gaussian noise and a constant bias per axis.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SensorParams {
-    /// Standard deviation of the roll noise, degrees.
-    pub roll_noise_std_deg: f64,
-    /// Standard deviation of the pitch noise, degrees.
-    pub pitch_noise_std_deg: f64,
-    /// Constant roll bias, degrees.
-    pub roll_bias_deg: f64,
-    /// Constant pitch bias, degrees.
-    pub pitch_bias_deg: f64,
-    /// Standard deviation of the heading (yaw) noise, degrees.
-    pub yaw_noise_std_deg: f64,
-    /// Constant heading bias, degrees.
-    pub yaw_bias_deg: f64,
-}
-
-impl Default for SensorParams {
-    fn default() -> Self {
-        Self {
-            roll_noise_std_deg: 0.2,
-            pitch_noise_std_deg: 0.2,
-            roll_bias_deg: 0.0,
-            pitch_bias_deg: 0.0,
-            yaw_noise_std_deg: 1.0,
-            yaw_bias_deg: 0.0,
-        }
-    }
-}
-
-/// Which slope estimator turns image angles into slopes (`[vision]
-/// estimator`). To add one: a variant here, its name in [`Estimator::name`]
-/// and [`Estimator::ALL`], and its slope in `run::estimate_rows`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Estimator {
-    /// The paper: image angle minus measured roll.
-    Paper,
-    /// Camera geometry: vanishing point of the tilted stripe direction,
-    /// bands assumed across the view.
-    Perspective,
-    /// Camera geometry with bands of a known azimuth
-    /// (`vision.striation_azimuth_deg`) and the measured heading.
-    Bands,
-    /// Camera geometry with the bands' azimuth found in the frame itself:
-    /// the vanishing point of the cells' lines on the horizon that the
-    /// measured roll and pitch place (never `striation_azimuth_deg`).
-    Vanishing,
-    /// Privileged perception, the baseline: every cell below
-    /// `skip_top_rows` gets the ground-truth slope (as `truth_deg`) of the
-    /// terrain seen through the cell centre; no vision runs.
-    Truth,
-}
-
-impl Estimator {
-    /// Every estimator, in the order tables list them.
-    pub const ALL: [Estimator; 5] = [
-        Estimator::Truth,
-        Estimator::Paper,
-        Estimator::Perspective,
-        Estimator::Bands,
-        Estimator::Vanishing,
-    ];
-
-    /// The name used in scenario files, `summary.json` and tables.
-    pub fn name(self) -> &'static str {
-        match self {
-            Estimator::Paper => "paper",
-            Estimator::Perspective => "perspective",
-            Estimator::Bands => "bands",
-            Estimator::Truth => "truth",
-            Estimator::Vanishing => "vanishing",
-        }
-    }
-}
-
-/// Which region mask the vision pipeline uses. The scenario default is the
-/// paper's: with `auto` trials 4 and 5 miss their targets (see README).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum MaskChoice {
-    /// Cue-based terrain mask; in the closed loop with the horizon from the
-    /// measured attitude.
-    Auto,
-    /// The paper's pipeline: histogram-peak mask, line support as
-    /// confidence.
-    #[default]
-    Paper,
-}
-
-impl MaskChoice {
-    /// The vision crate's mask mode.
-    pub fn mode(self) -> vision::MaskMode {
-        match self {
-            MaskChoice::Auto => vision::MaskMode::Auto,
-            MaskChoice::Paper => vision::MaskMode::Paper,
-        }
-    }
-}
-
-/// Vision settings exposed in scenarios.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct VisionConfig {
-    /// Slope estimator.
-    pub estimator: Estimator,
-    /// Region mask.
-    pub mask: MaskChoice,
-    /// Grid rows (the paper: 8).
-    pub grid_rows: usize,
-    /// Grid columns (the paper: 8).
-    pub grid_cols: usize,
-    /// Cells below this confidence have no estimate; `None` keeps the
-    /// estimator's own default (0.3, tuned on photographs). The simulator's
-    /// default is 0.5: in rendered frames the near cells below that are
-    /// mostly snow grain (see the accuracy study).
-    pub min_confidence: Option<f64>,
-    /// Grid rows at the top of the frame that are not estimated at all (the
-    /// paper: the uppermost row sees sky and distant ridges, and "in
-    /// practice, not calculated at all").
-    pub skip_top_rows: usize,
-    /// Known world azimuth of the striations, degrees counter-clockwise from
-    /// east (e.g. from the prevailing wind that shapes sastrugi). Needed by
-    /// the `bands` estimator, which uses it with the measured heading instead
-    /// of assuming the bands run across the view; `None` (the default): no
-    /// `bands` estimates.
-    pub striation_azimuth_deg: Option<f64>,
-    /// Frames over which the `vanishing` estimator fuses its fitted band
-    /// azimuth, carried between frames by the measured heading (1 = each
-    /// frame on its own).
-    pub vanishing_window_frames: usize,
-    /// Drop the estimates of cells whose line breaks from its neighbours'
-    /// (snow tracks; `vision::tracks`).
-    pub track_detector: bool,
-    /// The track detector's largest median angle difference between a
-    /// cell's line and its neighbours', degrees.
-    pub track_deviation_deg: f64,
-    /// The track detector's pixel cue: a pixel this fraction darker than
-    /// the mean around it is a rut pixel (0 turns the cue off).
-    pub track_dark_ratio: f64,
-}
-
-impl Default for VisionConfig {
-    fn default() -> Self {
-        Self {
-            estimator: Estimator::Paper,
-            mask: MaskChoice::Paper,
-            grid_rows: 8,
-            grid_cols: 8,
-            min_confidence: Some(0.5),
-            skip_top_rows: 1,
-            striation_azimuth_deg: None,
-            vanishing_window_frames: 5,
-            track_detector: false,
-            track_deviation_deg: vision::TrackParams::default()
-                .max_deviation_rad
-                .to_degrees(),
-            track_dark_ratio: vision::TrackParams::default().dark_ratio,
-        }
-    }
-}
-
-/// Rate of the camera → vision → controller chain.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ControlParams {
-    /// Frames processed (and commands issued) per simulated second.
-    pub rate_hz: f64,
-    /// Fuzzy input sets: up to this |slope| an input is fully Flat, degrees.
-    pub flat_full_deg: f64,
-    /// From this |slope| an input is fully Sloped, degrees.
-    pub sloped_full_deg: f64,
-    /// Up to this |slope| fully Sloped; Steep starts rising here, degrees.
-    pub steep_start_deg: f64,
-    /// From this |slope| fully Steep, degrees.
-    pub steep_full_deg: f64,
-}
-
-impl Default for ControlParams {
-    fn default() -> Self {
-        let s = nav::SlopeSetParams::default();
-        Self {
-            rate_hz: 2.0,
-            flat_full_deg: s.flat_full_deg,
-            sloped_full_deg: s.sloped_full_deg,
-            steep_start_deg: s.steep_start_deg,
-            steep_full_deg: s.steep_full_deg,
-        }
-    }
-}
-
-impl ControlParams {
-    /// The fuzzy input-set breakpoints.
-    pub fn slope_sets(&self) -> nav::SlopeSetParams {
-        nav::SlopeSetParams {
-            flat_full_deg: self.flat_full_deg,
-            sloped_full_deg: self.sloped_full_deg,
-            steep_start_deg: self.steep_start_deg,
-            steep_full_deg: self.steep_full_deg,
-        }
-    }
-}
-
-/// Ground truth for each estimate (the paper's Sec. VI-B).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TruthParams {
-    /// Distance either side of the hit point along the camera's horizontal
-    /// right vector at which the terrain elevation is measured, metres.
-    pub offset_m: f64,
-}
-
-impl Default for TruthParams {
-    fn default() -> Self {
-        Self { offset_m: 0.5 }
-    }
-}
-
-/// A scripted drive: waypoints followed by pure pursuit at the rover speed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct DriveParams {
-    /// Waypoints, metres, world frame.
-    pub waypoints_m: Vec<[f64; 2]>,
-    /// Pure-pursuit look-ahead, metres.
-    pub lookahead_m: f64,
-}
+use super::heightmap::load_heightmap;
+use super::schema::*;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -527,9 +130,9 @@ struct RawHill {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawHeightmap {
-    path: String,
-    height_range_m: [f64; 2],
+pub(super) struct RawHeightmap {
+    pub(super) path: String,
+    pub(super) height_range_m: [f64; 2],
 }
 
 /// Reads a TOML file into `T`, with the file named in every error.
@@ -540,7 +143,7 @@ fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
 }
 
 /// Fails with `file: key: message` unless `value` is finite.
-fn finite(file: &Path, key: &str, value: f64) -> Result<f64> {
+pub(super) fn finite(file: &Path, key: &str, value: f64) -> Result<f64> {
     if value.is_finite() {
         Ok(value)
     } else {
@@ -834,7 +437,7 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
         drive,
         overrides: overrides.to_vec(),
     };
-    crate::limits::check(&sc)?;
+    super::limits::check(&sc)?;
     Ok(sc)
 }
 
@@ -897,82 +500,10 @@ pub fn load_world(path: &Path) -> Result<worlds::WorldSpec> {
     Ok(spec)
 }
 
-/// Decodes a 16-bit grayscale PNG heightmap into world-oriented samples.
-/// Row 0 of the image is the north edge; column 0 the west edge.
-fn load_heightmap(
-    world_file: &Path,
-    hm: &RawHeightmap,
-    size_m: [f64; 2],
-    cell_m: f64,
-) -> Result<worlds::HeightGrid> {
-    let f = world_file;
-    let lo = finite(f, "heightmap.height_range_m[0]", hm.height_range_m[0])?;
-    let hi = finite(f, "heightmap.height_range_m[1]", hm.height_range_m[1])?;
-    if hi < lo {
-        bail!(
-            "{}: `heightmap.height_range_m` must be [lo, hi] with lo <= hi",
-            f.display()
-        );
-    }
-    let base = f.parent().unwrap_or_else(|| Path::new("."));
-    let img_path = base.join(&hm.path);
-    if !img_path.is_file() {
-        bail!(
-            "{}: `heightmap.path`: heightmap file {} does not exist",
-            f.display(),
-            img_path.display()
-        );
-    }
-    let img = image::ImageReader::open(&img_path)
-        .and_then(|r| r.with_guessed_format())
-        .with_context(|| {
-            format!(
-                "{}: `heightmap.path`: cannot open {}",
-                f.display(),
-                img_path.display()
-            )
-        })?
-        .decode()
-        .with_context(|| {
-            format!(
-                "{}: `heightmap.path`: cannot decode {}",
-                f.display(),
-                img_path.display()
-            )
-        })?;
-    let gray = match img {
-        image::DynamicImage::ImageLuma16(g) => g,
-        other => bail!(
-            "{}: `heightmap.path`: {} must be a 16-bit grayscale PNG, got {:?}",
-            f.display(),
-            img_path.display(),
-            other.color()
-        ),
-    };
-    let nx = (size_m[0] / cell_m).round() as usize + 1;
-    let ny = (size_m[1] / cell_m).round() as usize + 1;
-    let (w, h) = (gray.width() as usize, gray.height() as usize);
-    if w != nx || h != ny {
-        bail!(
-            "{}: `heightmap.path`: {} is {w}x{h} pixels but `size_m` / `cell_m` need {nx}x{ny} samples",
-            f.display(),
-            img_path.display()
-        );
-    }
-    let mut heights_m = vec![0.0; nx * ny];
-    for iy in 0..ny {
-        let row = ny - 1 - iy; // image row 0 is north (largest y)
-        for ix in 0..nx {
-            let p = gray.get_pixel(ix as u32, row as u32).0[0];
-            heights_m[iy * nx + ix] = lo + (hi - lo) * f64::from(p) / 65535.0;
-        }
-    }
-    Ok(worlds::HeightGrid { nx, ny, heights_m })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
 
     fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
         let p = dir.join(name);

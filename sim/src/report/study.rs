@@ -22,11 +22,11 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 
-use crate::config::Scenario;
-use crate::output::{self, Pick, ESTIMATORS};
-use crate::plot::{self, Rgb, Series, Style};
-use crate::run::{self, EstimateRow, RunResult};
-use crate::stats::Accuracy;
+use crate::closed_loop::stats::Accuracy;
+use crate::closed_loop::{self, EstimateRow, RunResult};
+use crate::closed_loop::{Pick, ESTIMATORS};
+use crate::report::plot::{self, Rgb, Series, Style};
+use crate::scenario::Scenario;
 
 /// Number of estimators compared.
 const N_EST: usize = ESTIMATORS.len();
@@ -38,7 +38,7 @@ const COLORS: [Rgb; N_EST] = [
 ];
 
 fn acc(rows: &[&EstimateRow], pick: Pick) -> Accuracy {
-    output::accuracy_of(rows.iter().copied(), pick)
+    crate::report::summary::accuracy_of(rows.iter().copied(), pick)
 }
 
 /// Accuracy of every estimator on the same rows.
@@ -59,7 +59,7 @@ struct Variant {
 
 fn run_variant(v: &Variant) -> Result<RunResult> {
     let world = worlds::World::new(v.scenario.world.clone()).context("study world")?;
-    run::simulate(&v.scenario, &world, &mut run::NoObserver)
+    closed_loop::simulate(&v.scenario, &world, &mut closed_loop::NoObserver)
         .with_context(|| format!("study run {}={}", v.factor, v.value))
 }
 
@@ -145,7 +145,7 @@ fn plot_std(
         (800, 500),
     )
     .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
-    output::write_atomic(&dir.join(file), &png)
+    crate::report::output::write_atomic(&dir.join(file), &png)
 }
 
 /// The bands' direction across which a rover heading counts as offset 0.
@@ -324,7 +324,7 @@ fn heading_study(
             (800, 500),
         )
         .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
-        output::write_atomic(&dir.join(file), &png)?;
+        crate::report::output::write_atomic(&dir.join(file), &png)?;
     }
     Ok(())
 }
@@ -332,8 +332,8 @@ fn heading_study(
 /// Runs the whole study from `scenario` (and the heading study from
 /// `winding`) into `dir`.
 pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
-    let (base, _) = crate::config::load(scenario)?;
-    let (wind, _) = crate::config::load(winding)?;
+    let (base, _) = crate::scenario::load(scenario)?;
+    let (wind, _) = crate::scenario::load(winding)?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut variants = vec![Variant {
         factor: "base",
@@ -428,9 +428,11 @@ pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
         for r in &mut rows {
             r.slope_rad = pick(r);
         }
-        if let Some(png) = output::scatter_png(&rows, &format!("{name} estimator vs ground truth"))?
-        {
-            output::write_atomic(&dir.join(format!("scatter_{name}.png")), &png)?;
+        if let Some(png) = crate::report::figures::scatter_png(
+            &rows,
+            &format!("{name} estimator vs ground truth"),
+        )? {
+            crate::report::output::write_atomic(&dir.join(format!("scatter_{name}.png")), &png)?;
         }
     }
 
@@ -503,7 +505,7 @@ pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
         "\n## Findings\n\n{}",
         findings(&mag, &variants, &results)
     );
-    output::write_atomic(&dir.join("study.md"), md.as_bytes())?;
+    crate::report::output::write_atomic(&dir.join("study.md"), md.as_bytes())?;
     eprintln!("study written to {}", dir.join("study.md").display());
     Ok(())
 }

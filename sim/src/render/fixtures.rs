@@ -16,7 +16,7 @@
 use anyhow::{Context, Result};
 use glam::DVec3;
 
-use crate::camera::{Camera, CameraParams};
+use crate::model::camera::{Camera, CameraParams};
 
 /// Cell size of the flat-hill worlds, metres.
 const FLAT_CELL_M: f64 = 0.25;
@@ -25,7 +25,7 @@ const FLAT_CELL_M: f64 = 0.25;
 pub fn course_world() -> Result<worlds::World> {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/presets/course.toml");
-    let spec = crate::config::load_world(&path)?;
+    let spec = crate::scenario::load_world(&path)?;
     worlds::World::new(spec).with_context(|| format!("{}: invalid world", path.display()))
 }
 

@@ -226,7 +226,7 @@ pub const SUPERSAMPLE: u32 = 2;
 pub(crate) const FAMILY: &str = "sans-serif";
 
 /// Liberation Sans Regular (OFL 1.1).
-static FONT: &[u8] = include_bytes!("../../assets/fonts/LiberationSans-Regular.ttf");
+static FONT: &[u8] = include_bytes!("../../../assets/fonts/LiberationSans-Regular.ttf");
 
 /// Registers the font with plotters, once per process.
 pub(crate) fn font() -> Result<(), PlotError> {

@@ -2,7 +2,7 @@
 //! physically meaningless, or too large to run on one machine, is refused
 //! here with an error that names the file and the key(s).
 //!
-//! Input: a [`Scenario`] that [`crate::config`] has already parsed and
+//! Input: a [`Scenario`] that [`crate::scenario::load()`] has already parsed and
 //! checked for types, finiteness and signs. Output: `Ok(())` or the first
 //! limit it breaks. The limits (also listed in `scenarios/README.md`):
 //!
@@ -22,7 +22,7 @@
 
 use anyhow::{bail, Result};
 
-use crate::config::Scenario;
+use crate::scenario::Scenario;
 
 /// Largest number of simulation steps a run may have.
 pub const MAX_STEPS: f64 = 1e8;
@@ -49,8 +49,9 @@ pub fn check(sc: &Scenario) -> Result<()> {
         );
     }
     let c = &sc.camera;
-    let k = crate::camera::Intrinsics::from_hfov(c.width_px, c.height_px, c.hfov_deg);
-    let half_vfov_deg = (0.5 * f64::from(c.height_px) / k.fy_px).atan().to_degrees();
+    let half_vfov_deg = (0.5 * f64::from(c.height_px) / c.focal_px())
+        .atan()
+        .to_degrees();
     if c.pitch_down_deg + half_vfov_deg <= 0.0 {
         bail!(
             "{f}: `camera.pitch_down_deg` ({}) with a vertical field of view of {:.1} deg: the camera sees no ground (every row looks above the horizon)",
@@ -116,7 +117,7 @@ mod tests {
     const WORLD: &str = "size_m = [20.0, 10.0]\ncell_m = 0.5\n";
     /// Loads a scenario made of `top` (top-level keys, replacing the
     /// default `duration_s = 10` when it sets one) and `tables`.
-    fn load(top: &str, tables: &str, tag: &str) -> anyhow::Result<crate::config::Scenario> {
+    fn load(top: &str, tables: &str, tag: &str) -> anyhow::Result<crate::scenario::Scenario> {
         let d: PathBuf =
             std::env::temp_dir().join(format!("sim-limits-{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
@@ -131,7 +132,7 @@ mod tests {
             "world = \"w.toml\"\nseed = 3\n{duration}{top}[start]\nx_m = 1\ny_m = 5\nheading_deg = 0\n{tables}"
         );
         std::fs::write(&s, text).unwrap();
-        crate::config::load_scenario(&s)
+        crate::scenario::load_scenario(&s)
     }
 
     #[test]

@@ -33,14 +33,19 @@
 //!
 //! [`render_parry`] is the benchmark and test peer: the same rays, threads
 //! and shading, but each ray cast against a parry3d `HeightField` built by
-//! [`parry_heightfield`]. Axis mapping world ↔ parry (parry is Y-up and its
+//! [`parry_heightfield`] (in [`crate::model::terrain`]). Axis mapping world ↔ parry (parry is Y-up and its
 //! heightfield is centred on its origin): `parry = (x − size_x/2, z,
 //! size_y/2 − y)`, a proper rotation plus a shift; see [`parry_point`].
 //!
 //! Deliberately not done: no anti-aliasing by supersampling, no shadows,
 //! no inter-reflection, no lens effects.
 
-use crate::camera::Camera;
+pub mod fixtures;
+
+use crate::model::camera::Camera;
+pub use crate::model::terrain::{
+    parry_dir, parry_heightfield, parry_point, world_dir_from_parry, world_point_from_parry,
+};
 use glam::{DVec2, DVec3};
 use image::{GrayImage, RgbImage};
 use parry3d::query::{Ray, RayCast};
@@ -85,7 +90,7 @@ impl Default for RenderParams {
 
 impl RenderParams {
     /// Defaults with the camera's noise and hood settings.
-    pub fn from_camera(camera: &crate::camera::CameraParams) -> RenderParams {
+    pub fn from_camera(camera: &crate::model::camera::CameraParams) -> RenderParams {
         RenderParams {
             pixel_noise_std: camera.pixel_noise_std,
             hood: camera.hood,
@@ -624,51 +629,10 @@ impl Caster for ParryCaster<'_> {
     }
 }
 
-/// A parry3d `HeightField` with exactly the world's vertex heights and
-/// triangulation. Rows (parry `Z`) run north → south, columns (parry `X`)
-/// west → east; scale = `(size_x, 1, size_y)`.
-pub fn parry_heightfield(world: &worlds::World) -> parry3d::shape::HeightField {
-    let (nx, ny) = world.vertex_counts();
-    let h = world.vertex_heights_f32();
-    let heights = parry3d::utils::Array2::from_fn(ny, nx, |i, j| h[(ny - 1 - i) * nx + j]);
-    let [sx, sy] = world.size_m();
-    parry3d::shape::HeightField::new(
-        heights,
-        parry3d::math::Vector::new(sx as f32, 1.0, sy as f32),
-    )
-}
-
-/// World point → the local frame of [`parry_heightfield`]:
-/// `(x − size_x/2, z, size_y/2 − y)`.
-pub fn parry_point(world: &worlds::World, p: DVec3) -> parry3d::math::Vector {
-    let [sx, sy] = world.size_m();
-    parry3d::math::Vector::new((p.x - 0.5 * sx) as f32, p.z as f32, (0.5 * sy - p.y) as f32)
-}
-
-/// World direction → parry heightfield frame: `(x, z, −y)`.
-pub fn parry_dir(d: DVec3) -> parry3d::math::Vector {
-    parry3d::math::Vector::new(d.x as f32, d.z as f32, -d.y as f32)
-}
-
-/// Parry heightfield-frame point → world point (inverse of [`parry_point`]).
-pub fn world_point_from_parry(world: &worlds::World, p: parry3d::math::Vector) -> DVec3 {
-    let [sx, sy] = world.size_m();
-    DVec3::new(
-        f64::from(p.x) + 0.5 * sx,
-        0.5 * sy - f64::from(p.z),
-        f64::from(p.y),
-    )
-}
-
-/// Parry heightfield-frame direction → world direction (inverse of [`parry_dir`]).
-pub fn world_dir_from_parry(d: parry3d::math::Vector) -> DVec3 {
-    DVec3::new(f64::from(d.x), -f64::from(d.z), f64::from(d.y))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::CameraParams;
+    use crate::model::camera::CameraParams;
 
     fn posed(
         world: &worlds::World,
@@ -691,7 +655,7 @@ mod tests {
 
     #[test]
     fn depth_agrees_with_parry_on_the_course() {
-        let world = crate::fixtures::course_world().expect("course loads");
+        let world = crate::render::fixtures::course_world().expect("course loads");
         let hf = parry_heightfield(&world);
         let cam_params = CameraParams {
             width_px: 160,
@@ -733,7 +697,7 @@ mod tests {
 
     #[test]
     fn bit_identical_whatever_the_thread_count() {
-        let world = crate::fixtures::course_world().expect("course loads");
+        let world = crate::render::fixtures::course_world().expect("course loads");
         let cam = posed(&world, &CameraParams::default(), 40.0, 30.0, 10.0);
         let params = RenderParams {
             pixel_noise_std: 3.0,
@@ -803,7 +767,7 @@ mod tests {
 
     #[test]
     fn hood_noise_and_rgb() {
-        let world = crate::fixtures::course_world().expect("course loads");
+        let world = crate::render::fixtures::course_world().expect("course loads");
         let cp = CameraParams {
             hood: true,
             ..CameraParams::default()
@@ -852,7 +816,7 @@ mod tests {
 
     #[test]
     fn parry_axis_mapping_round_trips() {
-        let world = crate::fixtures::course_world().expect("course loads");
+        let world = crate::render::fixtures::course_world().expect("course loads");
         let p = DVec3::new(12.5, 40.25, 1.5);
         let back = world_point_from_parry(&world, parry_point(&world, p));
         assert!((back - p).length() < 1e-4);

@@ -4,9 +4,11 @@
 //! Output: the frame estimate (cell angles in radians, counter-clockwise from
 //! the image horizontal; cell centres in pixels) in the original image's
 //! pixels, and the documented JSON object ([`vision_json`]). Images are read
-//! at a capped working resolution ([`crate::picture`]); images too small for
+//! at a capped working resolution ([`crate::photo::picture`]); images too small for
 //! the grid, and blank ones, are errors that name the file. Does not draw or
 //! write files, and knows nothing of the closed loop.
+
+pub mod picture;
 
 use std::path::Path;
 
@@ -48,7 +50,7 @@ pub struct VisionOpts {
 
 impl VisionOpts {
     /// Parses `--mask`, `--min-confidence` and `--grid`; `max_pixels` is
-    /// [`crate::picture::DEFAULT_MAX_PIXELS`].
+    /// [`crate::photo::picture::DEFAULT_MAX_PIXELS`].
     pub fn parse(mask: &str, min_confidence: Option<f64>, grid: &str) -> Result<Self> {
         let mask = vision::MaskMode::from_name(mask)
             .with_context(|| format!("--mask: expected `auto` or `paper`, got `{mask}`"))?;
@@ -70,7 +72,7 @@ impl VisionOpts {
             min_confidence,
             rows,
             cols,
-            max_pixels: crate::picture::DEFAULT_MAX_PIXELS,
+            max_pixels: crate::photo::picture::DEFAULT_MAX_PIXELS,
         })
     }
 
@@ -103,7 +105,7 @@ pub fn vision_file(path: &Path, mask: &str) -> Result<vision::FrameEstimate> {
 /// One file's estimate at its working resolution.
 pub struct FileEstimate {
     /// The image at its working resolution.
-    pub picture: crate::picture::Picture,
+    pub picture: crate::photo::picture::Picture,
     /// The parameters used.
     pub params: vision::EstimatorParams,
     /// The estimate, in working-resolution pixels.
@@ -116,7 +118,7 @@ pub struct FileEstimate {
 /// original image's pixels.
 pub fn in_original_px(
     est: &vision::FrameEstimate,
-    p: &crate::picture::Picture,
+    p: &crate::photo::picture::Picture,
 ) -> vision::FrameEstimate {
     let mut e = est.clone();
     e.width = p.width_px;
@@ -128,11 +130,11 @@ pub fn in_original_px(
     e
 }
 
-/// Reads one file ([`crate::picture::read`]), refuses images too small for
+/// Reads one file ([`crate::photo::picture::read`]), refuses images too small for
 /// the grid or blank, and runs the estimator with every cue a photograph
 /// has (colour; no horizon).
 pub fn estimate_file(path: &Path, opts: &VisionOpts) -> Result<FileEstimate> {
-    let picture = crate::picture::read(path, opts.max_pixels)?;
+    let picture = crate::photo::picture::read(path, opts.max_pixels)?;
     let img = &picture.image;
     let gray = vision::to_gray(img);
     let (w, h) = gray.dimensions();

@@ -24,7 +24,7 @@
 //! Also the command's chatter: sign changes of the yaw-rate command per 10 s.
 //! Does not run anything and reads no files.
 
-use crate::run::StepRow;
+use crate::closed_loop::StepRow;
 
 /// One trial's path, one sample per step (degrees, metres, seconds).
 #[derive(Clone, Debug, Default)]

@@ -30,7 +30,7 @@ use rerun::blueprint::{
 };
 use rerun::RecordingStream;
 
-use crate::run::{FrameRecord, Observer, StepRow};
+use crate::closed_loop::{FrameRecord, Observer, StepRow};
 
 /// Where a recording goes.
 #[derive(Clone, Debug, Default)]
@@ -237,9 +237,9 @@ fn terrain_mesh(world: &worlds::World, max_vertices: usize) -> rerun::Mesh3D {
         .with_vertex_colors(colors)
 }
 
-/// Colour of a fuzzy input set, for slope lines (see [`crate::output::term_rgb`]).
+/// Colour of a fuzzy input set, for slope lines (see [`crate::report::figures::term_rgb`]).
 pub fn term_color(term: &str) -> rerun::Color {
-    let [r, g, b] = crate::output::term_rgb(term);
+    let [r, g, b] = crate::report::figures::term_rgb(term);
     rerun::Color::from_rgb(r, g, b)
 }
 
@@ -332,7 +332,7 @@ impl Recorder {
         let mut colors = Vec::with_capacity(fr.rows.len());
         let cell_w = f64::from(k.width_px) / fr.grid_cols.max(1) as f64;
         for r in fr.rows {
-            let (s, c) = crate::output::display_angle_rad(r).sin_cos();
+            let (s, c) = crate::report::figures::display_angle_rad(r).sin_cos();
             let half = 0.4 * cell_w;
             let (du, dv) = (c * half, -s * half);
             strips.push(vec![

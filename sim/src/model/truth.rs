@@ -13,7 +13,7 @@
 use glam::DVec3;
 use parry3d::query::{Ray, RayCast};
 
-use crate::camera::Camera;
+use crate::model::camera::Camera;
 
 /// Ground-truth oracle over one world.
 pub struct GroundTruth<'w> {

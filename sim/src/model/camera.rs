@@ -20,43 +20,7 @@
 
 use glam::{DAffine3, DMat3, DVec2, DVec3};
 
-/// Camera intrinsics and mount (TOML table `[camera]`; missing keys take the
-/// defaults, unknown keys are rejected).
-#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct CameraParams {
-    /// Image width, pixels (default 640).
-    pub width_px: u32,
-    /// Image height, pixels (default 480).
-    pub height_px: u32,
-    /// Horizontal field of view, degrees (default 60).
-    pub hfov_deg: f64,
-    /// Camera height above the ground at the rover origin, along body z, metres (default 1.2).
-    pub height_m: f64,
-    /// Downward pitch of the optical axis relative to the body, degrees (default 20).
-    pub pitch_down_deg: f64,
-    /// Camera position ahead of the rover origin along body x, metres (default 0).
-    pub forward_offset_m: f64,
-    /// Standard deviation of additive Gaussian pixel noise, gray levels (default 0).
-    pub pixel_noise_std: f64,
-    /// Draw the rover's hood at the bottom of the frame (default false).
-    pub hood: bool,
-}
-
-impl Default for CameraParams {
-    fn default() -> Self {
-        CameraParams {
-            width_px: 640,
-            height_px: 480,
-            hfov_deg: 60.0,
-            height_m: 1.2,
-            pitch_down_deg: 20.0,
-            forward_offset_m: 0.0,
-            pixel_noise_std: 0.0,
-            hood: false,
-        }
-    }
-}
+pub use crate::scenario::CameraParams;
 
 /// Pinhole intrinsics, pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,7 +42,12 @@ pub struct Intrinsics {
 impl Intrinsics {
     /// Square-pixel intrinsics from the image size and horizontal field of view.
     pub fn from_hfov(width_px: u32, height_px: u32, hfov_deg: f64) -> Intrinsics {
-        let fx = 0.5 * f64::from(width_px) / (0.5 * hfov_deg.to_radians()).tan();
+        let fx = CameraParams {
+            width_px,
+            hfov_deg,
+            ..CameraParams::default()
+        }
+        .focal_px();
         Intrinsics {
             fx_px: fx,
             fy_px: fx,

@@ -4,21 +4,29 @@
 //! rows to `path.csv` and `estimates.csv` and writes the figures and
 //! `summary.json` last.
 //!
-//! Input: a loaded scenario and world ([`crate::config::load_with`]), an
+//! Input: a loaded scenario and world ([`crate::scenario::load_with`]), an
 //! output folder and the recording sinks. Output: the files listed in
 //! README.md, and the run's result with its summary. Observers never change
 //! a run: outputs are identical with and without a recording or progress
 //! bar. Does not parse command lines.
+
+pub mod behaviour;
+pub mod csv;
+pub mod figures;
+pub mod output;
+pub mod plot;
+pub mod rrd;
+pub mod study;
+pub mod summary;
 
 use std::io::IsTerminal;
 use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use crate::config::Scenario;
-use crate::output;
-use crate::record::{self, RecordingObserver, Sinks};
-use crate::run::{self, FrameRecord, Observer, RunResult, StepRow};
+use crate::closed_loop::{self, FrameRecord, Observer, RunResult, StepRow};
+use crate::scenario::Scenario;
+use rrd::{RecordingObserver, Sinks};
 
 /// A progress bar over simulated time, drawn only on a terminal.
 struct Progress {
@@ -63,7 +71,7 @@ struct FrameGrab {
     target_t_s: f64,
     /// Frames further than this from the target are not wanted, seconds.
     window_s: f64,
-    best: Option<output::AnnotatedFrame>,
+    best: Option<crate::report::figures::AnnotatedFrame>,
 }
 
 impl Observer for FrameGrab {
@@ -78,7 +86,7 @@ impl Observer for FrameGrab {
             .as_ref()
             .is_none_or(|b| (f.t_s - self.target_t_s).abs() < (b.t_s - self.target_t_s).abs());
         if closer {
-            self.best = Some(output::AnnotatedFrame {
+            self.best = Some(crate::report::figures::AnnotatedFrame {
                 t_s: f.t_s,
                 gray: f.frame.gray.clone(),
                 rows: f.rows.to_vec(),
@@ -110,7 +118,7 @@ impl Observer for Fan<'_> {
 
 /// Runs one scenario into `dir` with the given recording sinks. The rows
 /// stream to `path.csv` and `estimates.csv` as the run goes; the returned
-/// result keeps at most [`run::Keep::BOUNDED`] of them (evenly thinned in
+/// result keeps at most [`closed_loop::Keep::BOUNDED`] of them (evenly thinned in
 /// longer runs), and its statistics cover every row.
 pub fn run_into(
     sc: &Scenario,
@@ -119,12 +127,11 @@ pub fn run_into(
     sinks: &Sinks,
     progress: bool,
 ) -> Result<(RunResult, serde_json::Value)> {
-    output::begin(dir)?;
-    let mut rec =
-        record::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
-            recorder,
-            error: None,
-        });
+    crate::report::output::begin(dir)?;
+    let mut rec = rrd::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
+        recorder,
+        error: None,
+    });
     let mut prog = if progress {
         Some(Progress::new(&sc.name, sc.duration_s))
     } else {
@@ -142,15 +149,15 @@ pub fn run_into(
     if let Some(p) = prog.as_mut() {
         obs.push(p);
     }
-    let mut csv = output::CsvStreams::create(dir)?;
+    let mut csv = crate::report::csv::CsvStreams::create(dir)?;
     let mut tracks = world.tracks().clone();
-    let res = run::simulate_into(
+    let res = closed_loop::simulate_into(
         sc,
         world,
         &mut tracks,
         &mut Fan(obs),
         &mut csv,
-        run::Keep::BOUNDED,
+        closed_loop::Keep::BOUNDED,
     )
     .with_context(|| format!("{}: run failed", sc.path.display()))?;
     if let Some(p) = prog.and_then(|p| p.bar) {
@@ -164,8 +171,11 @@ pub fn run_into(
     }
     csv.commit()?;
     if let Some(f) = &grab.best {
-        output::write_atomic(&dir.join("frame.png"), &output::annotated_frame_png(f)?)?;
+        crate::report::output::write_atomic(
+            &dir.join("frame.png"),
+            &crate::report::figures::annotated_frame_png(f)?,
+        )?;
     }
-    let written = output::write_run(dir, sc, world, &res)?;
+    let written = crate::report::output::write_run(dir, sc, world, &res)?;
     Ok((res, written.summary))
 }

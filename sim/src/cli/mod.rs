@@ -1,0 +1,250 @@
+//! The command line: `sim run`, `sim trials`, `sim render`, `sim vision`,
+//! `sim fuzzy`, `sim study` and `sim bench` (the interfaces in README.md).
+//!
+//! Each subcommand parses its arguments with clap, calls library code and
+//! reports errors with the file, key or line at fault. One file per
+//! command; this one holds the argument definitions and the dispatch. Progress bars appear
+//! only when stderr is a terminal. Nothing here changes simulation results.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+mod bench;
+mod fuzzy;
+mod render;
+mod run;
+mod trials;
+mod vision;
+
+use crate::photo::VisionOpts;
+use crate::scenario::Override;
+
+use bench::cmd_bench;
+use fuzzy::cmd_fuzzy;
+use render::cmd_render;
+use run::cmd_run;
+use trials::cmd_trials;
+use vision::cmd_vision;
+
+/// Single-camera terrain-slope estimation and fuzzy navigation, simulated.
+#[derive(Parser)]
+#[command(name = "sim", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one scenario; writes path.csv, estimates.csv, summary.json,
+    /// map.png, scatter.png and recording.rrd into DIR.
+    Run(RunArgs),
+    /// Run scenarios/trial1..6.toml in parallel, draw all paths on one map
+    /// (Fig. 4a) and print a table of outcomes.
+    Trials {
+        /// Output directory (default runs/trials).
+        dir: Option<PathBuf>,
+        /// Folder holding trial1.toml ... trial6.toml.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// Skip the Rerun recordings.
+        #[arg(long)]
+        no_rrd: bool,
+        /// Override a scenario key in all six trials (repeatable): a dotted
+        /// key and a TOML value, e.g. `--set vision.estimator=truth`.
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
+        set: Vec<Override>,
+        /// Run the six trials under every estimator (truth, paper,
+        /// perspective, bands; no recordings) and write DIR/matrix.md,
+        /// DIR/matrix.csv (one row per trial and behaviour, one column per
+        /// estimator) and DIR/map_<estimator>.png.
+        #[arg(long)]
+        matrix: bool,
+    },
+    /// Render the rover camera frame at the scenario's start pose (or the
+    /// pose given) to a PNG.
+    Render {
+        /// Scenario file.
+        scenario: PathBuf,
+        /// Output PNG.
+        #[arg(short = 'o', long = "out")]
+        out: PathBuf,
+        /// East coordinate, metres (default: the scenario start).
+        #[arg(long = "x-m")]
+        x_m: Option<f64>,
+        /// North coordinate, metres.
+        #[arg(long = "y-m")]
+        y_m: Option<f64>,
+        /// Heading, degrees counter-clockwise from east.
+        #[arg(long = "heading-deg", allow_hyphen_values = true)]
+        heading_deg: Option<f64>,
+        /// Colour picture instead of the gray frame vision sees.
+        #[arg(long)]
+        rgb: bool,
+    },
+    /// Run the slope estimator on image files (PNG, JPEG).
+    Vision {
+        /// Image files.
+        #[arg(required = true)]
+        images: Vec<PathBuf>,
+        /// One JSON object per image per line on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Draw the estimates over the image (one image: this file; several:
+        /// FILE gets the image's stem appended). Missing folders are created.
+        #[arg(long)]
+        overlay: Option<PathBuf>,
+        /// Write the Fig. 2 panels (histogram, mask, band-pass, edges,
+        /// overlay) and, with `--mask auto`, the mask cues into this
+        /// directory (created if missing; one subfolder per image when
+        /// several are given).
+        #[arg(long)]
+        stages: Option<PathBuf>,
+        /// Region mask: `auto` (colour, texture, connectivity to the bottom
+        /// of the frame) or `paper` (the paper's histogram peak).
+        #[arg(long, default_value = "auto", value_parser = ["auto", "paper"])]
+        mask: String,
+        /// Cells below this confidence (0..1) have no estimate (default 0.3).
+        #[arg(long)]
+        min_confidence: Option<f64>,
+        /// Estimation grid, ROWSxCOLS (default 8x8).
+        #[arg(long, default_value = "8x8")]
+        grid: String,
+        /// Largest working resolution, pixels: larger images are reduced by
+        /// the smallest integer factor that fits, with a box filter (cell
+        /// coordinates in the output stay in the original image's pixels;
+        /// overlays and stage panels are drawn at the working resolution).
+        #[arg(long, default_value_t = crate::photo::picture::DEFAULT_MAX_PIXELS,
+              value_parser = clap::value_parser!(u64).range(4096..))]
+        max_pixels: u64,
+    },
+    /// Evaluate or export the fuzzy controller.
+    Fuzzy {
+        /// Twelve comma-separated slopes in degrees (far row first, left to
+        /// right), or `-` to read one row per line from stdin (successive
+        /// frames: a row on which no rule fires holds the previous output).
+        /// An empty field or `nan` is a missing input.
+        #[arg(long, allow_hyphen_values = true)]
+        inputs: Option<String>,
+        /// Print the controller in this language (`fll`).
+        #[arg(long)]
+        export: Option<String>,
+    },
+    /// The accuracy study of the paper, perspective, known-bands and vanishing estimators, and the heading study: text and plots.
+    Study {
+        /// Output directory (default runs/study).
+        dir: Option<PathBuf>,
+        /// Base scenario (default scenarios/traverse.toml).
+        #[arg(long, default_value = "scenarios/traverse.toml")]
+        scenario: PathBuf,
+        /// Winding drive of the heading study (default scenarios/winding.toml).
+        #[arg(long, default_value = "scenarios/winding.toml")]
+        winding: PathBuf,
+    },
+    /// Run a campaign (grid and random sweeps over scenario keys, sharded,
+    /// resumable), or merge one: `sim sweep SPEC.toml`, `sim sweep merge DIR`.
+    Sweep(crate::sweep::SweepArgs),
+    /// Per-frame and per-step timings (medians), as JSON with --json.
+    Bench {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Scenario to time (default scenarios/trial1.toml).
+        #[arg(long, default_value = "scenarios/trial1.toml")]
+        scenario: PathBuf,
+        /// Repetitions per timing.
+        #[arg(long, default_value_t = 15)]
+        reps: usize,
+    },
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Scenario file.
+    scenario: PathBuf,
+    /// Output directory (default runs/<scenario name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Recording file (default DIR/recording.rrd).
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+    /// Do not write a recording.
+    #[arg(long, conflicts_with = "rrd")]
+    no_rrd: bool,
+    /// Start the Rerun viewer (if installed) and stream to it.
+    #[arg(long)]
+    spawn: bool,
+    /// Stream to a running viewer (default rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, num_args = 0..=1, default_missing_value = crate::report::rrd::DEFAULT_CONNECT_URL)]
+    connect: Option<String>,
+    /// Override a scenario key (repeatable): a dotted key and a TOML value
+    /// (text that is not valid TOML is taken as a string), e.g.
+    /// `--set vision.estimator=truth --set seed=7 --set start.heading_deg=-45`.
+    /// Unknown keys and wrong types fail as they would in the file;
+    /// summary.json lists the overrides.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
+    set: Vec<Override>,
+}
+
+fn parse_override(s: &str) -> Result<Override, String> {
+    Override::parse(s).map_err(|e| format!("{e:#}"))
+}
+
+/// Runs the command line; `Ok` carries the exit code.
+pub fn run() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run(a) => cmd_run(a),
+        Command::Trials {
+            dir,
+            scenarios,
+            no_rrd,
+            set,
+            matrix,
+        } => cmd_trials(dir, &scenarios, no_rrd, &set, matrix),
+        Command::Render {
+            scenario,
+            out,
+            x_m,
+            y_m,
+            heading_deg,
+            rgb,
+        } => cmd_render(&scenario, &out, x_m, y_m, heading_deg, rgb),
+        Command::Vision {
+            images,
+            json,
+            overlay,
+            stages,
+            mask,
+            min_confidence,
+            grid,
+            max_pixels,
+        } => {
+            let mut opts = VisionOpts::parse(&mask, min_confidence, &grid)?;
+            opts.max_pixels = max_pixels;
+            cmd_vision(&images, json, overlay.as_deref(), stages.as_deref(), &opts)
+        }
+        Command::Fuzzy { inputs, export } => cmd_fuzzy(inputs.as_deref(), export.as_deref()),
+        Command::Study {
+            dir,
+            scenario,
+            winding,
+        } => {
+            crate::report::study::run_study(
+                &scenario,
+                &winding,
+                &dir.unwrap_or_else(|| PathBuf::from("runs/study")),
+            )?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Bench {
+            json,
+            scenario,
+            reps,
+        } => cmd_bench(&scenario, json, reps.max(1)),
+        Command::Sweep(a) => crate::sweep::run(a),
+    }
+}

@@ -1,0 +1,74 @@
+//! `sim render SCENARIO`: the rover camera's frame at the start pose (or a
+//! pose given) to a PNG, grey or colour.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+
+use crate::render;
+use crate::scenario::load;
+
+pub(super) fn cmd_render(
+    scenario: &Path,
+    out: &Path,
+    x_m: Option<f64>,
+    y_m: Option<f64>,
+    heading_deg: Option<f64>,
+    rgb: bool,
+) -> Result<ExitCode> {
+    let (sc, world) = load(scenario)?;
+    let x = x_m.unwrap_or(sc.start.x_m);
+    let y = y_m.unwrap_or(sc.start.y_m);
+    let h = heading_deg
+        .map(f64::to_radians)
+        .unwrap_or(sc.start.heading_rad);
+    for (k, v) in [("--x-m", x), ("--y-m", y), ("--heading-deg", h)] {
+        if !v.is_finite() {
+            bail!("{k} must be a finite number");
+        }
+    }
+    let state = crate::model::rover::place(&world, &sc.rover, glam::DVec2::new(x, y), h, 0.0)
+        .with_context(|| {
+            format!(
+                "pose ({x}, {y}) m is not on the world (size {:?} m)",
+                world.size_m()
+            )
+        })?;
+    let camera = crate::model::camera::Camera::from_rover_pose(
+        &sc.camera,
+        state.position_in_world,
+        h,
+        state.roll_rad,
+        state.pitch_rad,
+    );
+    let params = render::RenderParams::from_camera(&sc.camera);
+    let img: image::DynamicImage = if rgb {
+        render::render_rgb(&world, &camera, &params).into()
+    } else {
+        render::render(
+            &world,
+            &camera,
+            &params,
+            crate::model::seeds::stream_seed(sc.seed, "pixel_noise", 0),
+        )
+        .gray
+        .into()
+    };
+    save_image(&img, out)?;
+    eprintln!("wrote {}", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Encodes an image by the file's extension, through a temporary file.
+pub(super) fn save_image(img: &image::DynamicImage, out: &Path) -> Result<()> {
+    let fmt = image::ImageFormat::from_path(out)
+        .with_context(|| format!("{}: unknown image format (use .png or .jpg)", out.display()))?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, fmt)
+        .with_context(|| format!("cannot encode {}", out.display()))?;
+    if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    crate::report::output::write_atomic(out, &bytes.into_inner())
+}

@@ -1,0 +1,33 @@
+//! `sim run SCENARIO`: one scenario into an output folder (CSV rows,
+//! `summary.json`, figures, a Rerun recording); prints the summary.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+
+use crate::report::rrd::Sinks;
+use crate::report::run_into;
+use crate::scenario::load_with;
+
+use super::RunArgs;
+
+pub(super) fn cmd_run(a: RunArgs) -> Result<ExitCode> {
+    let (sc, world) = load_with(&a.scenario, &a.set)?;
+    let dir = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
+    let sinks = Sinks {
+        rrd: if a.no_rrd {
+            None
+        } else {
+            Some(a.rrd.unwrap_or_else(|| dir.join("recording.rrd")))
+        },
+        spawn: a.spawn,
+        connect: a.connect,
+    };
+    let (_res, summary) = run_into(&sc, &world, &dir, &sinks, true)?;
+    println!("{}", serde_json::to_string(&summary)?);
+    eprintln!("outputs in {}", dir.display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,229 @@
+//! `sim trials [DIR]`: the paper's six trials in parallel, their map (Fig.
+//! 4a) and behaviour checks; with `--matrix`, under every estimator.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::closed_loop::{self, RunResult};
+use crate::report::rrd::Sinks;
+use crate::report::run_into;
+use crate::scenario::{load_with, Override, Scenario};
+
+/// The six trials of one estimator, run.
+struct SixTrials {
+    /// Per trial: name, result, summary.
+    runs: Vec<(String, RunResult, serde_json::Value)>,
+    /// The world of trial 1 (all six share it on the shipped course).
+    world: worlds::World,
+}
+
+impl SixTrials {
+    fn tracks(&self) -> Vec<crate::report::behaviour::Track> {
+        self.runs
+            .iter()
+            .map(|(_, r, _)| {
+                crate::report::behaviour::Track::from_steps(
+                    &r.steps,
+                    r.outcome == closed_loop::Outcome::TippedOver,
+                )
+            })
+            .collect()
+    }
+}
+
+/// Loads trial1..6 with `overrides` (all before anything is written).
+fn load_six(scenarios: &Path, overrides: &[Override]) -> Result<Vec<(Scenario, worlds::World)>> {
+    (1..=6)
+        .map(|i| load_with(&scenarios.join(format!("trial{i}.toml")), overrides))
+        .collect()
+}
+
+/// Runs loaded trial sets in parallel, set `k` into `dirs[k]/<trial name>`.
+fn run_sets(
+    sets: Vec<Vec<(Scenario, worlds::World)>>,
+    dirs: &[PathBuf],
+    no_rrd: bool,
+) -> Result<Vec<SixTrials>> {
+    let jobs: Vec<(usize, &Scenario, &worlds::World)> = sets
+        .iter()
+        .enumerate()
+        .flat_map(|(k, six)| six.iter().map(move |(sc, w)| (k, sc, w)))
+        .collect();
+    let results: Vec<Result<(RunResult, serde_json::Value)>> = jobs
+        .par_iter()
+        .map(|&(k, sc, world)| {
+            let d = dirs[k].join(&sc.name);
+            let sinks = Sinks {
+                rrd: (!no_rrd).then(|| d.join("recording.rrd")),
+                ..Default::default()
+            };
+            run_into(sc, world, &d, &sinks, false)
+        })
+        .collect();
+    let mut out: Vec<SixTrials> = Vec::new();
+    let mut results = results.into_iter();
+    for six in sets {
+        let mut runs = Vec::new();
+        let mut world = None;
+        for (sc, w) in six {
+            let (r, s) = results.next().context("missing trial result")??;
+            runs.push((sc.name.clone(), r, s));
+            world.get_or_insert(w);
+        }
+        out.push(SixTrials {
+            runs,
+            world: world.context("no trials")?,
+        });
+    }
+    Ok(out)
+}
+
+pub(super) fn cmd_trials(
+    dir: Option<PathBuf>,
+    scenarios: &Path,
+    no_rrd: bool,
+    overrides: &[Override],
+    matrix: bool,
+) -> Result<ExitCode> {
+    let dir = dir.unwrap_or_else(|| PathBuf::from("runs/trials"));
+    if matrix {
+        return cmd_matrix(&dir, scenarios, overrides);
+    }
+    let loaded = load_six(scenarios, overrides)?;
+    let started = Instant::now();
+    let six = run_sets(vec![loaded], std::slice::from_ref(&dir), no_rrd)?
+        .pop()
+        .context("no trials")?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let runs: Vec<(&str, &RunResult)> = six.runs.iter().map(|(n, r, _)| (n.as_str(), r)).collect();
+    let map =
+        crate::report::figures::map_png(&six.world, &runs, "Trials 1-6 over the course (Fig. 4a)")?;
+    crate::report::output::write_atomic(&dir.join("map.png"), &map)?;
+    let sim_total: f64 = six.runs.iter().map(|(_, r, _)| r.sim_time_s).sum();
+    println!(
+        "{:<8} {:<12} {:>8} {:>10} {:>10} {:>8} {:>9}",
+        "trial", "outcome", "time_s", "distance_m", "max_roll", "level", "flips/10s"
+    );
+    let tracks = six.tracks();
+    let mut table = Vec::new();
+    for ((name, _, s), t) in six.runs.iter().zip(&tracks) {
+        println!(
+            "{:<8} {:<12} {:>8.1} {:>10.1} {:>10.1} {:>7.0}% {:>9.2}",
+            name,
+            s["outcome"].as_str().unwrap_or("?"),
+            s["sim_time_s"].as_f64().unwrap_or(f64::NAN),
+            s["distance_m"].as_f64().unwrap_or(f64::NAN),
+            s["max_abs_roll_deg"].as_f64().unwrap_or(f64::NAN),
+            100.0 * s["time_on_level_frac"].as_f64().unwrap_or(f64::NAN),
+            crate::report::behaviour::chatter_per_10s(t),
+        );
+        table.push(s.clone());
+    }
+    let checks = crate::report::behaviour::evaluate(&tracks, &six.world);
+    println!(
+        "\n{:<6} {:<48} {:<6} {:>10}  unit",
+        "trial", "behaviour", "", "value"
+    );
+    for c in &checks {
+        println!(
+            "{:<6} {:<48} {:<6} {:>10.3}  {} ({})",
+            c.trial,
+            c.behaviour,
+            if c.pass { "pass" } else { "FAIL" },
+            c.value,
+            c.unit,
+            c.threshold
+        );
+    }
+    println!(
+        "six trials: {sim_total:.0} s simulated in {wall_s:.1} s wall (real-time factor {:.1})",
+        sim_total / wall_s
+    );
+    let checks_json: Vec<serde_json::Value> = checks.iter().map(check_json).collect();
+    let text = serde_json::to_string_pretty(&json!({ "trials": table, "behaviours": checks_json }))
+        .context("encode trials")?
+        + "\n";
+    crate::report::output::write_atomic(&dir.join("trials.json"), text.as_bytes())?;
+    eprintln!("map in {}", dir.join("map.png").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn check_json(c: &crate::report::behaviour::Check) -> serde_json::Value {
+    json!({
+        "trial": c.trial,
+        "behaviour": c.behaviour,
+        "pass": c.pass,
+        "value": c.value,
+        "unit": c.unit,
+        "threshold": c.threshold,
+        "n": c.n,
+    })
+}
+
+/// `sim trials DIR --matrix`: the six trials under every estimator; writes
+/// DIR/matrix.md, DIR/matrix.csv, DIR/map_<estimator>.png and each run in
+/// DIR/<estimator>/<trial>/ (no recordings).
+pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -> Result<ExitCode> {
+    let estimators = crate::scenario::Estimator::ALL;
+    let mut sets = Vec::new();
+    for e in estimators {
+        let mut ovs = overrides.to_vec();
+        ovs.push(Override {
+            key: "vision.estimator".into(),
+            value: toml::Value::String(e.name().into()),
+        });
+        sets.push(load_six(scenarios, &ovs)?);
+    }
+    // Remove stale tables first: a directory with matrix.md holds a
+    // complete matrix.
+    crate::report::output::begin(dir)?;
+    for f in ["matrix.md", "matrix.csv"] {
+        let p = dir.join(f);
+        if p.exists() {
+            std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
+        }
+    }
+    let dirs: Vec<PathBuf> = estimators.iter().map(|e| dir.join(e.name())).collect();
+    let started = Instant::now();
+    let all = run_sets(sets, &dirs, true)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let mut columns = Vec::new();
+    for (e, six) in estimators.iter().zip(&all) {
+        let runs: Vec<(&str, &RunResult)> =
+            six.runs.iter().map(|(n, r, _)| (n.as_str(), r)).collect();
+        let map = crate::report::figures::map_png(
+            &six.world,
+            &runs,
+            &format!("Trials 1-6, estimator {}", e.name()),
+        )?;
+        crate::report::output::write_atomic(&dir.join(format!("map_{}.png", e.name())), &map)?;
+        let tracks = six.tracks();
+        let chatter: Vec<f64> = tracks
+            .iter()
+            .map(crate::report::behaviour::chatter_per_10s)
+            .collect();
+        columns.push((
+            crate::report::behaviour::evaluate(&tracks, &six.world),
+            chatter,
+        ));
+    }
+    let (md, csv) = crate::report::output::matrix_tables(&estimators.map(|e| e.name()), &columns);
+    crate::report::output::write_atomic(&dir.join("matrix.csv"), csv.as_bytes())?;
+    crate::report::output::write_atomic(&dir.join("matrix.md"), md.as_bytes())?;
+    print!("{md}");
+    let sim_total: f64 = all
+        .iter()
+        .flat_map(|s| s.runs.iter().map(|(_, r, _)| r.sim_time_s))
+        .sum();
+    println!(
+        "matrix: {} runs, {sim_total:.0} s simulated in {wall_s:.1} s wall",
+        all.len() * 6
+    );
+    eprintln!("matrix in {}", dir.join("matrix.md").display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,197 @@
+//! Streaming a run's rows to `path.csv` and `estimates.csv` (columns in
+//! README.md), as a [`RowSink`] the closed loop feeds while it runs.
+//!
+//! Angles are written in degrees (`_deg` columns), distances in metres,
+//! times in seconds. The files grow under temporary names (`path.tmp`,
+//! `estimates.tmp`) and take their real names only when the run has ended
+//! ([`CsvStreams::commit`]); a run that fails removes them, a killed run
+//! leaves them under the temporary names. Numbers are formatted with Rust's
+//! shortest round-trip representation, so identical runs give
+//! byte-identical files. Figures and the summary are not written here.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use crate::closed_loop::{EstimateRow, RowSink, StepRow};
+
+/// The header of `path.csv`.
+pub const PATH_HEADER: &str = "t_s,x_m,y_m,z_m,heading_deg,roll_deg,pitch_deg,yaw_rate_cmd_deg_s,yaw_rate_deg_s,roll_meas_deg,pitch_meas_deg,terrain_slope_deg";
+
+/// The header of `estimates.csv`.
+pub const ESTIMATES_HEADER: &str = "t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence,paper_slope_deg,perspective_slope_deg,range_m,bands_slope_deg,vanishing_slope_deg";
+
+/// A CSV number: finite values as shortest round-trip, others empty.
+fn num(out: &mut String, x: f64) {
+    if x.is_finite() {
+        let _ = write!(out, "{x}");
+    }
+}
+
+/// Comma-separated numbers (as [`num`]) and a newline.
+fn nums_line(out: &mut String, vals: &[f64]) {
+    for (i, v) in vals.iter().enumerate() {
+        if i > 0 {
+            out.push(',');
+        }
+        num(out, *v);
+    }
+    out.push('\n');
+}
+
+/// Appends one `path.csv` line.
+fn path_line(s: &mut String, r: &StepRow) {
+    let p = r.state.position_in_world;
+    let vals = [
+        r.t_s,
+        p.x,
+        p.y,
+        p.z,
+        r.state.heading_rad.to_degrees(),
+        r.state.roll_rad.to_degrees(),
+        r.state.pitch_rad.to_degrees(),
+        r.yaw_rate_cmd_rad_s.to_degrees(),
+        r.state.yaw_rate_rad_s.to_degrees(),
+        r.measured.roll_rad.to_degrees(),
+        r.measured.pitch_rad.to_degrees(),
+        r.terrain_slope_rad.to_degrees(),
+    ];
+    nums_line(s, &vals);
+}
+
+/// Appends one `estimates.csv` line.
+fn estimate_line(s: &mut String, r: &EstimateRow) {
+    num(s, r.t_s);
+    let _ = write!(s, ",{},{},{},", r.frame, r.row, r.col);
+    let vals = [
+        r.u_px,
+        r.v_px,
+        r.image_angle_rad.to_degrees(),
+        r.slope_rad.to_degrees(),
+        r.truth_rad.to_degrees(),
+        r.confidence,
+        r.paper_slope_rad.to_degrees(),
+        r.perspective_slope_rad.to_degrees(),
+        r.range_m,
+        r.bands_slope_rad.to_degrees(),
+        r.vanishing_slope_rad.to_degrees(),
+    ];
+    nums_line(s, &vals);
+}
+
+/// The error context of a failed write of `path` through its temporary `tmp`.
+pub(super) fn cannot_write(path: &Path, tmp: &Path) -> String {
+    format!(
+        "cannot write {} (through {})",
+        path.display(),
+        tmp.display()
+    )
+}
+
+/// One CSV file growing under a temporary name. Dropped before
+/// [`CsvFile::commit`], it removes the temporary file.
+struct CsvFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    line: String,
+}
+
+impl CsvFile {
+    fn create(path: PathBuf, header: &str) -> Result<Self> {
+        let tmp = path.with_extension("tmp");
+        let f = std::fs::File::create(&tmp).with_context(|| cannot_write(&path, &tmp))?;
+        let mut me = Self {
+            path,
+            tmp,
+            out: Some(std::io::BufWriter::with_capacity(1 << 16, f)),
+            line: String::with_capacity(256),
+        };
+        me.line.push_str(header);
+        me.line.push('\n');
+        me.flush_line()?;
+        Ok(me)
+    }
+
+    fn error(&self, e: std::io::Error) -> anyhow::Error {
+        anyhow::Error::new(e).context(cannot_write(&self.path, &self.tmp))
+    }
+
+    fn flush_line(&mut self) -> Result<()> {
+        let r = match self.out.as_mut() {
+            Some(w) => w.write_all(self.line.as_bytes()),
+            None => Ok(()),
+        };
+        self.line.clear();
+        r.map_err(|e| self.error(e))
+    }
+
+    /// Flushes, syncs and renames to the real name.
+    fn commit(mut self) -> Result<()> {
+        if let Some(w) = self.out.take() {
+            let synced = w
+                .into_inner()
+                .map_err(|e| e.into_error())
+                .and_then(|f| f.sync_all());
+            synced.map_err(|e| self.error(e))?;
+        }
+        std::fs::rename(&self.tmp, &self.path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.tmp.display(),
+                self.path.display()
+            )
+        })?;
+        // Renamed: nothing for `drop` to remove.
+        self.tmp = PathBuf::new();
+        Ok(())
+    }
+}
+
+impl Drop for CsvFile {
+    fn drop(&mut self) {
+        if !self.tmp.as_os_str().is_empty() {
+            self.out = None;
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// `path.csv` and `estimates.csv` written as the run goes: a [`RowSink`]
+/// whose memory does not grow with the run.
+pub struct CsvStreams {
+    path: CsvFile,
+    estimates: CsvFile,
+}
+
+impl CsvStreams {
+    /// Opens both files in `dir` (under temporary names).
+    pub fn create(dir: &Path) -> Result<Self> {
+        Ok(Self {
+            path: CsvFile::create(dir.join("path.csv"), PATH_HEADER)?,
+            estimates: CsvFile::create(dir.join("estimates.csv"), ESTIMATES_HEADER)?,
+        })
+    }
+
+    /// Ends both files: flushed, synced, and under their real names.
+    pub fn commit(self) -> Result<()> {
+        let Self { path, estimates } = self;
+        path.commit()?;
+        estimates.commit()
+    }
+}
+
+impl RowSink for CsvStreams {
+    fn step(&mut self, row: &StepRow) -> Result<()> {
+        path_line(&mut self.path.line, row);
+        self.path.flush_line()
+    }
+    fn estimates(&mut self, rows: &[EstimateRow]) -> Result<()> {
+        for r in rows {
+            estimate_line(&mut self.estimates.line, r);
+        }
+        self.estimates.flush_line()
+    }
+}

@@ -1,0 +1,157 @@
+//! A run's output folder: the files that come after the rows
+//! (`summary.json`, `map.png`, `scatter.png`, `frame.png`), written so that
+//! a folder with a `summary.json` always holds a complete run, and the
+//! estimator × behaviour matrix tables of `sim trials --matrix`.
+//!
+//! Failure safety: `summary.json` of an earlier run is removed before
+//! anything else is written ([`begin`]) and the new one is written last,
+//! through a temporary file and a rename ([`write_atomic`]).
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use crate::closed_loop::RunResult;
+use crate::report::figures::{map_png, scatter_png_of};
+use crate::report::summary::summary;
+use crate::scenario::Scenario;
+
+use super::csv::cannot_write;
+
+/// Removes a stale `summary.json` so an interrupted run never looks complete.
+pub fn begin(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    let s = dir.join("summary.json");
+    if s.exists() {
+        std::fs::remove_file(&s).with_context(|| format!("cannot remove stale {}", s.display()))?;
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    let written = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written {
+        // A partial temporary file is no output; do not leave it behind.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e).with_context(|| cannot_write(path, &tmp));
+    }
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
+/// The output files of one run, for the caller to report.
+pub struct Written {
+    /// The output directory.
+    pub dir: PathBuf,
+    /// The summary that was written.
+    pub summary: serde_json::Value,
+}
+
+/// Writes the outputs of a finished run that come after its rows into
+/// `dir`: `map.png`, `scatter.png` and, last, `summary.json`. The CSV files
+/// must already be in place ([`CsvStreams::commit`](super::csv::CsvStreams::commit)).
+pub fn write_run(
+    dir: &Path,
+    sc: &Scenario,
+    world: &worlds::World,
+    res: &RunResult,
+) -> Result<Written> {
+    let map = map_png(
+        world,
+        &[(&sc.name, res)],
+        &format!("{}: path over elevation", sc.name),
+    )?;
+    write_atomic(&dir.join("map.png"), &map)?;
+    let used = res.stats.used.finish();
+    let title = if res.estimates_stride > 1 {
+        format!(
+            "{}: estimate vs ground truth (every {}th point shown)",
+            sc.name, res.estimates_stride
+        )
+    } else {
+        format!("{}: estimate vs ground truth", sc.name)
+    };
+    if let Some(sc_png) = scatter_png_of(&res.estimates, &used, &title)? {
+        write_atomic(&dir.join("scatter.png"), &sc_png)?;
+    }
+    let summary = summary(sc, res);
+    let text = serde_json::to_string_pretty(&summary).context("cannot encode summary")? + "\n";
+    write_atomic(&dir.join("summary.json"), text.as_bytes())?;
+    Ok(Written {
+        dir: dir.to_path_buf(),
+        summary,
+    })
+}
+
+/// The estimator × behaviour matrix as Markdown and CSV: one row per trial
+/// and behaviour, one column per estimator, each cell `pass` or `FAIL` with
+/// the key number; then one row of command sign changes per 10 s per trial.
+/// `columns[k]` holds estimator `names[k]`'s checks (all in the same order)
+/// and its chatter per trial.
+pub fn matrix_tables(
+    names: &[&str],
+    columns: &[(Vec<crate::report::behaviour::Check>, Vec<f64>)],
+) -> (String, String) {
+    let mut md = String::from("| trial | behaviour | unit | threshold |");
+    let mut csv = String::from("trial,behaviour,unit,threshold");
+    for n in names {
+        let _ = write!(md, " {n} |");
+        let _ = write!(csv, ",{n}");
+    }
+    md.push_str("\n| --- | --- | --- | --- |");
+    for _ in names {
+        md.push_str(" --- |");
+    }
+    md.push('\n');
+    csv.push('\n');
+    let rows = columns.first().map(|c| c.0.len()).unwrap_or(0);
+    for i in 0..rows {
+        let c0 = &columns[0].0[i];
+        let _ = write!(
+            md,
+            "| {} | {} | {} | {} |",
+            c0.trial, c0.behaviour, c0.unit, c0.threshold
+        );
+        let _ = write!(
+            csv,
+            "{},{},{},{}",
+            c0.trial,
+            c0.behaviour,
+            c0.unit,
+            c0.threshold.replace(',', ";")
+        );
+        for (checks, _) in columns {
+            let c = &checks[i];
+            let cell = format!("{} {:.2}", if c.pass { "pass" } else { "FAIL" }, c.value);
+            let _ = write!(md, " {cell} |");
+            let _ = write!(csv, ",{cell}");
+        }
+        md.push('\n');
+        csv.push('\n');
+    }
+    let trials = columns.first().map(|c| c.1.len()).unwrap_or(0);
+    for t in 0..trials {
+        let _ = write!(
+            md,
+            "| {} | command sign changes | per 10 s | (measured) |",
+            t + 1
+        );
+        let _ = write!(csv, "{},command sign changes,per 10 s,(measured)", t + 1);
+        for (_, chatter) in columns {
+            let _ = write!(md, " {:.2} |", chatter[t]);
+            let _ = write!(csv, ",{:.2}", chatter[t]);
+        }
+        md.push('\n');
+        csv.push('\n');
+    }
+    (md, csv)
+}
