@@ -114,8 +114,8 @@ fn thinned_runs_keep_an_even_sample_and_the_same_summary() {
     assert!(thin.steps_stride > 1 && thin.estimates_stride > 1);
     // The summary comes from statistics over every row: the same bytes.
     assert_eq!(
-        sim::report::summary::summary(&sc, &thin).to_string(),
-        sim::report::summary::summary(&sc, &full).to_string()
+        sim::report::summary::summary(&sc, &thin).to_pretty(),
+        sim::report::summary::summary(&sc, &full).to_pretty()
     );
     // And those statistics match an independent computation over all rows.
     let acc = sim::closed_loop::stats::accuracy(
@@ -190,22 +190,15 @@ fn streamed_csv_files_hold_every_row_and_agree_with_the_summary() {
     }
     let (t, e) = (column(&est, "truth_deg"), column(&est, "slope_deg"));
     let acc = sim::closed_loop::stats::accuracy(t.into_iter().zip(e));
-    let s = &summary["accuracy"];
-    assert_eq!(s["n"].as_u64().unwrap() as usize, acc.n);
-    for key in [
-        "correlation",
-        "fit_slope",
-        "error_mean_deg",
-        "error_std_deg",
+    let s = &summary.accuracy;
+    assert_eq!(s.n, acc.n);
+    for (key, got, want) in [
+        ("correlation", s.correlation, acc.correlation),
+        ("fit_slope", s.fit_slope, acc.fit_slope),
+        ("error_mean_deg", s.error_mean_deg, acc.error_mean_deg),
+        ("error_std_deg", s.error_std_deg, acc.error_std_deg),
     ] {
-        let got = s[key].as_f64().unwrap();
-        let want = match key {
-            "correlation" => acc.correlation,
-            "fit_slope" => acc.fit_slope,
-            "error_mean_deg" => acc.error_mean_deg,
-            _ => acc.error_std_deg,
-        }
-        .unwrap();
+        let (got, want) = (got.unwrap(), want.unwrap());
         assert!(
             (got - want).abs() <= 1e-9 * (1.0 + want.abs()),
             "{key}: {got} vs {want}"
@@ -215,5 +208,5 @@ fn streamed_csv_files_hold_every_row_and_agree_with_the_summary() {
         .into_iter()
         .map(f64::abs)
         .fold(0.0, f64::max);
-    assert_eq!(summary["max_abs_roll_deg"].as_f64().unwrap(), roll);
+    assert_eq!(summary.max_abs_roll_deg, roll);
 }

@@ -28,7 +28,7 @@ pub fn out_dir(tag: &str) -> PathBuf {
 
 /// Runs `scenario` (a path relative to the repo root) into `dir`, with or
 /// without a Rerun recording, exactly as `sim run` does.
-pub fn run_scenario(scenario: &str, dir: &Path, record: bool) -> serde_json::Value {
+pub fn run_scenario(scenario: &str, dir: &Path, record: bool) -> sim::report::summary::Summary {
     run_scenario_with(scenario, dir, record, &[])
 }
 
@@ -38,7 +38,7 @@ pub fn run_scenario_with(
     dir: &Path,
     record: bool,
     overrides: &[&str],
-) -> serde_json::Value {
+) -> sim::report::summary::Summary {
     let ovs: Vec<sim::scenario::Override> = overrides
         .iter()
         .map(|o| sim::scenario::Override::parse(o).expect("override parses"))
@@ -103,7 +103,10 @@ impl Csv {
 
 /// The track of a run directory's `path.csv` (and whether `summary.json`
 /// says it tipped over), for `sim::report::behaviour`.
-pub fn track_of(dir: &Path, summary: &serde_json::Value) -> sim::report::behaviour::Track {
+pub fn track_of(
+    dir: &Path,
+    summary: &sim::report::summary::Summary,
+) -> sim::report::behaviour::Track {
     let c = Csv::read(&dir.join("path.csv"));
     sim::report::behaviour::Track {
         t_s: c.col("t_s").to_vec(),
@@ -115,7 +118,7 @@ pub fn track_of(dir: &Path, summary: &serde_json::Value) -> sim::report::behavio
         pitch_deg: c.col("pitch_deg").to_vec(),
         terrain_slope_deg: c.col("terrain_slope_deg").to_vec(),
         cmd_deg_s: c.col("yaw_rate_cmd_deg_s").to_vec(),
-        tipped: summary["outcome"] == "tipped_over",
+        tipped: summary.outcome == "tipped_over",
     }
 }
 

@@ -32,7 +32,7 @@ fn num(v: &serde_json::Value, k: &str) -> f64 {
 #[test]
 fn paper_estimator_reproduces_fig5() {
     let dir = out_dir("traverse_paper");
-    let s = run_scenario("scenarios/traverse.toml", &dir, false);
+    let s = run_scenario("scenarios/traverse.toml", &dir, false).to_json();
     check_range(&dir);
     let (r, m, sd, fit) = (
         num(&s, "correlation"),
@@ -50,7 +50,7 @@ fn paper_estimator_reproduces_fig5() {
 #[test]
 fn perspective_estimator_beats_the_paper() {
     let dir = out_dir("traverse_perspective");
-    let s = run_scenario("scenarios/traverse_perspective.toml", &dir, false);
+    let s = run_scenario("scenarios/traverse_perspective.toml", &dir, false).to_json();
     check_range(&dir);
     let (r, sd, fit) = (
         num(&s, "correlation"),
@@ -74,6 +74,7 @@ fn known_bands_estimator_is_not_fooled_by_bands_off_the_view() {
     let dir = out_dir("traverse_bands30");
     let (_, s) =
         sim::report::run_into(&sc, &world, &dir, &Default::default(), false).expect("run succeeds");
+    let s = s.to_json();
     check_range(&dir);
     let get = |est: &str, k: &str| {
         s["accuracy_by_estimator"][est][k]

@@ -116,3 +116,102 @@ fn the_outside_reference_check_can_fail() {
         "// a [[tracks]] table; colour #fff is not a reference"
     ));
 }
+
+/// The rooms of `sim/src` and the rooms each may use: dependencies point one
+/// way, `cli → sweep → report → closed_loop → render → model → scenario`,
+/// with `photo` (photographs) beside them, used by `cli` alone.
+const ROOMS: [(&str, &[&str]); 8] = [
+    ("scenario", &[]),
+    ("model", &["scenario"]),
+    ("render", &["model", "scenario"]),
+    ("closed_loop", &["render", "model", "scenario"]),
+    ("photo", &[]),
+    ("report", &["closed_loop", "render", "model", "scenario"]),
+    (
+        "sweep",
+        &["report", "closed_loop", "render", "model", "scenario"],
+    ),
+    (
+        "cli",
+        &[
+            "sweep",
+            "report",
+            "photo",
+            "closed_loop",
+            "render",
+            "model",
+            "scenario",
+        ],
+    ),
+];
+
+/// The rooms a line of code names through `crate::room` (comments skipped).
+fn rooms_named(line: &str) -> Vec<&'static str> {
+    let code = line.split("//").next().unwrap_or("");
+    let mut out = Vec::new();
+    for (room, _) in ROOMS {
+        let pat = format!("crate::{room}");
+        for (i, _) in code.match_indices(&pat) {
+            let next = code[i + pat.len()..].chars().next();
+            if !next.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+                out.push(room);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn sim_rooms_depend_one_way() {
+    let src = tests::repo_root().join("sim/src");
+    let mut offenders = Vec::new();
+    let mut uses = 0usize;
+    for (room, allowed) in ROOMS {
+        let mut files = Vec::new();
+        rust_files(&src.join(room), &mut files);
+        assert!(!files.is_empty(), "room sim/src/{room} has no files");
+        for f in &files {
+            let text = std::fs::read_to_string(f).unwrap_or_default();
+            for (n, line) in text.lines().enumerate() {
+                for used in rooms_named(line) {
+                    uses += 1;
+                    if used != room && !allowed.contains(&used) {
+                        offenders.push(format!("{}:{}: {room} uses {used}", f.display(), n + 1));
+                    }
+                }
+            }
+        }
+    }
+    // Outside the rooms, only the binary's entry point may name the CLI.
+    let mut outside = Vec::new();
+    rust_files(&tests::repo_root(), &mut outside);
+    for f in outside {
+        let text = std::fs::read_to_string(&f).unwrap_or_default();
+        let in_cli = f.starts_with(src.join("cli")) || f == src.join("main.rs");
+        if !in_cli
+            && text.lines().any(|l| {
+                let code = l.split("//").next().unwrap_or("");
+                code.contains("sim::cli") || code.contains("crate::cli")
+            })
+        {
+            offenders.push(format!("{}: imports the CLI", f.display()));
+        }
+    }
+    assert!(uses > 100, "only {uses} uses between rooms found");
+    assert!(
+        offenders.is_empty(),
+        "{} uses against the rooms' direction:\n{}",
+        offenders.len(),
+        offenders.join("\n")
+    );
+}
+
+#[test]
+fn the_room_check_can_fail() {
+    assert_eq!(rooms_named("use crate::report::csv;"), ["report"]);
+    assert_eq!(
+        rooms_named("// crate::report in a comment"),
+        Vec::<&str>::new()
+    );
+    assert_eq!(rooms_named("crate::reports::x"), Vec::<&str>::new());
+}

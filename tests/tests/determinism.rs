@@ -71,9 +71,12 @@ fn truth_runs_do_not_depend_on_observers() {
         a.1 == b.1,
         "estimates.csv differs with and without the recording"
     );
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(base.join("nolog/summary.json")).unwrap())
-            .unwrap();
-    assert_eq!(s["estimator"], "truth");
-    assert_eq!(s["overrides"][0]["key"], "vision.estimator");
+    let text = std::fs::read_to_string(base.join("nolog/summary.json")).unwrap();
+    let s: sim::report::summary::Summary =
+        serde_json::from_str(&text).expect("summary.json parses");
+    assert_eq!(s.estimator, "truth");
+    assert_eq!(s.overrides.len(), 1);
+    assert_eq!(s.overrides[0].key, "vision.estimator");
+    // The typed summary writes back the same bytes it was read from.
+    assert_eq!(s.to_pretty(), text);
 }

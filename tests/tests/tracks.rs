@@ -13,12 +13,9 @@ use rayon::prelude::*;
 use sim::closed_loop::{FrameRecord, Observer};
 use tests::{out_dir, repo_root};
 
-fn std_of(s: &serde_json::Value) -> (f64, u64) {
-    let a = &s["accuracy"];
-    (
-        a["error_std_deg"].as_f64().expect("error_std_deg"),
-        a["n"].as_u64().expect("n"),
-    )
+fn std_of(s: &sim::report::summary::Summary) -> (f64, u64) {
+    let a = &s.accuracy;
+    (a.error_std_deg.expect("error_std_deg"), a.n as u64)
 }
 
 /// Error std (deg) of: the traverse without tracks (detector off, the

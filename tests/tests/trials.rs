@@ -11,7 +11,7 @@ use sim::report::behaviour::{largest_turns, nearest_on_path};
 use tests::{out_dir, run_scenario, Csv};
 
 struct Trial {
-    summary: serde_json::Value,
+    summary: sim::report::summary::Summary,
     path: Csv,
 }
 
@@ -66,14 +66,14 @@ fn unwrapped_heading(c: &Csv) -> Vec<f64> {
 #[test]
 fn no_trial_tips_over() {
     for (i, t) in trials().iter().enumerate() {
-        assert_ne!(t.summary["outcome"], "tipped_over", "trial {}", i + 1);
+        assert_ne!(t.summary.outcome, "tipped_over", "trial {}", i + 1);
     }
 }
 
 #[test]
 fn no_trial_rolls_past_15_deg() {
     for (i, t) in trials().iter().enumerate() {
-        let roll = t.summary["max_abs_roll_deg"].as_f64().unwrap();
+        let roll = t.summary.max_abs_roll_deg;
         assert!(roll <= 15.0, "trial {}: max |roll| {roll:.1} deg", i + 1);
     }
 }
@@ -83,11 +83,12 @@ fn level_start_trials_stay_level() {
     for i in [1, 2, 3, 6] {
         let t = &trials()[i - 1];
         assert_eq!(
-            t.summary["outcome"], "completed",
+            t.summary.outcome,
+            "completed",
             "trial {i}: {}",
-            t.summary
+            t.summary.to_json()
         );
-        let f = t.summary["time_on_level_frac"].as_f64().unwrap();
+        let f = t.summary.time_on_level_frac;
         assert!(
             f >= 0.85,
             "trial {i}: on level ground {:.0}% of the time",
@@ -107,17 +108,28 @@ fn trials_1_to_3_converge_and_turn_both_ways() {
             }
             // Points beyond either end of the other path (the trials start
             // and stop at different places along the route) are not compared.
-            let worst = late
+            let compared: Vec<f64> = late
                 .iter()
                 .map(|p| nearest_on_path(*p, other))
                 .filter(|(_, at_end)| !at_end)
                 .map(|(d, _)| d)
-                .fold(0.0, f64::max);
+                .collect();
+            // Most of the late path must be compared, or the check proves nothing.
+            assert!(
+                compared.len() * 2 >= late.len(),
+                "trial {}: only {} of {} late points lie alongside trial {}",
+                i + 1,
+                compared.len(),
+                late.len(),
+                j + 1
+            );
+            let worst = compared.iter().copied().fold(0.0, f64::max);
             assert!(
                 worst <= 1.5,
-                "trial {} late path is up to {worst:.2} m from trial {}",
+                "trial {} late path is up to {worst:.2} m from trial {} ({} points compared)",
                 i + 1,
-                j + 1
+                j + 1,
+                compared.len()
             );
         }
         let (left, right) = largest_turns(&unwrapped_heading(&trials()[i].path));

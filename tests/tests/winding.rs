@@ -50,7 +50,7 @@ fn meets_targets(s: &serde_json::Value, est: &str, paper_n: f64) {
 #[test]
 fn winding_drive_vanishing_matches_bands_and_meets_the_targets_across_the_bands() {
     let dir = out_dir("winding");
-    let s = run_scenario("scenarios/winding.toml", &dir, false);
+    let s = run_scenario("scenarios/winding.toml", &dir, false).to_json();
     assert_eq!(s["outcome"], "completed", "{s}");
     assert_eq!(s["estimator"], "vanishing", "{s}");
 
@@ -160,7 +160,7 @@ fn stats(p: &[(f64, f64)]) -> (usize, f64, f64, f64, f64) {
             error std ~5.5 deg, not r >= 0.93 and std <= 2.0 (see README, Status)"]
 fn winding_drive_meets_the_whole_drive_targets() {
     let dir = out_dir("winding_targets");
-    let s = run_scenario("scenarios/winding.toml", &dir, false);
+    let s = run_scenario("scenarios/winding.toml", &dir, false).to_json();
     let paper_n = acc(&s, "paper", "n");
     assert!(paper_n > 3000.0, "only {paper_n} paper estimates");
     meets_targets(&s, "vanishing", paper_n);

@@ -347,6 +347,51 @@ mod tests {
         EstimatorParams::for_size(img.width(), img.height())
     }
 
+    /// Checks that an estimate is well formed for a `rows` × `cols` grid:
+    /// cells in the grid, row-major and unique, each with a finite angle in
+    /// (-90°, 90°], a confidence in [0, 1], its centre inside the image, and
+    /// at least two inlier pixels. Returns the number of cells checked.
+    fn assert_well_formed(est: &FrameEstimate, rows: usize, cols: usize) -> usize {
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        let mut last = None;
+        for c in &est.cells {
+            assert!(
+                c.row < rows && c.col < cols,
+                "cell ({}, {}) outside the grid",
+                c.row,
+                c.col
+            );
+            let key = c.row * cols + c.col;
+            assert!(
+                last.is_none_or(|k| k < key),
+                "cells not row-major or repeated at {key}"
+            );
+            last = Some(key);
+            assert!(
+                c.angle_rad.is_finite() && c.angle_rad > -half_pi && c.angle_rad <= half_pi,
+                "angle {} out of range",
+                c.angle_rad
+            );
+            assert!(
+                (0.0..=1.0).contains(&c.confidence),
+                "confidence {}",
+                c.confidence
+            );
+            assert!(
+                (0.0..=f64::from(est.width)).contains(&c.u_px)
+                    && (0.0..=f64::from(est.height)).contains(&c.v_px),
+                "centre ({}, {}) outside {}x{}",
+                c.u_px,
+                c.v_px,
+                est.width,
+                est.height
+            );
+            assert!(c.inliers >= 2, "{} inliers", c.inliers);
+        }
+        assert!((0.0..=1.0).contains(&est.mask_fraction));
+        est.cells.len()
+    }
+
     #[test]
     fn degenerate_images_do_not_panic() {
         for (w, h) in [
@@ -363,9 +408,12 @@ mod tests {
                 GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 7 + y * 13) % 256) as u8]));
             let (est, stages) = estimate_with_stages(&img, &params_for(&img));
             assert_eq!((est.width, est.height), (w, h));
-            assert!(est.cell(0, 0).is_none() || !est.cells.is_empty());
             assert_eq!(stages.mask.dimensions(), (w, h));
-            assert!(est.cells.len() <= 64);
+            assert_well_formed(&est, 8, 8);
+            // A cell narrower or shorter than two pixels holds no line.
+            if w < 16 || h < 16 {
+                assert!(est.cells.is_empty(), "{w}x{h}: {} cells", est.cells.len());
+            }
         }
     }
 
@@ -386,7 +434,9 @@ mod tests {
             rows: 0,
             cols: 1000,
         };
-        let _ = estimate_with_stages(&img, &p);
+        let (est, _) = estimate_with_stages(&img, &p);
+        assert_well_formed(&est, 0, 1000);
+        assert!(est.cells.is_empty(), "a grid with no rows has no cells");
         let mut p = params_for(&img);
         p.bandpass.sigma_low_px = f64::NAN;
         p.canny.high_quantile = f64::NAN;
@@ -394,17 +444,33 @@ mod tests {
         p.hough.vote_window_rad = f64::NAN;
         p.hough.inlier_dist_px = f64::NAN;
         p.min_confidence = f64::NAN;
-        let _ = estimate_with_stages(&img, &p);
+        let (est, _) = estimate_with_stages(&img, &p);
+        assert_well_formed(&est, 8, 8);
         let mut p = params_for(&img);
         p.hough.method = HoughMethod::Accumulator;
         p.hough.theta_step_rad = -1.0;
         p.mask.smooth_sigma_bins = 1e9;
         p.mask.min_separation_bins = usize::MAX;
-        let _ = estimate_with_stages(&img, &p);
+        let (est, _) = estimate_with_stages(&img, &p);
+        assert_well_formed(&est, 8, 8);
+        // A larger frame of the same kind with sane parameters gives cells,
+        // so the checks above are not vacuous.
+        let img = synth::striated(&synth::SynthParams {
+            width: 320,
+            height: 240,
+            ..Default::default()
+        })
+        .image;
+        let (est, _) = estimate_with_stages(&img, &params_for(&img));
+        assert!(
+            assert_well_formed(&est, 8, 8) > 10,
+            "{} cells",
+            est.cells.len()
+        );
     }
 
     #[test]
-    #[ignore = "slow in debug builds; cargo test --release -p vision -- --ignored"]
+    #[cfg_attr(debug_assertions, ignore = "slow in debug builds; runs in release")]
     fn large_frame_is_estimated() {
         // Sinusoidal stripes plus hashed grain (a clean sinusoid has a
         // two-peaked histogram that the mask would split).

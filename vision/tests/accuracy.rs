@@ -193,7 +193,7 @@ fn fast_hough_320x240() {
 }
 
 #[test]
-#[ignore = "slow in debug builds; run with --release -- --ignored"]
+#[cfg_attr(debug_assertions, ignore = "slow in debug builds; runs in release")]
 fn large_frames_both_methods() {
     for method in [HoughMethod::Fast, HoughMethod::Accumulator] {
         check(

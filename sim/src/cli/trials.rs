@@ -12,12 +12,13 @@ use serde_json::json;
 use crate::closed_loop::{self, RunResult};
 use crate::report::rrd::Sinks;
 use crate::report::run_into;
+use crate::report::summary::Summary;
 use crate::scenario::{load_with, Override, Scenario};
 
 /// The six trials of one estimator, run.
 struct SixTrials {
     /// Per trial: name, result, summary.
-    runs: Vec<(String, RunResult, serde_json::Value)>,
+    runs: Vec<(String, RunResult, Summary)>,
     /// The world of trial 1 (all six share it on the shipped course).
     world: worlds::World,
 }
@@ -54,7 +55,7 @@ fn run_sets(
         .enumerate()
         .flat_map(|(k, six)| six.iter().map(move |(sc, w)| (k, sc, w)))
         .collect();
-    let results: Vec<Result<(RunResult, serde_json::Value)>> = jobs
+    let results: Vec<Result<(RunResult, Summary)>> = jobs
         .par_iter()
         .map(|&(k, sc, world)| {
             let d = dirs[k].join(&sc.name);
@@ -115,14 +116,14 @@ pub(super) fn cmd_trials(
         println!(
             "{:<8} {:<12} {:>8.1} {:>10.1} {:>10.1} {:>7.0}% {:>9.2}",
             name,
-            s["outcome"].as_str().unwrap_or("?"),
-            s["sim_time_s"].as_f64().unwrap_or(f64::NAN),
-            s["distance_m"].as_f64().unwrap_or(f64::NAN),
-            s["max_abs_roll_deg"].as_f64().unwrap_or(f64::NAN),
-            100.0 * s["time_on_level_frac"].as_f64().unwrap_or(f64::NAN),
+            s.outcome,
+            s.sim_time_s,
+            s.distance_m,
+            s.max_abs_roll_deg,
+            100.0 * s.time_on_level_frac,
             crate::report::behaviour::chatter_per_10s(t),
         );
-        table.push(s.clone());
+        table.push(s.to_json());
     }
     let checks = crate::report::behaviour::evaluate(&tracks, &six.world);
     println!(

@@ -47,3 +47,70 @@ pub(super) fn pure_pursuit(
     };
     (rate, false)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::pure_pursuit;
+    use crate::model::rover::RoverState;
+    use glam::DVec3;
+
+    fn at(x: f64, y: f64, heading_deg: f64) -> RoverState {
+        RoverState {
+            position_in_world: DVec3::new(x, y, 0.0),
+            heading_rad: heading_deg.to_radians(),
+            yaw_rate_rad_s: 0.0,
+            roll_rad: 0.0,
+            pitch_rad: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_target_dead_ahead_needs_no_turn() {
+        let mut next = 0;
+        let (rate, done) = pure_pursuit(&at(0.0, 0.0, 0.0), &[[10.0, 0.0]], &mut next, 2.0, 1.0);
+        assert_eq!((rate, done), (0.0, false));
+    }
+
+    #[test]
+    fn the_rate_is_speed_times_the_arc_curvature_and_turns_toward_the_target() {
+        // Target 3 m ahead and 4 m left: L = 5 m, sin(alpha) = 4/5, so the
+        // arc through it has curvature 2 sin(alpha) / L = 0.32 per metre.
+        for (heading_deg, target) in [(0.0, [3.0, 4.0]), (90.0, [-4.0, 3.0])] {
+            let mut next = 0;
+            let (rate, done) =
+                pure_pursuit(&at(0.0, 0.0, heading_deg), &[target], &mut next, 1.0, 2.0);
+            assert!(!done);
+            assert!(
+                (rate - 2.0 * 0.32).abs() < 1e-12,
+                "heading {heading_deg}: {rate}"
+            );
+        }
+        // Mirrored, to the right: the same rate, negative (right turn).
+        let mut next = 0;
+        let (rate, _) = pure_pursuit(&at(0.0, 0.0, 0.0), &[[3.0, -4.0]], &mut next, 1.0, 2.0);
+        assert!((rate + 0.64).abs() < 1e-12, "{rate}");
+    }
+
+    #[test]
+    fn a_target_behind_turns_at_the_full_rate() {
+        let mut next = 0;
+        let (rate, _) = pure_pursuit(&at(0.0, 0.0, 0.0), &[[-5.0, 0.5]], &mut next, 1.0, 1.0);
+        assert!((rate - 2.0 / 0.5f64.hypot(5.0)).abs() < 1e-12, "{rate}");
+    }
+
+    #[test]
+    fn waypoints_inside_the_lookahead_are_passed_and_the_last_one_ends_the_drive() {
+        let wps = [[1.0, 0.0], [2.0, 0.0], [20.0, 0.0]];
+        let mut next = 0;
+        let (_, done) = pure_pursuit(&at(0.0, 0.0, 0.0), &wps, &mut next, 3.0, 1.0);
+        assert_eq!((next, done), (2, false));
+        let (rate, done) = pure_pursuit(&at(19.5, 0.0, 0.0), &wps, &mut next, 3.0, 1.0);
+        assert_eq!((rate, done, next), (0.0, true, 3));
+        // Past the look-ahead of the last waypoint but not yet near it: keep
+        // steering to it.
+        let mut next = 3;
+        let (rate, done) = pure_pursuit(&at(17.0, 1.0, 0.0), &wps, &mut next, 2.5, 1.0);
+        assert!(!done && rate < 0.0, "rate {rate}, done {done}");
+        assert_eq!(next, 2);
+    }
+}

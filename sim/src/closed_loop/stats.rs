@@ -7,10 +7,11 @@
 //! Undefined values (too few points, zero variance) are `None`, written as
 //! JSON `null`, never NaN.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Accuracy of one set of estimates.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Accuracy {
     /// Pairs used.
     pub n: usize,

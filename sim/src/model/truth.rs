@@ -27,7 +27,7 @@ impl<'w> GroundTruth<'w> {
     pub fn new(world: &'w worlds::World, offset_m: f64) -> Self {
         Self {
             world,
-            heightfield: crate::render::parry_heightfield(world),
+            heightfield: crate::model::terrain::parry_heightfield(world),
             offset_m,
         }
     }
@@ -35,8 +35,8 @@ impl<'w> GroundTruth<'w> {
     /// Where the world ray `origin + t·dir` first hits the terrain (parry).
     pub fn hit(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<DVec3> {
         let ray = Ray::new(
-            crate::render::parry_point(self.world, origin),
-            crate::render::parry_dir(dir),
+            crate::model::terrain::parry_point(self.world, origin),
+            crate::model::terrain::parry_dir(dir),
         );
         let t = self.heightfield.cast_local_ray(&ray, max_t as f32, true)?;
         Some(origin + dir * f64::from(t))

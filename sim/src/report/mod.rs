@@ -126,7 +126,7 @@ pub fn run_into(
     dir: &Path,
     sinks: &Sinks,
     progress: bool,
-) -> Result<(RunResult, serde_json::Value)> {
+) -> Result<(RunResult, crate::report::summary::Summary)> {
     crate::report::output::begin(dir)?;
     let mut rec = rrd::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
         recorder,
@@ -176,6 +176,6 @@ pub fn run_into(
             &crate::report::figures::annotated_frame_png(f)?,
         )?;
     }
-    let written = crate::report::output::write_run(dir, sc, world, &res)?;
-    Ok((res, written.summary))
+    let summary = crate::report::output::write_run(dir, sc, world, &res)?;
+    Ok((res, summary))
 }

@@ -9,13 +9,13 @@
 
 use std::fmt::Write as _;
 use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, Result};
 
 use crate::closed_loop::RunResult;
 use crate::report::figures::{map_png, scatter_png_of};
-use crate::report::summary::summary;
+use crate::report::summary::{summary, Summary};
 use crate::scenario::Scenario;
 
 use super::csv::cannot_write;
@@ -48,23 +48,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
-/// The output files of one run, for the caller to report.
-pub struct Written {
-    /// The output directory.
-    pub dir: PathBuf,
-    /// The summary that was written.
-    pub summary: serde_json::Value,
-}
-
 /// Writes the outputs of a finished run that come after its rows into
-/// `dir`: `map.png`, `scatter.png` and, last, `summary.json`. The CSV files
+/// `dir`: `map.png`, `scatter.png` and, last, `summary.json`; returns the
+/// summary written. The CSV files
 /// must already be in place ([`CsvStreams::commit`](super::csv::CsvStreams::commit)).
 pub fn write_run(
     dir: &Path,
     sc: &Scenario,
     world: &worlds::World,
     res: &RunResult,
-) -> Result<Written> {
+) -> Result<Summary> {
     let map = map_png(
         world,
         &[(&sc.name, res)],
@@ -84,12 +77,8 @@ pub fn write_run(
         write_atomic(&dir.join("scatter.png"), &sc_png)?;
     }
     let summary = summary(sc, res);
-    let text = serde_json::to_string_pretty(&summary).context("cannot encode summary")? + "\n";
-    write_atomic(&dir.join("summary.json"), text.as_bytes())?;
-    Ok(Written {
-        dir: dir.to_path_buf(),
-        summary,
-    })
+    write_atomic(&dir.join("summary.json"), summary.to_pretty().as_bytes())?;
+    Ok(summary)
 }
 
 /// The estimator × behaviour matrix as Markdown and CSV: one row per trial

@@ -234,7 +234,7 @@ fn run_one(
     };
     let (_res, summary) = crate::report::run_into(&sc, &world, dir, &sinks, false)?;
     prune(dir, opts.keep)?;
-    Ok(summary)
+    Ok(summary.to_json())
 }
 
 /// The error record of a failed run.
