@@ -455,6 +455,27 @@ fn fuzzy_inputs_and_export() {
     let text = String::from_utf8(fll.stdout).unwrap();
     assert!(text.contains("Engine:") && text.contains("RuleBlock:"));
     assert!(text.matches("rule:").count() >= 14);
+    // clap refuses what the two uses cannot mean, naming the arguments.
+    for (args, names) in [
+        (
+            vec![
+                "fuzzy",
+                "--inputs",
+                "0,0,0,0,0,0,0,0,0,0,0,0",
+                "--export",
+                "fll",
+            ],
+            ["--inputs", "--export"],
+        ),
+        (vec!["fuzzy", "--export", "xml"], ["--export", "xml"]),
+        (vec!["fuzzy"], ["--inputs", "--export"]),
+        (vec!["bench", "--reps", "0"], ["--reps", "0"]),
+    ] {
+        let o = sim(&args);
+        assert!(!o.status.success(), "{args:?} accepted");
+        let e = stderr(&o);
+        assert!(names.iter().all(|n| e.contains(n)), "{args:?}: {e}");
+    }
 }
 
 /// `sim run --set`: overrides reach the run and are listed in summary.json;

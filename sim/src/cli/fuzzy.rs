@@ -4,6 +4,7 @@
 use std::io::{BufRead, Write};
 use std::process::ExitCode;
 
+use super::ExportLang;
 use anyhow::{bail, Context, Result};
 use serde_json::json;
 
@@ -40,17 +41,12 @@ fn decision_json(d: &nav::Decision) -> serde_json::Value {
     })
 }
 
-pub(super) fn cmd_fuzzy(inputs: Option<&str>, export: Option<&str>) -> Result<ExitCode> {
+/// `inputs` and `export` are exclusive and one is given (clap checks it).
+pub(super) fn cmd_fuzzy(inputs: Option<&str>, export: Option<ExportLang>) -> Result<ExitCode> {
     let c = nav::Controller::paper();
     match (inputs, export) {
+        (_, Some(ExportLang::Fll)) => print!("{}", c.to_fll()),
         (None, None) => bail!("sim fuzzy: give --inputs v1,...,v12 (or -) or --export fll"),
-        (Some(_), Some(_)) => bail!("sim fuzzy: --inputs and --export are separate uses; give one"),
-        (None, Some(lang)) => {
-            if !lang.eq_ignore_ascii_case("fll") {
-                bail!("--export {lang}: unknown language (supported: fll)");
-            }
-            print!("{}", c.to_fll());
-        }
         (Some("-"), None) => {
             let stdin = std::io::stdin();
             let mut out = std::io::stdout().lock();

@@ -105,8 +105,8 @@ enum Command {
         stages: Option<PathBuf>,
         /// Region mask: `auto` (colour, texture, connectivity to the bottom
         /// of the frame) or `paper` (the paper's histogram peak).
-        #[arg(long, default_value = "auto", value_parser = ["auto", "paper"])]
-        mask: String,
+        #[arg(long, value_enum, default_value_t = MaskArg::Auto)]
+        mask: MaskArg,
         /// Cells below this confidence (0..1) have no estimate (default 0.3).
         #[arg(long)]
         min_confidence: Option<f64>,
@@ -122,16 +122,17 @@ enum Command {
         max_pixels: u64,
     },
     /// Evaluate or export the fuzzy controller.
+    #[command(group = clap::ArgGroup::new("use").required(true).args(["inputs", "export"]))]
     Fuzzy {
         /// Twelve comma-separated slopes in degrees (far row first, left to
         /// right), or `-` to read one row per line from stdin (successive
         /// frames: a row on which no rule fires holds the previous output).
         /// An empty field or `nan` is a missing input.
-        #[arg(long, allow_hyphen_values = true)]
+        #[arg(long, allow_hyphen_values = true, conflicts_with = "export")]
         inputs: Option<String>,
-        /// Print the controller in this language (`fll`).
-        #[arg(long)]
-        export: Option<String>,
+        /// Print the controller in this language.
+        #[arg(long, value_enum, ignore_case = true)]
+        export: Option<ExportLang>,
     },
     /// The accuracy study of the paper, perspective, known-bands and vanishing estimators, and the heading study: text and plots.
     Study {
@@ -155,10 +156,35 @@ enum Command {
         /// Scenario to time (default scenarios/trial1.toml).
         #[arg(long, default_value = "scenarios/trial1.toml")]
         scenario: PathBuf,
-        /// Repetitions per timing.
-        #[arg(long, default_value_t = 15)]
-        reps: usize,
+        /// Repetitions per timing (at least 1).
+        #[arg(long, default_value_t = 15, value_parser = clap::value_parser!(u32).range(1..))]
+        reps: u32,
     },
+}
+
+/// `sim vision --mask`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum MaskArg {
+    /// Colour, texture, connectivity to the bottom of the frame.
+    Auto,
+    /// The paper's histogram peak.
+    Paper,
+}
+
+impl MaskArg {
+    fn name(self) -> &'static str {
+        match self {
+            MaskArg::Auto => "auto",
+            MaskArg::Paper => "paper",
+        }
+    }
+}
+
+/// `sim fuzzy --export`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum ExportLang {
+    /// FuzzyLite Language.
+    Fll,
 }
 
 #[derive(clap::Args)]
@@ -223,11 +249,11 @@ pub fn run() -> Result<ExitCode> {
             grid,
             max_pixels,
         } => {
-            let mut opts = VisionOpts::parse(&mask, min_confidence, &grid)?;
+            let mut opts = VisionOpts::parse(mask.name(), min_confidence, &grid)?;
             opts.max_pixels = max_pixels;
             cmd_vision(&images, json, overlay.as_deref(), stages.as_deref(), &opts)
         }
-        Command::Fuzzy { inputs, export } => cmd_fuzzy(inputs.as_deref(), export.as_deref()),
+        Command::Fuzzy { inputs, export } => cmd_fuzzy(inputs.as_deref(), export),
         Command::Study {
             dir,
             scenario,
@@ -244,7 +270,7 @@ pub fn run() -> Result<ExitCode> {
             json,
             scenario,
             reps,
-        } => cmd_bench(&scenario, json, reps.max(1)),
+        } => cmd_bench(&scenario, json, reps as usize),
         Command::Sweep(a) => crate::sweep::run(a),
     }
 }

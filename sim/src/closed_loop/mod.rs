@@ -96,6 +96,10 @@ pub struct FrameRecord<'a> {
     pub estimate: &'a vision::FrameEstimate,
     /// The rows this frame added to `estimates.csv`.
     pub rows: &'a [EstimateRow],
+    /// The controller's input set of each row's slope (`rows[i]` is in set
+    /// `terms[i]`), under the sets the run's controller uses; `Missing`
+    /// for a row without a slope.
+    pub terms: &'a [&'a str],
     /// The controller's decision (None under a scripted drive).
     pub decision: Option<&'a nav::Decision>,
     /// Grid columns of the estimator.
@@ -406,6 +410,10 @@ fn simulate_inner(
             };
             t = lap(&mut times.controller_s, t);
             if let Some(frame) = &frame {
+                let terms: Vec<&str> = rows
+                    .iter()
+                    .map(|r| controller.input_term(r.slope_rad.to_degrees()))
+                    .collect();
                 observer.on_frame(&FrameRecord {
                     index: frames,
                     t_s,
@@ -413,6 +421,7 @@ fn simulate_inner(
                     frame,
                     estimate: &est,
                     rows: &rows,
+                    terms: &terms,
                     decision: decision.as_ref(),
                     grid_cols: sc.vision.grid_cols,
                     roll_measured_rad: measured.roll_rad,

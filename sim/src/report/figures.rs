@@ -8,7 +8,7 @@
 //! every run. Drawing itself is [`crate::report::plot`]'s; nothing is
 //! written to disk here.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 
 use crate::closed_loop::stats::Accuracy;
 use crate::closed_loop::{EstimateRow, RunResult};
@@ -27,15 +27,8 @@ pub fn height_samples(world: &worlds::World) -> (usize, usize, Vec<f64>) {
     (nx, ny, h)
 }
 
-/// Six distinct path colours.
-pub const PATH_COLORS: [plot::Rgb; 6] = [
-    plot::Rgb(220, 30, 30),
-    plot::Rgb(30, 100, 220),
-    plot::Rgb(20, 150, 40),
-    plot::Rgb(230, 130, 0),
-    plot::Rgb(150, 40, 180),
-    plot::Rgb(0, 160, 170),
-];
+/// Half the length of a slope line drawn on a frame, in cell widths.
+pub const SLOPE_LINE_HALF_CELLS: f64 = 0.42;
 
 /// Fig. 4a for a set of runs: elevation contours and each path.
 pub fn map_png(world: &worlds::World, runs: &[(&str, &RunResult)], title: &str) -> Result<Vec<u8>> {
@@ -51,7 +44,7 @@ pub fn map_png(world: &worlds::World, runs: &[(&str, &RunResult)], title: &str) 
         .enumerate()
         .map(|(i, (name, r))| plot::PathSeries {
             label: (*name).to_owned(),
-            color: PATH_COLORS[i % PATH_COLORS.len()],
+            color: plot::PALETTE[i % plot::PALETTE.len()],
             xy_m: r
                 .steps
                 .iter()
@@ -59,7 +52,7 @@ pub fn map_png(world: &worlds::World, runs: &[(&str, &RunResult)], title: &str) 
                 .collect(),
         })
         .collect();
-    plot::map_png(&map, &paths, title, 1200).map_err(|e| anyhow::anyhow!("map plot: {e}"))
+    plot::map_png(&map, &paths, title, 1200).context("map plot")
 }
 
 /// Fig. 5: estimate against truth for the estimates the controller used.
@@ -88,7 +81,7 @@ pub fn scatter_png_of(rows: &[EstimateRow], a: &Accuracy, title: &str) -> Result
     ];
     plot::scatter_png(&t, &e, (slope, icpt), &legend, title)
         .map(Some)
-        .map_err(|e| anyhow::anyhow!("scatter plot: {e}"))
+        .context("scatter plot")
 }
 
 /// Colour of a fuzzy input set, for slope lines: red/orange = positive
@@ -129,6 +122,8 @@ pub struct AnnotatedFrame {
     pub gray: image::GrayImage,
     /// Its estimate rows.
     pub rows: Vec<EstimateRow>,
+    /// The controller's input set of each row ([`FrameRecord::terms`](crate::closed_loop::FrameRecord::terms)).
+    pub terms: Vec<String>,
     /// Grid columns.
     pub grid_cols: usize,
     /// Yaw-rate command issued, deg/s (None under a scripted drive).
@@ -141,16 +136,16 @@ pub struct AnnotatedFrame {
 pub fn annotated_frame_png(f: &AnnotatedFrame) -> Result<Vec<u8>> {
     let (w, h) = f.gray.dimensions();
     let mut rgb: Vec<u8> = f.gray.as_raw().iter().flat_map(|&g| [g, g, g]).collect();
-    let controller = nav::Controller::paper();
-    let half = 0.42 * f64::from(w) / f.grid_cols.max(1) as f64;
+    let half = SLOPE_LINE_HALF_CELLS * f64::from(w) / f.grid_cols.max(1) as f64;
     let segments: Vec<plot::Segment> = f
         .rows
         .iter()
-        .map(|r| {
+        .zip(&f.terms)
+        .map(|(r, term)| {
             // Truth-mode rows have no image line: drawn level, coloured by set.
             let (s, c) = display_angle_rad(r).sin_cos();
             let (du, dv) = (c * half, -s * half);
-            let [cr, cg, cb] = term_rgb(controller.input_term(r.slope_rad.to_degrees()));
+            let [cr, cg, cb] = term_rgb(term);
             plot::Segment {
                 a: [r.u_px - du, r.v_px - dv],
                 b: [r.u_px + du, r.v_px + dv],
@@ -166,5 +161,5 @@ pub fn annotated_frame_png(f: &AnnotatedFrame) -> Result<Vec<u8>> {
         .unwrap_or_default();
     let caption = format!("t {:.1} s roll {:+.1}{cmd}", f.t_s, f.roll_deg);
     plot::draw_text_rgb(&mut rgb, w, h, 6, 6, &caption, 16, plot::Rgb(255, 255, 60));
-    plot::rgb_to_png(&rgb, w, h).map_err(|e| anyhow::anyhow!("annotated frame: {e}"))
+    plot::rgb_to_png(&rgb, w, h).context("annotated frame")
 }

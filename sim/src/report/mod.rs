@@ -90,6 +90,7 @@ impl Observer for FrameGrab {
                 t_s: f.t_s,
                 gray: f.frame.gray.clone(),
                 rows: f.rows.to_vec(),
+                terms: f.terms.iter().map(|t| (*t).to_owned()).collect(),
                 grid_cols: f.grid_cols,
                 command_deg_s: f.decision.map(|d| d.yaw_rate_deg_s),
                 roll_deg: f.roll_measured_rad.to_degrees(),

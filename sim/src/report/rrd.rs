@@ -20,7 +20,6 @@
 //! (spawned, or connected to over gRPC). The recorder only reads run data: it
 //! cannot change a run.
 
-use std::path::Path;
 use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
@@ -327,19 +326,18 @@ impl Recorder {
             .context("cannot encode a camera frame")?;
         let img =
             rerun::EncodedImage::from_file_contents(jpeg).with_media_type(rerun::MediaType::JPEG);
-        let controller = nav::Controller::paper();
         let mut strips = Vec::with_capacity(fr.rows.len());
         let mut colors = Vec::with_capacity(fr.rows.len());
         let cell_w = f64::from(k.width_px) / fr.grid_cols.max(1) as f64;
-        for r in fr.rows {
+        for (r, term) in fr.rows.iter().zip(fr.terms) {
             let (s, c) = crate::report::figures::display_angle_rad(r).sin_cos();
-            let half = 0.4 * cell_w;
+            let half = crate::report::figures::SLOPE_LINE_HALF_CELLS * cell_w;
             let (du, dv) = (c * half, -s * half);
             strips.push(vec![
                 [(r.u_px - du) as f32, (r.v_px - dv) as f32],
                 [(r.u_px + du) as f32, (r.v_px + dv) as f32],
             ]);
-            colors.push(term_color(controller.input_term(r.slope_rad.to_degrees())));
+            colors.push(term_color(term));
         }
         let (mut se, mut st, mut n) = (0.0, 0.0, 0usize);
         for r in fr.rows {
@@ -411,9 +409,4 @@ impl Observer for RecordingObserver {
             }
         }
     }
-}
-
-/// Whether `path` looks like a recording file name.
-pub fn is_rrd(path: &Path) -> bool {
-    path.extension().is_some_and(|e| e == "rrd")
 }

@@ -25,17 +25,11 @@ use rayon::prelude::*;
 use crate::closed_loop::stats::Accuracy;
 use crate::closed_loop::{self, EstimateRow, RunResult};
 use crate::closed_loop::{Pick, ESTIMATORS};
-use crate::report::plot::{self, Rgb, Series, Style};
+use crate::report::plot::{self, Series, Style, PALETTE};
 use crate::scenario::Scenario;
 
 /// Number of estimators compared.
 const N_EST: usize = ESTIMATORS.len();
-const COLORS: [Rgb; N_EST] = [
-    Rgb(220, 40, 40),
-    Rgb(30, 90, 220),
-    Rgb(20, 150, 60),
-    Rgb(150, 40, 180),
-];
 
 fn acc(rows: &[&EstimateRow], pick: Pick) -> Accuracy {
     crate::report::summary::accuracy_of(rows.iter().copied(), pick)
@@ -127,7 +121,7 @@ fn plot_std(
     let series: Vec<Series> = (0..N_EST)
         .map(|i| Series {
             label: format!("{} estimator", ESTIMATORS[i].0),
-            color: COLORS[i],
+            color: PALETTE[i],
             points: rows
                 .iter()
                 .filter_map(|(x, a)| a[i].error_std_deg.map(|s| [*x, s]))
@@ -144,7 +138,7 @@ fn plot_std(
         None,
         (800, 500),
     )
-    .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+    .with_context(|| file.to_owned())?;
     crate::report::output::write_atomic(&dir.join(file), &png)
 }
 
@@ -306,7 +300,7 @@ fn heading_study(
         let series: Vec<Series> = (0..N_EST)
             .map(|i| Series {
                 label: format!("{} estimator", ESTIMATORS[i].0),
-                color: COLORS[i],
+                color: PALETTE[i],
                 points: bins
                     .iter()
                     .filter_map(|(x, a)| get(&a[i]).map(|s| [*x, s]))
@@ -323,7 +317,7 @@ fn heading_study(
             None,
             (800, 500),
         )
-        .map_err(|e| anyhow::anyhow!("{file}: {e}"))?;
+        .with_context(|| file.to_owned())?;
         crate::report::output::write_atomic(&dir.join(file), &png)?;
     }
     Ok(())
