@@ -2,6 +2,9 @@
 //! 14 rules, centroid with 1000 samples), with and without the fired-rule list,
 //! and the 8×8 grid reduction. Inputs: fixed seeded pseudo-random slopes.
 
+// criterion's macros generate undocumented public items.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use nav::{Controller, SlopeGrid};
 use std::hint::black_box;

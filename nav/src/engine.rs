@@ -31,12 +31,33 @@
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
     /// Triangle with vertices `a ≤ b ≤ c` (peak at `b`).
-    Triangle { a: f64, b: f64, c: f64 },
+    Triangle {
+        /// Left foot.
+        a: f64,
+        /// Peak.
+        b: f64,
+        /// Right foot.
+        c: f64,
+    },
     /// Trapezoid `a ≤ b ≤ c ≤ d` (plateau on `[b, c]`); `a = b = -inf` or
     /// `c = d = inf` make open shoulders.
-    Trapezoid { a: f64, b: f64, c: f64, d: f64 },
+    Trapezoid {
+        /// Left foot.
+        a: f64,
+        /// Start of the plateau.
+        b: f64,
+        /// End of the plateau.
+        c: f64,
+        /// Right foot.
+        d: f64,
+    },
     /// 1 on `[start, end]`, 0 elsewhere.
-    Rectangle { start: f64, end: f64 },
+    Rectangle {
+        /// Lower edge.
+        start: f64,
+        /// Upper edge.
+        end: f64,
+    },
 }
 
 impl Shape {
@@ -135,7 +156,12 @@ pub struct Term {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Expr {
     /// `input is term`.
-    Is { input: usize, term: usize },
+    Is {
+        /// Input variable index.
+        input: usize,
+        /// Term index within that input.
+        term: usize,
+    },
     /// Conjunction (Minimum).
     And(Box<Expr>, Box<Expr>),
     /// Disjunction (Maximum).

@@ -114,7 +114,12 @@ pub struct FllRule {
 #[derive(Debug, Clone, PartialEq)]
 pub enum NameExpr {
     /// `variable is term`.
-    Is { variable: String, term: String },
+    Is {
+        /// Variable name.
+        variable: String,
+        /// Term name.
+        term: String,
+    },
     /// `a and b`.
     And(Box<NameExpr>, Box<NameExpr>),
     /// `a or b`.

@@ -104,20 +104,35 @@ pub const N_COLS: usize = 4;
 pub enum NavError {
     /// FLL syntax or content error, with its 1-based line.
     #[error("FLL line {line}: {message}")]
-    Parse { line: usize, message: String },
+    Parse {
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// A well-formed FLL engine that this controller cannot use.
     #[error("invalid controller: {0}")]
     Invalid(String),
     /// Grid dimensions not positive multiples of 4, or wrong cell count.
     #[error("slope grid {rows}x{cols} with {len} cells: rows and cols must be positive multiples of 4 and len = rows*cols")]
     GridShape {
+        /// Rows given.
         rows: usize,
+        /// Columns given.
         cols: usize,
+        /// Cells given.
         len: usize,
     },
     /// A present grid cell that is not finite.
     #[error("slope grid cell (row {row}, col {col}) is not finite: {value}")]
-    NonFiniteSlope { row: usize, col: usize, value: f64 },
+    NonFiniteSlope {
+        /// Cell row.
+        row: usize,
+        /// Cell column.
+        col: usize,
+        /// The value found.
+        value: f64,
+    },
     /// Bad [`SlopeSetParams`].
     #[error("slope set breakpoints must be finite with 0 <= flat_full < sloped_full <= steep_start < steep_full, got {0:?}")]
     BadBreakpoints(SlopeSetParams),

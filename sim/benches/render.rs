@@ -7,6 +7,9 @@
 //! criterion; the ratios are in BENCHMARKS.md. Not a test: nothing here
 //! asserts on time.
 
+// criterion's macros generate undocumented public items.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use sim::model::camera::CameraParams;
 use sim::render::{parry_heightfield, render, render_parry, RenderParams};

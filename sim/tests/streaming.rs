@@ -118,7 +118,7 @@ fn thinned_runs_keep_an_even_sample_and_the_same_summary() {
         sim::report::summary::summary(&sc, &full).to_pretty()
     );
     // And those statistics match an independent computation over all rows.
-    let acc = sim::closed_loop::stats::accuracy(
+    let acc = closed_loop::stats::accuracy(
         full.estimates
             .iter()
             .map(|r| (r.truth_rad.to_degrees(), r.slope_rad.to_degrees())),
@@ -189,7 +189,7 @@ fn streamed_csv_files_hold_every_row_and_agree_with_the_summary() {
         );
     }
     let (t, e) = (column(&est, "truth_deg"), column(&est, "slope_deg"));
-    let acc = sim::closed_loop::stats::accuracy(t.into_iter().zip(e));
+    let acc = closed_loop::stats::accuracy(t.into_iter().zip(e));
     let s = &summary.accuracy;
     assert_eq!(s.n, acc.n);
     for (key, got, want) in [

@@ -9,6 +9,9 @@
 //! `<temp dir>/vision_bench_frame.png`) so the OpenCV script times the same
 //! pixels. `cargo bench -p vision --bench pipeline`.
 
+// criterion's macros generate undocumented public items.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use image::GrayImage;
 use imageproc::hough::{detect_lines, LineDetectionOptions};

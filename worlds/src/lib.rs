@@ -274,30 +274,50 @@ pub struct RayHit {
 pub enum WorldError {
     /// A number is NaN or infinite; `field` names the key, e.g. `hills[2].height_m`.
     #[error("{field} must be a finite number, got {value}")]
-    NonFinite { field: String, value: f64 },
+    NonFinite {
+        /// The key.
+        field: String,
+        /// The value found.
+        value: f64,
+    },
     /// A number is out of its allowed range.
     #[error("{field} = {value} is invalid: {reason}")]
     OutOfRange {
+        /// The key.
         field: String,
+        /// The value found.
         value: f64,
+        /// The range it must be in.
         reason: &'static str,
     },
     /// `size_m` is not (within 1% of a cell) a whole number of cells.
     #[error("size_m[{axis}] = {size_m} m is not a whole number of cells of cell_m = {cell_m} m")]
     NotMultipleOfCell {
+        /// 0 for x, 1 for y.
         axis: usize,
+        /// The size along that axis, metres.
         size_m: f64,
+        /// The cell size, metres.
         cell_m: f64,
     },
     /// Too many vertices.
     #[error("world has {vertices} vertices, more than the limit {limit}")]
-    TooLarge { vertices: usize, limit: usize },
+    TooLarge {
+        /// Vertices asked for.
+        vertices: usize,
+        /// Most allowed.
+        limit: usize,
+    },
     /// The base heightmap does not match `size_m` / `cell_m`.
     #[error("heightmap is {got_nx} x {got_ny} samples but size_m / cell_m imply {expected_nx} x {expected_ny}")]
     BaseGridSize {
+        /// Columns `size_m / cell_m` implies.
         expected_nx: usize,
+        /// Rows `size_m / cell_m` implies.
         expected_ny: usize,
+        /// Columns given.
         got_nx: usize,
+        /// Rows given.
         got_ny: usize,
     },
     /// A track is invalid.
@@ -305,7 +325,12 @@ pub enum WorldError {
     Track(#[from] TrackError),
     /// The base heightmap's sample vector has the wrong length.
     #[error("heightmap has {got} samples, expected nx * ny = {expected}")]
-    BaseGridLen { expected: usize, got: usize },
+    BaseGridLen {
+        /// `nx * ny`.
+        expected: usize,
+        /// Samples given.
+        got: usize,
+    },
 }
 
 /// A validated, sampled world.

@@ -72,7 +72,7 @@ impl VisionOpts {
             min_confidence,
             rows,
             cols,
-            max_pixels: crate::photo::picture::DEFAULT_MAX_PIXELS,
+            max_pixels: picture::DEFAULT_MAX_PIXELS,
         })
     }
 
@@ -105,7 +105,7 @@ pub fn vision_file(path: &Path, mask: &str) -> Result<vision::FrameEstimate> {
 /// One file's estimate at its working resolution.
 pub struct FileEstimate {
     /// The image at its working resolution.
-    pub picture: crate::photo::picture::Picture,
+    pub picture: picture::Picture,
     /// The parameters used.
     pub params: vision::EstimatorParams,
     /// The estimate, in working-resolution pixels.
@@ -116,10 +116,7 @@ pub struct FileEstimate {
 
 /// A working-resolution estimate with its size and cell coordinates in the
 /// original image's pixels.
-pub fn in_original_px(
-    est: &vision::FrameEstimate,
-    p: &crate::photo::picture::Picture,
-) -> vision::FrameEstimate {
+pub fn in_original_px(est: &vision::FrameEstimate, p: &picture::Picture) -> vision::FrameEstimate {
     let mut e = est.clone();
     e.width = p.width_px;
     e.height = p.height_px;
@@ -134,7 +131,7 @@ pub fn in_original_px(
 /// the grid or blank, and runs the estimator with every cue a photograph
 /// has (colour; no horizon).
 pub fn estimate_file(path: &Path, opts: &VisionOpts) -> Result<FileEstimate> {
-    let picture = crate::photo::picture::read(path, opts.max_pixels)?;
+    let picture = picture::read(path, opts.max_pixels)?;
     let img = &picture.image;
     let gray = vision::to_gray(img);
     let (w, h) = gray.dimensions();

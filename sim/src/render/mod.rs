@@ -655,7 +655,7 @@ mod tests {
 
     #[test]
     fn depth_agrees_with_parry_on_the_course() {
-        let world = crate::render::fixtures::course_world().expect("course loads");
+        let world = fixtures::course_world().expect("course loads");
         let hf = parry_heightfield(&world);
         let cam_params = CameraParams {
             width_px: 160,
@@ -697,7 +697,7 @@ mod tests {
 
     #[test]
     fn bit_identical_whatever_the_thread_count() {
-        let world = crate::render::fixtures::course_world().expect("course loads");
+        let world = fixtures::course_world().expect("course loads");
         let cam = posed(&world, &CameraParams::default(), 40.0, 30.0, 10.0);
         let params = RenderParams {
             pixel_noise_std: 3.0,
@@ -767,7 +767,7 @@ mod tests {
 
     #[test]
     fn hood_noise_and_rgb() {
-        let world = crate::render::fixtures::course_world().expect("course loads");
+        let world = fixtures::course_world().expect("course loads");
         let cp = CameraParams {
             hood: true,
             ..CameraParams::default()
@@ -816,7 +816,7 @@ mod tests {
 
     #[test]
     fn parry_axis_mapping_round_trips() {
-        let world = crate::render::fixtures::course_world().expect("course loads");
+        let world = fixtures::course_world().expect("course loads");
         let p = DVec3::new(12.5, 40.25, 1.5);
         let back = world_point_from_parry(&world, parry_point(&world, p));
         assert!((back - p).length() < 1e-4);

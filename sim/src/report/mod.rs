@@ -71,7 +71,7 @@ struct FrameGrab {
     target_t_s: f64,
     /// Frames further than this from the target are not wanted, seconds.
     window_s: f64,
-    best: Option<crate::report::figures::AnnotatedFrame>,
+    best: Option<figures::AnnotatedFrame>,
 }
 
 impl Observer for FrameGrab {
@@ -86,7 +86,7 @@ impl Observer for FrameGrab {
             .as_ref()
             .is_none_or(|b| (f.t_s - self.target_t_s).abs() < (b.t_s - self.target_t_s).abs());
         if closer {
-            self.best = Some(crate::report::figures::AnnotatedFrame {
+            self.best = Some(figures::AnnotatedFrame {
                 t_s: f.t_s,
                 gray: f.frame.gray.clone(),
                 rows: f.rows.to_vec(),
@@ -127,8 +127,8 @@ pub fn run_into(
     dir: &Path,
     sinks: &Sinks,
     progress: bool,
-) -> Result<(RunResult, crate::report::summary::Summary)> {
-    crate::report::output::begin(dir)?;
+) -> Result<(RunResult, summary::Summary)> {
+    output::begin(dir)?;
     let mut rec = rrd::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
         recorder,
         error: None,
@@ -150,7 +150,7 @@ pub fn run_into(
     if let Some(p) = prog.as_mut() {
         obs.push(p);
     }
-    let mut csv = crate::report::csv::CsvStreams::create(dir)?;
+    let mut csv = csv::CsvStreams::create(dir)?;
     let mut tracks = world.tracks().clone();
     let res = closed_loop::simulate_into(
         sc,
@@ -172,11 +172,8 @@ pub fn run_into(
     }
     csv.commit()?;
     if let Some(f) = &grab.best {
-        crate::report::output::write_atomic(
-            &dir.join("frame.png"),
-            &crate::report::figures::annotated_frame_png(f)?,
-        )?;
+        output::write_atomic(&dir.join("frame.png"), &figures::annotated_frame_png(f)?)?;
     }
-    let summary = crate::report::output::write_run(dir, sc, world, &res)?;
+    let summary = output::write_run(dir, sc, world, &res)?;
     Ok((res, summary))
 }

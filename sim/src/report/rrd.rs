@@ -71,7 +71,7 @@ fn check_listening(url: &str) -> Result<()> {
 /// KiB (pending rows cost several times their size in memory, so larger
 /// batches cost more memory than the smaller index saves).
 const FILE_BATCHER: rerun::log::ChunkBatcherConfig = rerun::log::ChunkBatcherConfig {
-    flush_tick: std::time::Duration::MAX,
+    flush_tick: Duration::MAX,
     flush_num_bytes: 256 << 10,
     ..rerun::log::ChunkBatcherConfig::DEFAULT
 };

@@ -217,7 +217,7 @@ pub fn contour_interval_m(span_m: f64) -> f64 {
     if !(span_m.is_finite() && span_m > 0.0) {
         return 1.0;
     }
-    let kp = plotters::coord::ranged1d::Ranged::key_points(
+    let kp = Ranged::key_points(
         &plotters::coord::types::RangedCoordf64::from(0.0..span_m),
         13,
     );
@@ -344,7 +344,7 @@ pub(crate) fn map_figure(
     } else {
         ((y0, y1), (x0, x1))
     };
-    let kp = plotters::coord::ranged1d::Ranged::key_points(
+    let kp = Ranged::key_points(
         &plotters::coord::types::RangedCoordf64::from(long.0..long.1),
         9,
     );
@@ -360,14 +360,11 @@ pub(crate) fn map_figure(
     };
     let fx = tick_format(x0, x1, nx_t);
     let fy = tick_format(y0, y1, ny_t);
-    let y_label_w = plotters::coord::ranged1d::Ranged::key_points(
-        &plotters::coord::types::RangedCoordf64::from(y0..y1),
-        ny_t,
-    )
-    .iter()
-    .map(|v| text_size(&fy(v), label).0)
-    .max()
-    .unwrap_or(0)
+    let y_label_w = Ranged::key_points(&plotters::coord::types::RangedCoordf64::from(y0..y1), ny_t)
+        .iter()
+        .map(|v| text_size(&fy(v), label).0)
+        .max()
+        .unwrap_or(0)
         + px(14)
         + desc * 3 / 2;
     let x_area_h = label + desc * 2;

@@ -528,7 +528,7 @@ impl Frame {
 
 /// The plot rectangle (left, top, right, bottom) of a chart, drawing pixels.
 pub(crate) fn plot_rect<X: Ranged, Y: Ranged>(
-    chart: &ChartContext<BitMapBackend, plotters::coord::cartesian::Cartesian2d<X, Y>>,
+    chart: &ChartContext<BitMapBackend, Cartesian2d<X, Y>>,
 ) -> (i32, i32, i32, i32) {
     let (xr, yr) = chart.plotting_area().get_pixel_range();
     (xr.start, yr.start, xr.end, yr.end)

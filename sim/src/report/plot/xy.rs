@@ -48,12 +48,9 @@ fn y_area_w(ax: &Axes, sz: Sizes) -> i32 {
     let widest = ["-".to_owned()]
         .into_iter()
         .chain(
-            plotters::coord::ranged1d::Ranged::key_points(
-                &RangedCoordf64::from(ax.y_range.0..ax.y_range.1),
-                ax.n_y,
-            )
-            .iter()
-            .map(&f),
+            Ranged::key_points(&RangedCoordf64::from(ax.y_range.0..ax.y_range.1), ax.n_y)
+                .iter()
+                .map(&f),
         )
         .map(|t| text_size(&t, px(sz.label)).0)
         .max()
