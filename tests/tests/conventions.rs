@@ -188,10 +188,12 @@ fn sim_rooms_depend_one_way() {
     for f in outside {
         let text = std::fs::read_to_string(&f).unwrap_or_default();
         let in_cli = f.starts_with(src.join("cli")) || f == src.join("main.rs");
+        // Built at run time, so this file does not match itself.
+        let names = [format!("sim::{}", "cli"), format!("crate::{}", "cli")];
         if !in_cli
             && text.lines().any(|l| {
                 let code = l.split("//").next().unwrap_or("");
-                code.contains("sim::cli") || code.contains("crate::cli")
+                names.iter().any(|n| code.contains(n.as_str()))
             })
         {
             offenders.push(format!("{}: imports the CLI", f.display()));

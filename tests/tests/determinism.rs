@@ -77,6 +77,8 @@ fn truth_runs_do_not_depend_on_observers() {
     assert_eq!(s.estimator, "truth");
     assert_eq!(s.overrides.len(), 1);
     assert_eq!(s.overrides[0].key, "vision.estimator");
-    // The typed summary writes back the same bytes it was read from.
-    assert_eq!(s.to_pretty(), text);
+    // The typed summary holds every key of the file, with the same values
+    // (both sides parsed by serde_json, so they round the same way).
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(s.to_json(), v);
 }

@@ -8,6 +8,7 @@
 //! Nothing here does IO.
 
 use crate::model::rover::{AttitudeReading, RoverState};
+use crate::scenario::Estimator;
 
 /// One row of `path.csv`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,14 +76,34 @@ pub const LEVEL_SLOPE_DEG: f64 = 5.0;
 /// Picks one slope estimate (radians) out of an estimate row.
 pub type Pick = fn(&EstimateRow) -> f64;
 
-/// The slope estimators every row carries, by the names `summary.json` and
-/// the study use.
-pub const ESTIMATORS: [(&str, Pick); 4] = [
-    ("paper", |r| r.paper_slope_rad),
-    ("perspective", |r| r.perspective_slope_rad),
-    ("bands", |r| r.bands_slope_rad),
-    ("vanishing", |r| r.vanishing_slope_rad),
-];
+/// The slope estimator `e` gave a row, radians (`truth`: the ground truth).
+pub const fn pick(e: Estimator) -> Pick {
+    match e {
+        Estimator::Paper => |r| r.paper_slope_rad,
+        Estimator::Perspective => |r| r.perspective_slope_rad,
+        Estimator::Bands => |r| r.bands_slope_rad,
+        Estimator::Vanishing => |r| r.vanishing_slope_rad,
+        Estimator::Truth => |r| r.truth_rad,
+    }
+}
+
+/// The slope estimators every row carries, compared in `summary.json`'s
+/// `accuracy_by_estimator`, the study and `estimates.csv`'s per-estimator
+/// columns, with their names: [`Estimator::ALL`] in its order, but `truth`
+/// (whose slope is the row's `truth_rad`).
+pub const ESTIMATORS: [(&str, Pick); Estimator::ALL.len() - 1] = {
+    let mut out = [("", pick(Estimator::Truth)); Estimator::ALL.len() - 1];
+    let (mut i, mut k) = (0, 0);
+    while i < Estimator::ALL.len() {
+        let e = Estimator::ALL[i];
+        if !matches!(e, Estimator::Truth) {
+            out[k] = (e.name(), pick(e));
+            k += 1;
+        }
+        i += 1;
+    }
+    out
+};
 
 /// Where a run's rows go as they are made, in order. An error stops the run.
 pub trait RowSink {

@@ -15,13 +15,28 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use crate::closed_loop::{EstimateRow, RowSink, StepRow};
+use crate::closed_loop::{EstimateRow, RowSink, StepRow, ESTIMATORS};
 
 /// The header of `path.csv`.
 pub const PATH_HEADER: &str = "t_s,x_m,y_m,z_m,heading_deg,roll_deg,pitch_deg,yaw_rate_cmd_deg_s,yaw_rate_deg_s,roll_meas_deg,pitch_meas_deg,terrain_slope_deg";
 
 /// The header of `estimates.csv`.
-pub const ESTIMATES_HEADER: &str = "t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence,paper_slope_deg,perspective_slope_deg,range_m,bands_slope_deg,vanishing_slope_deg";
+/// Columns are only ever appended: `range_m` sits after the second
+/// estimator's column because it came before the later estimators did.
+pub fn estimates_header() -> String {
+    let mut h =
+        String::from("t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence");
+    for (k, (name, _)) in ESTIMATORS.iter().enumerate() {
+        let _ = write!(h, ",{name}_slope_deg");
+        if k == RANGE_AFTER {
+            h.push_str(",range_m");
+        }
+    }
+    h
+}
+
+/// `range_m` follows the column of `ESTIMATORS[RANGE_AFTER]`.
+const RANGE_AFTER: usize = 1;
 
 /// A CSV number: finite values as shortest round-trip, others empty.
 fn num(out: &mut String, x: f64) {
@@ -65,20 +80,25 @@ fn path_line(s: &mut String, r: &StepRow) {
 fn estimate_line(s: &mut String, r: &EstimateRow) {
     num(s, r.t_s);
     let _ = write!(s, ",{},{},{},", r.frame, r.row, r.col);
-    let vals = [
+    let mut vals = [0.0; 7 + ESTIMATORS.len()];
+    vals[..6].copy_from_slice(&[
         r.u_px,
         r.v_px,
         r.image_angle_rad.to_degrees(),
         r.slope_rad.to_degrees(),
         r.truth_rad.to_degrees(),
         r.confidence,
-        r.paper_slope_rad.to_degrees(),
-        r.perspective_slope_rad.to_degrees(),
-        r.range_m,
-        r.bands_slope_rad.to_degrees(),
-        r.vanishing_slope_rad.to_degrees(),
-    ];
-    nums_line(s, &vals);
+    ]);
+    let mut n = 6;
+    for (k, (_, pick)) in ESTIMATORS.iter().enumerate() {
+        vals[n] = pick(r).to_degrees();
+        n += 1;
+        if k == RANGE_AFTER {
+            vals[n] = r.range_m;
+            n += 1;
+        }
+    }
+    nums_line(s, &vals[..n]);
 }
 
 /// The error context of a failed write of `path` through its temporary `tmp`.
@@ -171,7 +191,7 @@ impl CsvStreams {
     pub fn create(dir: &Path) -> Result<Self> {
         Ok(Self {
             path: CsvFile::create(dir.join("path.csv"), PATH_HEADER)?,
-            estimates: CsvFile::create(dir.join("estimates.csv"), ESTIMATES_HEADER)?,
+            estimates: CsvFile::create(dir.join("estimates.csv"), &estimates_header())?,
         })
     }
 
@@ -193,5 +213,19 @@ impl RowSink for CsvStreams {
             estimate_line(&mut self.estimates.line, r);
         }
         self.estimates.flush_line()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::estimates_header;
+
+    #[test]
+    fn the_estimates_header_is_the_documented_interface() {
+        assert_eq!(
+            estimates_header(),
+            "t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence,\
+             paper_slope_deg,perspective_slope_deg,range_m,bands_slope_deg,vanishing_slope_deg"
+        );
     }
 }

@@ -294,7 +294,7 @@ impl Estimator {
     ];
 
     /// The name used in scenario files, `summary.json` and tables.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             Estimator::Paper => "paper",
             Estimator::Perspective => "perspective",
