@@ -16,6 +16,7 @@ mod bench;
 mod fuzzy;
 mod render;
 mod run;
+mod sweep;
 mod trials;
 mod vision;
 
@@ -26,6 +27,7 @@ use bench::cmd_bench;
 use fuzzy::cmd_fuzzy;
 use render::cmd_render;
 use run::cmd_run;
+use sweep::cmd_sweep;
 use trials::cmd_trials;
 use vision::cmd_vision;
 
@@ -147,7 +149,7 @@ enum Command {
     },
     /// Run a campaign (grid and random sweeps over scenario keys, sharded,
     /// resumable), or merge one: `sim sweep SPEC.toml`, `sim sweep merge DIR`.
-    Sweep(crate::sweep::SweepArgs),
+    Sweep(sweep::SweepArgs),
     /// Per-frame and per-step timings (medians), as JSON with --json.
     Bench {
         /// Print JSON.
@@ -271,6 +273,6 @@ pub fn run() -> Result<ExitCode> {
             scenario,
             reps,
         } => cmd_bench(&scenario, json, reps as usize),
-        Command::Sweep(a) => crate::sweep::run(a),
+        Command::Sweep(a) => cmd_sweep(a),
     }
 }
