@@ -11,7 +11,6 @@
 //! settings are not in the fingerprint; re-running the spec updates them.
 //! Every shard writes the same bytes, so shards may start at the same time.
 
-use std::io::Write as _;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
@@ -229,38 +228,6 @@ impl Campaign {
                 );
             }
         }
-        write_unique_atomic(&p, self.to_text()?.as_bytes())
+        crate::report::output::write_atomic(&p, self.to_text()?.as_bytes())
     }
-}
-
-/// Writes `bytes` to `path` through a temporary file of a name no other
-/// process or thread uses, then renames it: concurrent writers of the same
-/// file never see each other's partial output.
-pub fn write_unique_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()));
-    let written = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()
-    })();
-    if let Err(e) = written {
-        // A partial temporary file is no output; do not leave it behind.
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| {
-            format!(
-                "cannot write {} (through {})",
-                path.display(),
-                tmp.display()
-            )
-        });
-    }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }

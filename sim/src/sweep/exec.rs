@@ -24,11 +24,12 @@ use std::time::Instant;
 use anyhow::{anyhow, bail, Context, Result};
 use rayon::prelude::*;
 
-use super::campaign::{write_unique_atomic, Campaign};
+use super::campaign::Campaign;
 use super::plan::{self, Plan, Shard};
 use super::scenario;
 use super::spec::{self, Spec};
 use super::table::{self, Status};
+use crate::report::output::write_atomic;
 
 /// Which files of a run are kept.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -242,7 +243,7 @@ fn write_error(dir: &Path, id: &str, message: &str) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let text =
         serde_json::to_string_pretty(&serde_json::json!({ "id": id, "error": message }))? + "\n";
-    write_unique_atomic(&dir.join("error.json"), text.as_bytes())
+    write_atomic(&dir.join("error.json"), text.as_bytes())
 }
 
 /// Reads a run folder's state.
@@ -302,7 +303,7 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
         }
     }
     let shard_csv = out.join(format!("results-{}.csv", opts.shard.tag()));
-    write_unique_atomic(&shard_csv, csv.as_bytes())?;
+    write_atomic(&shard_csv, csv.as_bytes())?;
     let mut report = ShardReport {
         runs: mine.len(),
         skipped: mine.len() - pending.len(),

@@ -19,11 +19,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-use super::campaign::{write_unique_atomic, Axis, Campaign};
+use super::campaign::{Axis, Campaign};
 use super::exec::status_of;
 use super::plots;
 use super::spec::{self, Condition};
 use super::table::{self, Status};
+use crate::report::output::write_atomic;
 
 /// z of a two-sided 95 % interval.
 const Z95: f64 = 1.959_963_984_540_054;
@@ -556,7 +557,7 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                     y_range: (*q == Quantity::Success).then_some((0.0, 1.0)),
                 })?;
                 let name = format!("{}_vs_{}.png", file_key(qname), file_key(&la.key));
-                write_unique_atomic(&plots_dir.join(&name), &png)?;
+                write_atomic(&plots_dir.join(&name), &png)?;
                 files.push(plots_dir.join(&name));
                 plot_links.push((format!("{} against `{}`", label_of(qname), la.key), name));
             }
@@ -603,7 +604,7 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                     z_range: (*q == Quantity::Success).then_some((0.0, 1.0)),
                 })?;
                 let name = format!("{}_heatmap.png", file_key(qname));
-                write_unique_atomic(&plots_dir.join(&name), &png)?;
+                write_atomic(&plots_dir.join(&name), &png)?;
                 files.push(plots_dir.join(&name));
                 plot_links.push((
                     format!(
@@ -747,10 +748,10 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
     );
 
     let csv_path = dir.join("results.csv");
-    write_unique_atomic(&csv_path, csv.as_bytes())?;
+    write_atomic(&csv_path, csv.as_bytes())?;
     files.insert(0, csv_path);
     let md_path = dir.join("report.md");
-    write_unique_atomic(&md_path, md.as_bytes())?;
+    write_atomic(&md_path, md.as_bytes())?;
     files.push(md_path);
     Ok(MergeReport {
         runs: n,
