@@ -2,8 +2,8 @@
 
 Usage: python read_rrd.py FILE.rrd. Uses `rerun.experimental.RrdReader`
 (the reader of rerun-sdk 0.36). Exits non-zero, naming what is missing, when
-an entity a user expects (terrain, rover, camera and its slope lines, path,
-plots) is absent, when a plot has no rows on the `sim_time` timeline, or when
+an entity a user expects (terrain and its height scale, rover, camera and its slope
+lines, path, legend, plots) is absent, when a plot has no rows on the `sim_time` timeline, or when
 the file carries no layout (blueprint).
 """
 import sys
@@ -17,11 +17,18 @@ REQUIRED = [
     "/world/path",
     "/world/camera",
     "/world/camera/slopes",
-    "/plots/attitude/roll_deg",
-    "/plots/attitude/pitch_deg",
-    "/plots/attitude/yaw_rate_cmd_deg_s",
+    "/world/height_scale",
+    "/legend",
+    "/plots/roll/true_deg",
+    "/plots/roll/measured_deg",
+    "/plots/pitch/true_deg",
+    "/plots/pitch/measured_deg",
+    "/plots/command/yaw_rate_deg_s",
     "/plots/slope/estimate_deg",
     "/plots/slope/truth_deg",
+    "/plots/error/used_deg",
+    "/plots/estimators/truth_deg",
+    "/plots/estimators/paper_deg",
 ]
 
 
@@ -38,7 +45,7 @@ def main(path: str) -> int:
         return 1
     rows = 0
     for line in str(store.summary()).splitlines():
-        if line.startswith("/plots/attitude/roll_deg ") and "sim_time" in line:
+        if line.startswith("/plots/roll/true_deg ") and "sim_time" in line:
             rows += int(line.split("rows=")[1].split()[0])
     if rows == 0:
         print(f"{path}: no roll samples on the sim_time timeline", file=sys.stderr)
