@@ -37,8 +37,8 @@
 //! directly as blueprint entities (the SDK's builder does not expose view
 //! properties such as a plot's time range or the 3-D eye), with fixed ids,
 //! so it does not vary from run to run. Nothing in the recording depends on
-//! the wall clock (the SDK's automatic start-time property is off) or on
-//! the thread count. Sinks: an `.rrd` file, and optionally a live viewer
+//! the wall clock (the SDK's `log_time` timeline and automatic start-time
+//! property are off) or on the thread count. Sinks: an `.rrd` file, and optionally a live viewer
 //! (spawned, or connected to over gRPC). The recorder only reads run data:
 //! it cannot change a run. It does not log the figures written after the
 //! run (`map.png`, `scatter.png`).
@@ -291,6 +291,11 @@ impl Recorder {
         }
         if streams.is_empty() {
             return Ok(None);
+        }
+        // No wall-clock timeline: rows carry `sim_time` only.
+        for s in &streams {
+            s.set_log_time_enabled(false);
+            s.set_log_tick_enabled(false);
         }
         let r = Recorder {
             streams,
@@ -711,7 +716,7 @@ fn layout_messages(app: &str) -> Result<(Vec<LogMsg>, BlueprintActivationCommand
             bpc::ContainerKind::Vertical,
             "World and legend",
             &[world, legend],
-            &[4.0, 1.0],
+            &[2.2, 1.0],
         )?;
         let right = w.container(
             bpc::ContainerKind::Vertical,
@@ -728,11 +733,20 @@ fn layout_messages(app: &str) -> Result<(Vec<LogMsg>, BlueprintActivationCommand
             ],
             &[1.0, 1.2],
         )?;
+        // The side panels start collapsed, leaving the room to the views
+        // (the viewer's buttons at the top right open them).
+        for panel in ["blueprint_panel", "selection_panel"] {
+            rec.log(
+                panel,
+                &bp::PanelBlueprint::new().with_state(bpc::PanelState::Collapsed),
+            )?;
+        }
         // The time cursor follows the latest data: a finished recording
         // opens at its end (the whole path driven), a live one follows.
         rec.log(
             "time_panel",
             &bp::TimePanelBlueprint::new()
+                .with_state(bpc::PanelState::Collapsed)
                 .with_timeline(bpc::TimelineName("sim_time".into()))
                 .with_play_state(bpc::PlayState::Following),
         )?;
