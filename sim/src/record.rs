@@ -29,8 +29,8 @@
 //! Recording properties: the recording's name (the scenario name),
 //! `run` (scenario, and with [`Recorder::log_scenario`] seed, estimator and
 //! scenario file) and, when the recorder finishes, `summary` and
-//! `accuracy/<estimator>`: the statistics `summary.json` reports, computed
-//! with [`RunStats`] over the same rows.
+//! `accuracy/<estimator>`: the figures `summary.json` reports (but its
+//! outcome and overrides), computed with [`RunStats`] over the same rows.
 //!
 //! A default layout (blueprint) shows the 3-D world and the legend, the
 //! camera view, and the plots over the whole run. The layout is written
@@ -239,6 +239,9 @@ pub struct Recorder {
     frames: usize,
     /// Time of the last step, seconds.
     last_t_s: f64,
+    /// Distance driven over the ground (x-y), metres, summed step by step
+    /// as the run sums it.
+    distance_m: f64,
 }
 
 impl Recorder {
@@ -306,6 +309,7 @@ impl Recorder {
             stats: RunStats::default(),
             frames: 0,
             last_t_s: f64::NAN,
+            distance_m: 0.0,
         };
         r.log_static(app, world)?;
         Ok(Some(r))
@@ -793,6 +797,11 @@ fn finite_mean(vals: impl IntoIterator<Item = f64>) -> Option<f64> {
 
 impl Recorder {
     fn try_step(&mut self, row: &StepRow) -> Result<()> {
+        if let Some(prev) = self.stats.last_step {
+            self.distance_m += (row.state.position_in_world.truncate()
+                - prev.state.position_in_world.truncate())
+            .length();
+        }
         self.stats.push_step(row);
         self.last_t_s = row.t_s;
         let st = row.state;
@@ -956,19 +965,29 @@ impl Recorder {
     }
 
     /// Logs the run's statistics as recording properties (`summary` and
-    /// `accuracy/<estimator>`, the figures of `summary.json`, computed
-    /// over the rows the recorder saw), then flushes every sink; errors
-    /// name the problem.
+    /// `accuracy/<estimator>`: the figures of `summary.json` but its
+    /// outcome and overrides, computed the same way over the rows the
+    /// recorder saw, with the final pose as `final_x_m`, `final_y_m`,
+    /// `final_heading_deg`), then flushes every sink; errors name the
+    /// problem.
     pub fn finish(self) -> Result<()> {
         let st = &self.stats;
         let summary = Props::default()
             .number("sim_time_s", self.last_t_s)
+            .number("distance_m", self.distance_m)
             .count("frames", self.frames as u64)
             .count("steps", st.steps as u64)
             .count("estimates", st.estimates as u64)
             .number("max_abs_roll_deg", st.max_abs_roll_deg)
             .number("max_abs_pitch_deg", st.max_abs_pitch_deg)
             .number("time_on_level_frac", st.time_on_level_frac());
+        let summary = match st.last_step {
+            Some(r) => summary
+                .number("final_x_m", r.state.position_in_world.x)
+                .number("final_y_m", r.state.position_in_world.y)
+                .number("final_heading_deg", r.state.heading_rad.to_degrees()),
+            None => summary,
+        };
         let summary = accuracy_props(summary, &st.used.finish()).build();
         let by_estimator: Vec<(String, rerun::AnyValues)> = ESTIMATORS
             .iter()
