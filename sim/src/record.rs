@@ -7,7 +7,9 @@
 //!   `world/height_scale`: that colour map as a bar of boxes beside the
 //!   terrain's origin corner, labelled with the lowest and highest heights;
 //! - `world/rover`: the rover pose (world_from_rover) and a box for its body;
-//!   the 3-D view's eye tracks it;
+//!   `world/chase`: the rover's position and heading alone (no roll or
+//!   pitch), the frame of the chase view, whose eye so follows the rover
+//!   with the horizon level;
 //! - `world/path`: the latest stretch of the path driven (up to
 //!   [`PATH_CHUNK_POINTS`] points, logged every fifth step); the stretches
 //!   before it, once full, as `world/path/<k>` (k = 0, 1, …), each logged
@@ -667,14 +669,14 @@ impl LayoutWriter {
     }
 }
 
-/// Where the chase view's eye sits in the rover frame (x forward, y left,
-/// z up), and the point it looks at, metres.
+/// Where the chase view's eye sits in the `world/chase` frame (at the
+/// rover, x along its heading, z up), and the point it looks at, metres.
 const CHASE_EYE_M: [f32; 3] = [-12.0, 0.0, 5.0];
 const CHASE_TARGET_M: [f32; 3] = [4.0, 0.0, 0.0];
 
 /// The default layout as blueprint messages and the command activating it:
-/// left, the 3-D world (tabs: a chase view in the rover's frame, so the
-/// eye follows the rover, and an overview of the whole world) over the
+/// left, the 3-D world (tabs: a chase view in the `world/chase` frame, so
+/// the eye follows the rover, and an overview of the whole world) over the
 /// legend; right, the camera view over a grid of plots that show the
 /// whole run; the time cursor at the latest data.
 fn layout_messages(app: &str) -> Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
@@ -697,8 +699,8 @@ fn layout_messages(app: &str) -> Result<(Vec<LogMsg>, BlueprintActivationCommand
             .with_eye_up([0.0f32, 0.0, 1.0]);
         let chase = w.view_of(
             "3D",
-            "Chase (rover frame)",
-            "world/rover",
+            "Chase (follows the rover)",
+            "world/chase",
             "/world/**",
             &[("EyeControls3D", &eye)],
         )?;
@@ -813,6 +815,7 @@ impl Recorder {
             * glam::DMat3::from_rotation_y(st.pitch_rad)
             * glam::DMat3::from_rotation_x(st.roll_rad);
         let m32 = glam::Mat3::from_cols(m.x_axis.as_vec3(), m.y_axis.as_vec3(), m.z_axis.as_vec3());
+        let yaw32 = glam::Mat3::from_rotation_z(st.heading_rad as f32);
         let every = 5;
         let log_path = self.step.is_multiple_of(every);
         self.step += 1;
@@ -845,6 +848,10 @@ impl Recorder {
             s.log(
                 "world/rover",
                 &rerun::Transform3D::from_translation_mat3x3(p, m32),
+            )?;
+            s.log(
+                "world/chase",
+                &rerun::Transform3D::from_translation_mat3x3(p, yaw32),
             )?;
             for (name, v) in scalars {
                 if v.is_finite() {
