@@ -133,6 +133,9 @@ pub fn run_into(
         recorder,
         error: None,
     });
+    if let Some(r) = &rec {
+        r.recorder.log_scenario(sc)?;
+    }
     let mut prog = if progress {
         Some(Progress::new(&sc.name, sc.duration_s))
     } else {

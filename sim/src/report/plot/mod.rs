@@ -99,6 +99,35 @@ pub const PALETTE: [Rgb; 10] = [
     Rgb(23, 190, 207),  // cyan
 ];
 
+/// Viridis at `t` in [0, 1] (matplotlib's map, linear between 9 anchors).
+pub fn viridis(t: f64) -> Rgb {
+    const A: [(u8, u8, u8); 9] = [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let f = t * (A.len() - 1) as f64;
+    let i = (f.floor() as usize).min(A.len() - 2);
+    let u = f - i as f64;
+    let mix = |a: u8, b: u8| (f64::from(a) + u * (f64::from(b) - f64::from(a))).round() as u8;
+    Rgb(
+        mix(A[i].0, A[i + 1].0),
+        mix(A[i].1, A[i + 1].1),
+        mix(A[i].2, A[i + 1].2),
+    )
+}
+
 /// A regular grid of terrain heights for [`map_png`].
 ///
 /// Node based: `heights_m[iy * nx + ix]` is the height at world
