@@ -167,16 +167,20 @@ pub fn run_into(
     if let Some(p) = prog.and_then(|p| p.bar) {
         p.finish_and_clear();
     }
+    let summary = summary::summary(sc, &res);
+    let figs = output::run_figures(sc, world, &res)?;
     if let Some(r) = rec {
         if let Some(e) = r.error {
             return Err(e.context("recording failed"));
         }
+        r.recorder
+            .log_result(&summary, &figs.map_png, figs.scatter_png.as_deref())?;
         r.recorder.finish()?;
     }
     csv.commit()?;
     if let Some(f) = &grab.best {
         output::write_atomic(&dir.join("frame.png"), &figures::annotated_frame_png(f)?)?;
     }
-    let summary = output::write_run(dir, sc, world, &res)?;
+    output::write_run(dir, &figs, &summary)?;
     Ok((res, summary))
 }

@@ -15,7 +15,7 @@ use anyhow::{Context, Result};
 
 use crate::closed_loop::RunResult;
 use crate::report::figures::{map_png, scatter_png_of};
-use crate::report::summary::{summary, Summary};
+use crate::report::summary::Summary;
 use crate::scenario::Scenario;
 
 use super::csv::cannot_write;
@@ -58,22 +58,22 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
-/// Writes the outputs of a finished run that come after its rows into
-/// `dir`: `map.png`, `scatter.png` and, last, `summary.json`; returns the
-/// summary written. The CSV files
-/// must already be in place ([`CsvStreams::commit`](super::csv::CsvStreams::commit)).
-pub fn write_run(
-    dir: &Path,
-    sc: &Scenario,
-    world: &worlds::World,
-    res: &RunResult,
-) -> Result<Summary> {
-    let map = map_png(
+/// A finished run's figures as PNG bytes: `map.png` and, when the run has
+/// estimates with ground truth, `scatter.png`.
+pub struct RunFigures {
+    /// The path over the elevation map (Fig. 4a).
+    pub map_png: Vec<u8>,
+    /// Estimate against ground truth (Fig. 5).
+    pub scatter_png: Option<Vec<u8>>,
+}
+
+/// Draws a finished run's figures.
+pub fn run_figures(sc: &Scenario, world: &worlds::World, res: &RunResult) -> Result<RunFigures> {
+    let map_png = map_png(
         world,
         &[(&sc.name, res)],
         &format!("{}: path over elevation", sc.name),
     )?;
-    write_atomic(&dir.join("map.png"), &map)?;
     let used = res.stats.used.finish();
     let title = if res.estimates_stride > 1 {
         format!(
@@ -83,12 +83,22 @@ pub fn write_run(
     } else {
         format!("{}: estimate vs ground truth", sc.name)
     };
-    if let Some(sc_png) = scatter_png_of(&res.estimates, &used, &title)? {
-        write_atomic(&dir.join("scatter.png"), &sc_png)?;
+    let scatter_png = scatter_png_of(&res.estimates, &used, &title)?;
+    Ok(RunFigures {
+        map_png,
+        scatter_png,
+    })
+}
+
+/// Writes the outputs of a finished run that come after its rows into
+/// `dir`: `map.png`, `scatter.png` and, last, `summary.json`. The CSV files
+/// must already be in place ([`CsvStreams::commit`](super::csv::CsvStreams::commit)).
+pub fn write_run(dir: &Path, figures: &RunFigures, summary: &Summary) -> Result<()> {
+    write_atomic(&dir.join("map.png"), &figures.map_png)?;
+    if let Some(png) = &figures.scatter_png {
+        write_atomic(&dir.join("scatter.png"), png)?;
     }
-    let summary = summary(sc, res);
-    write_atomic(&dir.join("summary.json"), summary.to_pretty().as_bytes())?;
-    Ok(summary)
+    write_atomic(&dir.join("summary.json"), summary.to_pretty().as_bytes())
 }
 
 /// The estimator × behaviour matrix as Markdown and CSV: one row per trial

@@ -333,6 +333,41 @@ impl Recorder {
         self.each(|s| s.send_property("run", &run))
     }
 
+    /// Logs what a run ends with: its outcome and `--set` overrides as the
+    /// recording property `result`, and its figures (the PNG bytes of
+    /// `map.png` and `scatter.png`) as static images `figures/map` and
+    /// `figures/scatter`, shown in the world's tabs.
+    pub fn log_result(
+        &self,
+        summary: &crate::report::summary::Summary,
+        map_png: &[u8],
+        scatter_png: Option<&[u8]>,
+    ) -> Result<()> {
+        let overrides: Vec<String> = summary
+            .overrides
+            .iter()
+            .map(|o| format!("{}={}", o.key, o.value))
+            .collect();
+        let result = Props::default()
+            .text("outcome", &summary.outcome)
+            .text("overrides", &overrides.join("; "))
+            .build();
+        let png = |b: &[u8]| {
+            rerun::EncodedImage::from_file_contents(b.to_vec())
+                .with_media_type(rerun::MediaType::PNG)
+        };
+        let map = png(map_png);
+        let scatter = scatter_png.map(png);
+        self.each(|s| {
+            s.send_property("result", &result)?;
+            s.log_static("figures/map", &map)?;
+            if let Some(img) = &scatter {
+                s.log_static("figures/scatter", img)?;
+            }
+            Ok(())
+        })
+    }
+
     fn log_static(&self, app: &str, world: &worlds::World) -> Result<()> {
         let (mesh, heights) = terrain_mesh(world, 60_000);
         let (bar, bar_labels) = height_scale(world, heights);
@@ -538,11 +573,21 @@ fn height_scale(world: &worlds::World, h: HeightRange) -> (rerun::Boxes3D, rerun
 }
 
 /// Deterministic blueprint ids: a fixed prefix, version-4 and variant bits
-/// set so the viewer parses them, and `k` last.
-fn blueprint_uuid(k: u8) -> [u8; 16] {
-    [
-        0x51, 0x6d, 0x72, 0x65, 0x63, 0x6f, 0x40, 0x72, 0x80, 0x64, 0, 0, 0, 0, 0, k,
-    ]
+/// set so the viewer parses them, and the 64-bit FNV-1a hash of `key`.
+fn blueprint_uuid(key: &str) -> [u8; 16] {
+    // A fixed 8-byte prefix and the 64-bit FNV-1a hash of the key.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in key.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    let mut id = [
+        0x51, 0x6d, 0x72, 0x65, 0x63, 0x6f, 0x40, 0x72, 0, 0, 0, 0, 0, 0, 0, 0,
+    ];
+    id[8..].copy_from_slice(&h.to_be_bytes());
+    // RFC 4122 variant bits, as the viewer's other ids have.
+    id[8] = (id[8] & 0x3f) | 0x80;
+    id
 }
 
 fn uuid_string(b: [u8; 16]) -> String {
@@ -561,13 +606,14 @@ fn uuid_string(b: [u8; 16]) -> String {
 /// [`blueprint_uuid`].
 struct LayoutWriter {
     rec: RecordingStream,
-    next: u8,
 }
 
 impl LayoutWriter {
-    fn id(&mut self) -> [u8; 16] {
-        self.next += 1;
-        blueprint_uuid(self.next)
+    /// The id of the view or container `key` (its class and name): the same
+    /// in every recording and every version of the layout, so a viewer's
+    /// remembered state for an id always belongs to a view of that class.
+    fn id(&mut self, key: &str) -> [u8; 16] {
+        blueprint_uuid(key)
     }
 
     /// A view of `class` ("3D", "2D", "TimeSeries", "TextDocument") on
@@ -593,7 +639,7 @@ impl LayoutWriter {
         contents: &str,
         props: &[(&str, &dyn rerun::AsComponents)],
     ) -> rerun::RecordingStreamResult<String> {
-        let path = format!("view/{}", uuid_string(self.id()));
+        let path = format!("view/{}", uuid_string(self.id(&format!("{class}/{name}"))));
         self.rec.log(
             format!("{path}/ViewContents"),
             &bp::ViewContents::new([bpc::QueryExpression(contents.into())]),
@@ -640,7 +686,7 @@ impl LayoutWriter {
         children: &[String],
         shares: &[f32],
     ) -> rerun::RecordingStreamResult<[u8; 16]> {
-        let id = self.id();
+        let id = self.id(&format!("container/{name}"));
         let mut c = bp::ContainerBlueprint::new(kind)
             .with_display_name(rerun::components::Name(name.into()))
             .with_contents(
@@ -684,10 +730,7 @@ fn layout_messages(app: &str) -> Result<(Vec<LogMsg>, BlueprintActivationCommand
         .context("cannot build the Rerun layout")?;
     let write = || -> rerun::RecordingStreamResult<()> {
         rec.set_time_sequence("blueprint", 0);
-        let mut w = LayoutWriter {
-            rec: rec.clone(),
-            next: 0,
-        };
+        let mut w = LayoutWriter { rec: rec.clone() };
         let eye = bp::EyeControls3D::new()
             .with_kind(bpc::Eye3DKind::Orbital)
             .with_position(CHASE_EYE_M)
@@ -701,7 +744,14 @@ fn layout_messages(app: &str) -> Result<(Vec<LogMsg>, BlueprintActivationCommand
             &[("EyeControls3D", &eye)],
         )?;
         let overview = w.view("3D", "World overview", "world", &[])?;
-        let world = w.container(bpc::ContainerKind::Tabs, "World", &[chase, overview], &[])?;
+        let map = w.view("2D", "Map (Fig. 4a)", "figures/map", &[])?;
+        let scatter = w.view("2D", "Scatter (Fig. 5)", "figures/scatter", &[])?;
+        let world = w.container(
+            bpc::ContainerKind::Tabs,
+            "World",
+            &[chase, overview, map, scatter],
+            &[],
+        )?;
         let world = format!("container/{}", uuid_string(world));
         let legend = w.view("TextDocument", "Legend", "legend", &[])?;
         let camera = w.view("2D", "Camera and slope classes", "world/camera", &[])?;
@@ -1083,10 +1133,12 @@ mod tests {
 
     #[test]
     fn layout_ids_are_fixed_uuids() {
-        assert_eq!(
-            uuid_string(blueprint_uuid(7)),
-            "516d7265-636f-4072-8064-000000000007"
-        );
+        let id = uuid_string(blueprint_uuid("2D/Legend"));
+        assert!(id.starts_with("516d7265-636f-4072-"), "{id}");
+        assert_eq!(id, uuid_string(blueprint_uuid("2D/Legend")));
+        assert_ne!(id, uuid_string(blueprint_uuid("TextDocument/Legend")));
+        // Variant bits 10xx in byte 8, as the viewer's parser wants.
+        assert_eq!(blueprint_uuid("x")[8] & 0xc0, 0x80);
         let (a, cmd) = layout_messages("t").unwrap();
         let (b, _) = layout_messages("t").unwrap();
         assert!(cmd.make_active && cmd.make_default);
