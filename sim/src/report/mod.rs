@@ -173,8 +173,12 @@ pub fn run_into(
         if let Some(e) = r.error {
             return Err(e.context("recording failed"));
         }
-        r.recorder
-            .log_result(&summary, &figs.map_png, figs.scatter_png.as_deref())?;
+        r.recorder.log_result(
+            &summary,
+            &res.stats,
+            &figs.map_png,
+            figs.scatter_png.as_deref(),
+        )?;
         r.recorder.finish()?;
     }
     csv.commit()?;

@@ -30,9 +30,9 @@
 //!
 //! Recording properties: the recording's name (the scenario name),
 //! `run` (scenario, and with [`Recorder::log_scenario`] seed, estimator and
-//! scenario file) and, when the recorder finishes, `summary` and
-//! `accuracy/<estimator>`: the figures `summary.json` reports (but its
-//! outcome and overrides), computed with [`RunStats`] over the same rows.
+//! scenario file) and, at the end of the run ([`Recorder::log_result`]),
+//! `summary` and `accuracy/<estimator>` (the figures of the run's
+//! `summary.json`) and `result` (its outcome and overrides).
 //!
 //! A default layout (blueprint) shows the 3-D world and the legend, the
 //! camera view, and the plots over the whole run. The layout is written
@@ -232,15 +232,6 @@ pub struct Recorder {
     /// Full stretches logged so far.
     path_chunks: usize,
     step: usize,
-    /// The statistics `summary.json` reports, over the rows seen.
-    stats: RunStats,
-    /// Frames seen.
-    frames: usize,
-    /// Time of the last step, seconds.
-    last_t_s: f64,
-    /// Distance driven over the ground (x-y), metres, summed step by step
-    /// as the run sums it.
-    distance_m: f64,
 }
 
 impl Recorder {
@@ -304,10 +295,6 @@ impl Recorder {
             path: Vec::new(),
             path_chunks: 0,
             step: 0,
-            stats: RunStats::default(),
-            frames: 0,
-            last_t_s: f64::NAN,
-            distance_m: 0.0,
         };
         r.log_static(app, world)?;
         Ok(Some(r))
@@ -333,16 +320,47 @@ impl Recorder {
         self.each(|s| s.send_property("run", &run))
     }
 
-    /// Logs what a run ends with: its outcome and `--set` overrides as the
-    /// recording property `result`, and its figures (the PNG bytes of
+    /// Logs what a run ends with: the figures of its `summary.json` as the
+    /// recording properties `summary` and `accuracy/<estimator>` (with the
+    /// step and estimate counts of `stats`, and the final pose as
+    /// `final_x_m`, `final_y_m`, `final_heading_deg`), its outcome and
+    /// `--set` overrides as `result`, and its figures (the PNG bytes of
     /// `map.png` and `scatter.png`) as static images `figures/map` and
     /// `figures/scatter`, shown in the world's tabs.
     pub fn log_result(
         &self,
         summary: &crate::report::summary::Summary,
+        stats: &RunStats,
         map_png: &[u8],
         scatter_png: Option<&[u8]>,
     ) -> Result<()> {
+        let figures = Props::default()
+            .number("sim_time_s", summary.sim_time_s)
+            .number("distance_m", summary.distance_m)
+            .count("frames", summary.frames as u64)
+            .count("steps", stats.steps as u64)
+            .count("estimates", stats.estimates as u64)
+            .number("max_abs_roll_deg", summary.max_abs_roll_deg)
+            .number("max_abs_pitch_deg", summary.max_abs_pitch_deg)
+            .number("time_on_level_frac", summary.time_on_level_frac);
+        let figures = match summary.final_pose {
+            Some(p) => figures
+                .number("final_x_m", p.x_m)
+                .number("final_y_m", p.y_m)
+                .number("final_heading_deg", p.heading_deg),
+            None => figures,
+        };
+        let figures = accuracy_props(figures, &summary.accuracy).build();
+        let by_estimator: Vec<(String, rerun::AnyValues)> = summary
+            .accuracy_by_estimator
+            .iter()
+            .map(|(name, acc)| {
+                (
+                    format!("accuracy/{name}"),
+                    accuracy_props(Props::default(), acc).build(),
+                )
+            })
+            .collect();
         let overrides: Vec<String> = summary
             .overrides
             .iter()
@@ -359,6 +377,10 @@ impl Recorder {
         let map = png(map_png);
         let scatter = scatter_png.map(png);
         self.each(|s| {
+            s.send_property("summary", &figures)?;
+            for (name, props) in &by_estimator {
+                s.send_property(name.as_str(), props)?;
+            }
             s.send_property("result", &result)?;
             s.log_static("figures/map", &map)?;
             if let Some(img) = &scatter {
@@ -845,13 +867,6 @@ fn finite_mean(vals: impl IntoIterator<Item = f64>) -> Option<f64> {
 
 impl Recorder {
     fn try_step(&mut self, row: &StepRow) -> Result<()> {
-        if let Some(prev) = self.stats.last_step {
-            self.distance_m += (row.state.position_in_world.truncate()
-                - prev.state.position_in_world.truncate())
-            .length();
-        }
-        self.stats.push_step(row);
-        self.last_t_s = row.t_s;
         let st = row.state;
         let t = row.t_s;
         let p = f32x3(st.position_in_world);
@@ -923,10 +938,6 @@ impl Recorder {
     }
 
     fn try_frame(&mut self, fr: &FrameRecord<'_>) -> Result<()> {
-        self.frames += 1;
-        for r in fr.rows {
-            self.stats.push_estimate(r);
-        }
         let cam = fr.camera;
         let k = &cam.intrinsics;
         let rot = cam.world_from_camera.matrix3;
@@ -1016,48 +1027,8 @@ impl Recorder {
         })
     }
 
-    /// Logs the run's statistics as recording properties (`summary` and
-    /// `accuracy/<estimator>`: the figures of `summary.json` but its
-    /// outcome and overrides, computed the same way over the rows the
-    /// recorder saw, with the final pose as `final_x_m`, `final_y_m`,
-    /// `final_heading_deg`), then flushes every sink; errors name the
-    /// problem.
+    /// Flushes every sink; errors name the problem.
     pub fn finish(self) -> Result<()> {
-        let st = &self.stats;
-        let summary = Props::default()
-            .number("sim_time_s", self.last_t_s)
-            .number("distance_m", self.distance_m)
-            .count("frames", self.frames as u64)
-            .count("steps", st.steps as u64)
-            .count("estimates", st.estimates as u64)
-            .number("max_abs_roll_deg", st.max_abs_roll_deg)
-            .number("max_abs_pitch_deg", st.max_abs_pitch_deg)
-            .number("time_on_level_frac", st.time_on_level_frac());
-        let summary = match st.last_step {
-            Some(r) => summary
-                .number("final_x_m", r.state.position_in_world.x)
-                .number("final_y_m", r.state.position_in_world.y)
-                .number("final_heading_deg", r.state.heading_rad.to_degrees()),
-            None => summary,
-        };
-        let summary = accuracy_props(summary, &st.used.finish()).build();
-        let by_estimator: Vec<(String, rerun::AnyValues)> = ESTIMATORS
-            .iter()
-            .zip(&st.by_estimator)
-            .map(|((name, _), acc)| {
-                (
-                    format!("accuracy/{name}"),
-                    accuracy_props(Props::default(), &acc.finish()).build(),
-                )
-            })
-            .collect();
-        self.each(|s| {
-            s.send_property("summary", &summary)?;
-            for (name, props) in &by_estimator {
-                s.send_property(name.as_str(), props)?;
-            }
-            Ok(())
-        })?;
         for s in &self.streams {
             s.flush_with_timeout(Duration::from_secs(10))
                 .context("cannot flush the Rerun recording")?;
