@@ -27,7 +27,9 @@
 //! from its neighbours' (snow tracks), and rut pixels darker than their
 //! surroundings leave the mask. [`estimate`] is `estimate_with` without cues. [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
 //! striated test frames with known angles, [`slope`] converts image angles to
-//! terrain slopes.
+//! terrain slopes, [`perspective`] and [`vanishing`] do so with the camera's
+//! geometry, and [`consistency`] drops the slopes of a frame that break from
+//! their neighbours' (the median test on the grid of slopes).
 //!
 //! ```
 //! let frame = vision::bench_frame(); // or vision::to_gray(&decoded_image)
@@ -46,6 +48,7 @@
 
 pub mod bandpass;
 pub mod canny;
+pub mod consistency;
 pub mod gray;
 pub mod grid;
 pub mod hough;
@@ -60,6 +63,7 @@ pub mod vanishing;
 
 pub use bandpass::BandPassParams;
 pub use canny::CannyParams;
+pub use consistency::ConsistencyParams;
 pub use gray::to_gray;
 pub use grid::GridParams;
 pub use hough::{HoughMethod, HoughParams};

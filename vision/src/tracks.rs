@@ -211,34 +211,19 @@ pub fn flag_cells(
             grid[c.row * cols + c.col] = Some(c.angle_rad);
         }
     }
-    let mut diffs = Vec::with_capacity(8);
     for (flag, c) in flags.iter_mut().zip(cells) {
         if c.row >= rows || c.col >= cols {
             continue;
         }
-        diffs.clear();
-        for dr in -1i64..=1 {
-            for dc in -1i64..=1 {
-                let (r, k) = (c.row as i64 + dr, c.col as i64 + dc);
-                if (dr, dc) == (0, 0) || r < 0 || k < 0 || r >= rows as i64 || k >= cols as i64 {
-                    continue;
-                }
-                if let Some(a) = grid[r as usize * cols + k as usize] {
-                    diffs.push(line_angle_diff(a, c.angle_rad));
-                }
-            }
-        }
-        if diffs.len() < params.min_neighbours.max(1) {
-            continue;
-        }
-        diffs.sort_by(f64::total_cmp);
-        let n = diffs.len();
-        let median = if n % 2 == 1 {
-            diffs[n / 2]
-        } else {
-            0.5 * (diffs[n / 2 - 1] + diffs[n / 2])
-        };
-        *flag = median.abs() > params.max_deviation_rad;
+        let median = crate::consistency::neighbour_median(
+            &grid,
+            rows,
+            cols,
+            c.row * cols + c.col,
+            params.min_neighbours,
+            line_angle_diff,
+        );
+        *flag = median.is_some_and(|m| m.abs() > params.max_deviation_rad);
     }
     flags
 }

@@ -108,7 +108,8 @@ pub(super) fn estimate_rows(
     let vanishing_world_az = vanishing_az
         .map(|a| (a + measured.heading_rad).rem_euclid(std::f64::consts::PI))
         .unwrap_or(f64::NAN);
-    est.cells
+    let mut rows: Vec<EstimateRow> = est
+        .cells
         .iter()
         .filter(|c| c.row >= sc.vision.skip_top_rows)
         .map(|c| {
@@ -179,7 +180,52 @@ pub(super) fn estimate_rows(
                 confidence: c.confidence,
             }
         })
-        .collect()
+        .collect();
+    drop_inconsistent_slopes(sc, &mut rows);
+    rows
+}
+
+/// The neighbour test ([`vision::consistency`]) on each of the project's
+/// estimators' slopes in one frame's rows, each estimator's grid on its own;
+/// the paper's estimator is left as the paper has it. The controller's
+/// `slope_rad` follows its estimator's column.
+fn drop_inconsistent_slopes(sc: &Scenario, rows: &mut [EstimateRow]) {
+    let params = vision::ConsistencyParams {
+        max_deviation_rad: sc.vision.neighbour_check_deg.to_radians(),
+        ..Default::default()
+    };
+    if !params.enabled() {
+        return;
+    }
+    let (nr, nc) = (sc.vision.grid_rows, sc.vision.grid_cols);
+    let columns: [fn(&mut EstimateRow) -> &mut f64; 3] = [
+        |r| &mut r.perspective_slope_rad,
+        |r| &mut r.bands_slope_rad,
+        |r| &mut r.vanishing_slope_rad,
+    ];
+    let mut grid = vec![f64::NAN; nr * nc];
+    for column in columns {
+        grid.fill(f64::NAN);
+        for r in rows.iter_mut() {
+            if r.row < nr && r.col < nc {
+                grid[r.row * nc + r.col] = *column(r);
+            }
+        }
+        vision::consistency::drop_inconsistent(&mut grid, nr, nc, &params);
+        for r in rows.iter_mut() {
+            if r.row < nr && r.col < nc {
+                *column(r) = grid[r.row * nc + r.col];
+            }
+        }
+    }
+    for r in rows.iter_mut() {
+        r.slope_rad = match sc.vision.estimator {
+            Estimator::Perspective => r.perspective_slope_rad,
+            Estimator::Bands => r.bands_slope_rad,
+            Estimator::Vanishing => r.vanishing_slope_rad,
+            Estimator::Paper | Estimator::Truth => r.slope_rad,
+        };
+    }
 }
 
 /// The `truth` estimator's rows: one per grid cell below `skip_top_rows`

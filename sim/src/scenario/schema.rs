@@ -360,6 +360,13 @@ pub struct VisionConfig {
     /// azimuth, carried between frames by the measured heading (1 = each
     /// frame on its own).
     pub vanishing_window_frames: usize,
+    /// The neighbour test on the slopes of the `perspective`, `bands` and
+    /// `vanishing` estimators (`vision::consistency`): a cell's estimate is
+    /// dropped when it differs by more than this from the median of its
+    /// 8 neighbours' estimates, degrees, or has no estimated neighbour
+    /// (default 3; 0 turns the test off). The `paper` estimator is never
+    /// tested.
+    pub neighbour_check_deg: f64,
     /// Drop the estimates of cells whose line breaks from its neighbours'
     /// (snow tracks; `vision::tracks`).
     pub track_detector: bool,
@@ -382,6 +389,9 @@ impl Default for VisionConfig {
             skip_top_rows: 1,
             striation_azimuth_deg: None,
             vanishing_window_frames: 5,
+            neighbour_check_deg: vision::ConsistencyParams::default()
+                .max_deviation_rad
+                .to_degrees(),
             track_detector: false,
             track_deviation_deg: vision::TrackParams::default()
                 .max_deviation_rad
