@@ -191,7 +191,8 @@ pub(super) fn estimate_rows(
 /// `slope_rad` follows its estimator's column.
 fn drop_inconsistent_slopes(sc: &Scenario, rows: &mut [EstimateRow]) {
     let params = vision::ConsistencyParams {
-        max_deviation_rad: sc.vision.neighbour_check_deg.to_radians(),
+        threshold: sc.vision.neighbour_threshold,
+        noise_rad: sc.vision.neighbour_noise_deg.to_radians(),
         ..Default::default()
     };
     if !params.enabled() {

@@ -349,7 +349,8 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
     if let Some(mc) = v.min_confidence {
         non_negative(f, "vision.min_confidence", mc)?;
     }
-    non_negative(f, "vision.neighbour_check_deg", v.neighbour_check_deg)?;
+    non_negative(f, "vision.neighbour_threshold", v.neighbour_threshold)?;
+    non_negative(f, "vision.neighbour_noise_deg", v.neighbour_noise_deg)?;
     positive(f, "vision.track_deviation_deg", v.track_deviation_deg)?;
     if !(0.0..1.0).contains(&finite(f, "vision.track_dark_ratio", v.track_dark_ratio)?) {
         bail!(

@@ -361,12 +361,15 @@ pub struct VisionConfig {
     /// frame on its own).
     pub vanishing_window_frames: usize,
     /// The neighbour test on the slopes of the `perspective`, `bands` and
-    /// `vanishing` estimators (`vision::consistency`): a cell's estimate is
-    /// dropped when it differs by more than this from the median of its
-    /// 8 neighbours' estimates, degrees, or has no estimated neighbour
-    /// (default 3; 0 turns the test off). The `paper` estimator is never
-    /// tested.
-    pub neighbour_check_deg: f64,
+    /// `vanishing` estimators (`vision::consistency`, the normalised median
+    /// test): a cell's estimate is dropped when its distance from the
+    /// median of its 8 neighbours' estimates exceeds this many times the
+    /// neighbours' own median spread plus `neighbour_noise_deg`, or when no
+    /// neighbour has an estimate (default 2; 0 turns the test off). The
+    /// `paper` estimator is never tested.
+    pub neighbour_threshold: f64,
+    /// The neighbour test's noise level `ε`, degrees (default 0.5).
+    pub neighbour_noise_deg: f64,
     /// Drop the estimates of cells whose line breaks from its neighbours'
     /// (snow tracks; `vision::tracks`).
     pub track_detector: bool,
@@ -389,9 +392,8 @@ impl Default for VisionConfig {
             skip_top_rows: 1,
             striation_azimuth_deg: None,
             vanishing_window_frames: 5,
-            neighbour_check_deg: vision::ConsistencyParams::default()
-                .max_deviation_rad
-                .to_degrees(),
+            neighbour_threshold: vision::ConsistencyParams::default().threshold,
+            neighbour_noise_deg: vision::ConsistencyParams::default().noise_rad.to_degrees(),
             track_detector: false,
             track_deviation_deg: vision::TrackParams::default()
                 .max_deviation_rad
