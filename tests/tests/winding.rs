@@ -156,8 +156,8 @@ fn stats(p: &[(f64, f64)]) -> (usize, f64, f64, f64, f64) {
 }
 
 #[test]
-#[ignore = "target not met: on the winding drive vanishing and bands reach r ~0.66 and \
-            error std ~5.5 deg, not r >= 0.93 and std <= 2.0 (see README, Status)"]
+#[ignore = "target not met: on the winding drive vanishing and bands reach r ~0.82 and \
+            error std ~3.3-3.5 deg, not r >= 0.93 and std <= 2.0 (see README, Status)"]
 fn winding_drive_meets_the_whole_drive_targets() {
     let dir = out_dir("winding_targets");
     let s = run_scenario("scenarios/winding.toml", &dir, false).to_json();
