@@ -2,9 +2,15 @@
 //! - On the accuracy traverse with three tracks crossing the view
 //!   (`scenarios/traverse_tracks.toml`), the tracks cost visibly (error std
 //!   ≥ 1.15× that of the same traverse without tracks, detector off), which
-//!   checks that the rendered tracks really fool the estimator, and the
+//!   checks that the rendered tracks really fool the estimators.
+//! - The paper's estimator (the scenario's, image angle minus roll): the
 //!   track detector removes at least a quarter of that std. The target, at
-//!   most 1.1× with the detector on, is kept by an ignored test: not met.
+//!   most 1.1× with the detector on, is kept by an ignored test: not met
+//!   for it.
+//! - The project's estimators (`perspective`, and `bands` with the bands'
+//!   azimuth given), which the neighbour test on slopes also cleans: with
+//!   the detector on, their error std with tracks is at most 1.1× that of
+//!   the same estimator without tracks.
 //! - A rover with `leaves_tracks` sees its own ruts when its path comes back
 //!   in front of it, and a later run sharing the track set sees them too;
 //!   frames that cannot see them are bit-identical to a run without tracks.
@@ -13,55 +19,67 @@ use rayon::prelude::*;
 use sim::closed_loop::{FrameRecord, Observer};
 use tests::{out_dir, repo_root};
 
-fn std_of(s: &sim::report::summary::Summary) -> (f64, u64) {
-    let a = &s.accuracy;
+/// Error std (deg) and estimate count of `estimator` in a run's summary.
+fn std_of(s: &sim::report::summary::Summary, estimator: &str) -> (f64, u64) {
+    let a = &s.accuracy_by_estimator[estimator];
     (a.error_std_deg.expect("error_std_deg"), a.n as u64)
 }
 
-/// Error std (deg) of: the traverse without tracks (detector off, the
-/// default), with tracks and the detector on, with tracks and it off.
-fn traverse_stds() -> [f64; 3] {
-    // (label, scenario, track detector)
-    let runs = [
-        ("no tracks", "scenarios/traverse.toml", false),
-        (
-            "tracks, detector on",
-            "scenarios/traverse_tracks.toml",
-            true,
-        ),
-        (
-            "tracks, detector off",
-            "scenarios/traverse_tracks.toml",
-            false,
-        ),
-    ];
-    let out: Vec<(f64, u64)> = runs
-        .par_iter()
-        .map(|&(label, path, detector)| {
-            let (mut sc, world) = sim::scenario::load(&repo_root().join(path)).expect("scenario");
-            sc.vision.track_detector = detector;
-            let dir = out_dir(&format!("tracks-{}", label.replace([' ', ','], "_")));
-            let (_, s) = sim::report::run_into(&sc, &world, &dir, &Default::default(), false)
-                .expect("run succeeds");
-            std_of(&s)
-        })
-        .collect();
-    for ((label, ..), (sd, n)) in runs.iter().zip(&out) {
-        println!("{label}: error std {sd:.3} deg over {n} estimates");
-        assert!(*n >= 500, "{label}: only {n} estimates");
+/// Error std (deg) of `estimator` on: the traverse without tracks (detector
+/// off, the default), with tracks and the detector on, with tracks and it
+/// off. The three runs are made once and shared by the tests.
+fn traverse_stds(estimator: &str) -> [f64; 3] {
+    static RUNS: std::sync::OnceLock<Vec<sim::report::summary::Summary>> =
+        std::sync::OnceLock::new();
+    let runs = RUNS.get_or_init(|| {
+        RUN_SET
+            .par_iter()
+            .map(|&(label, path, detector)| {
+                let (mut sc, world) =
+                    sim::scenario::load(&repo_root().join(path)).expect("scenario");
+                sc.vision.track_detector = detector;
+                // Fills the `bands` column as well; the paper's estimator
+                // (the one the scenario uses) ignores it.
+                sc.vision.striation_azimuth_deg = Some(90.0);
+                let dir = out_dir(&format!("tracks-{}", label.replace([' ', ','], "_")));
+                let (_, s) = sim::report::run_into(&sc, &world, &dir, &Default::default(), false)
+                    .expect("run succeeds");
+                s
+            })
+            .collect()
+    });
+    let out: Vec<(f64, u64)> = runs.iter().map(|s| std_of(s, estimator)).collect();
+    for ((label, ..), (sd, n)) in RUN_SET.iter().zip(&out) {
+        println!("{estimator}, {label}: error std {sd:.3} deg over {n} estimates");
+        assert!(*n >= 500, "{estimator}, {label}: only {n} estimates");
     }
     let (base, on, off) = (out[0].0, out[1].0, out[2].0);
     println!(
-        "tracks cost: detector on {:.2}x, detector off {:.2}x the std without tracks",
+        "{estimator}: tracks cost: detector on {:.2}x, detector off {:.2}x the std without tracks",
         on / base,
         off / base
     );
     [base, on, off]
 }
 
+/// (label, scenario, track detector) of the three traverse runs.
+const RUN_SET: [(&str, &str, bool); 3] = [
+    ("no tracks", "scenarios/traverse.toml", false),
+    (
+        "tracks, detector on",
+        "scenarios/traverse_tracks.toml",
+        true,
+    ),
+    (
+        "tracks, detector off",
+        "scenarios/traverse_tracks.toml",
+        false,
+    ),
+];
+
 #[test]
 fn tracks_fool_the_estimator_and_the_detector_removes_part_of_it() {
-    let [base, on, off] = traverse_stds();
+    let [base, on, off] = traverse_stds("paper");
     assert!(
         off >= 1.15 * base,
         "detector off: {off:.3} vs {base:.3} deg: the tracks do not fool the estimator"
@@ -70,10 +88,25 @@ fn tracks_fool_the_estimator_and_the_detector_removes_part_of_it() {
 }
 
 #[test]
-#[ignore = "target not met: with the detector on the tracks still cost 3.7x the std (measured 4.14 vs 1.13 deg); see README Status"]
-fn track_detector_meets_the_target() {
-    let [base, on, _] = traverse_stds();
+#[ignore = "target not met for the paper's estimator: with the detector on the tracks still cost 3.7x the std (measured 4.15 vs 1.13 deg); the project's estimators meet it (the next test); see README Status"]
+fn track_detector_meets_the_target_for_the_paper_estimator() {
+    let [base, on, _] = traverse_stds("paper");
     assert!(on <= 1.1 * base, "detector on: {on:.3} vs {base:.3} deg");
+}
+
+#[test]
+fn track_detector_meets_the_target_for_the_project_estimators() {
+    for estimator in ["perspective", "bands"] {
+        let [base, on, off] = traverse_stds(estimator);
+        assert!(
+            off >= 1.15 * base,
+            "{estimator}, detector off: {off:.3} vs {base:.3} deg: the tracks do not fool it"
+        );
+        assert!(
+            on <= 1.1 * base,
+            "{estimator}, detector on: {on:.3} vs {base:.3} deg"
+        );
+    }
 }
 
 /// Keeps every frame's gray image.
