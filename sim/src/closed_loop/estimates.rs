@@ -301,29 +301,3 @@ pub(super) fn slope_grid(sc: &Scenario, rows: &[EstimateRow]) -> nav::SlopeGrid 
         slopes_deg,
     }
 }
-
-/// Mixes a frame's controller inputs with the last frame's
-/// (`control.input_smoothing` = `w`): `(1 − w)·new + w·previous` where a
-/// cell has both, the new value where only it exists, nothing otherwise;
-/// the result becomes `previous`. `w = 0` returns `grid` unchanged.
-pub(super) fn smooth_grid(
-    grid: nav::SlopeGrid,
-    previous: &mut Option<nav::SlopeGrid>,
-    w: f64,
-) -> nav::SlopeGrid {
-    if w <= 0.0 {
-        return grid;
-    }
-    let mut out = grid;
-    if let Some(prev) = previous.as_ref() {
-        if prev.slopes_deg.len() == out.slopes_deg.len() {
-            for (s, p) in out.slopes_deg.iter_mut().zip(&prev.slopes_deg) {
-                if let (Some(new), Some(old)) = (*s, *p) {
-                    *s = Some((1.0 - w) * new + w * old);
-                }
-            }
-        }
-    }
-    *previous = Some(out.clone());
-    out
-}

@@ -54,9 +54,7 @@ use crate::scenario::{Estimator, Scenario};
 
 use drive::pure_pursuit;
 pub use estimates::estimator_params;
-use estimates::{
-    estimate_rows, known_camera_model, slope_grid, smooth_grid, truth_rows, vanishing_tracker,
-};
+use estimates::{estimate_rows, known_camera_model, slope_grid, truth_rows, vanishing_tracker};
 use rows::Thinned;
 pub use rows::{
     EstimateRow, Keep, NoSink, Pick, RowSink, RunStats, StepRow, ESTIMATORS, LEVEL_SLOPE_DEG,
@@ -327,8 +325,6 @@ fn simulate_inner(
     let mut cmd = 0.0;
     // The controller's one piece of state: its last output (lock-previous).
     let mut memory = nav::Memory::default();
-    // The last frame's controller inputs, for `control.input_smoothing`.
-    let mut previous_grid: Option<nav::SlopeGrid> = None;
     let mut measured = sensor.read(&state);
     let mut distance_m = 0.0;
     let mut frames = 0usize;
@@ -405,11 +401,7 @@ fn simulate_inner(
             t = now;
             let decision = match &sc.drive {
                 None => {
-                    let grid = smooth_grid(
-                        slope_grid(sc, &rows),
-                        &mut previous_grid,
-                        sc.control.input_smoothing,
-                    );
+                    let grid = slope_grid(sc, &rows);
                     let d = controller.evaluate_grid_with(&grid, &mut memory)?;
                     cmd = d.yaw_rate_deg_s.to_radians();
                     Some(d)

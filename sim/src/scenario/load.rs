@@ -375,17 +375,6 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
         );
     }
     positive(f, "control.rate_hz", raw.control.rate_hz)?;
-    if !(0.0..1.0).contains(&finite(
-        f,
-        "control.input_smoothing",
-        raw.control.input_smoothing,
-    )?) {
-        bail!(
-            "{}: `control.input_smoothing` must be in [0, 1), got {}",
-            f.display(),
-            raw.control.input_smoothing
-        );
-    }
     if 1.0 / raw.control.rate_hz < dt_s {
         bail!(
             "{}: `control.rate_hz` ({}) is faster than the simulation step `dt_s` ({dt_s})",

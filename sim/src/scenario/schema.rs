@@ -417,12 +417,6 @@ pub struct ControlParams {
     pub steep_start_deg: f64,
     /// From this |slope| fully Steep, degrees.
     pub steep_full_deg: f64,
-    /// Weight of the previous frame's slope in each grid cell's controller
-    /// input, in `[0, 1)`: the input is `(1 − w)·new + w·previous` where
-    /// the cell has an estimate in both frames, the new estimate where it
-    /// has one only now, and missing otherwise (default 0: each frame on
-    /// its own, as in the paper).
-    pub input_smoothing: f64,
 }
 
 impl Default for ControlParams {
@@ -434,7 +428,6 @@ impl Default for ControlParams {
             sloped_full_deg: s.sloped_full_deg,
             steep_start_deg: s.steep_start_deg,
             steep_full_deg: s.steep_full_deg,
-            input_smoothing: 0.0,
         }
     }
 }
