@@ -111,6 +111,10 @@ fn table(md: &mut String, title: &str, unit: &str, rows: &[(f64, [Accuracy; N_ES
     }
 }
 
+/// The fewest estimates in a bin for its error std to be plotted (the
+/// tables give every bin).
+const MIN_PLOTTED_N: usize = 5;
+
 fn plot_std(
     dir: &Path,
     file: &str,
@@ -124,6 +128,8 @@ fn plot_std(
             color: PALETTE[i],
             points: rows
                 .iter()
+                // A spread needs a few samples: bins with fewer are left out.
+                .filter(|(_, a)| a[i].n >= MIN_PLOTTED_N)
                 .filter_map(|(x, a)| a[i].error_std_deg.map(|s| [*x, s]))
                 .collect(),
             style: Style::LinePoints,
