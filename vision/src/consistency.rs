@@ -17,7 +17,7 @@
 //! 8-neighbours with an estimate have median `m`, and whose neighbours'
 //! residuals `|v_i − m|` have median `r_m`, the normalised residual is
 //! `|v − m| / (r_m + ε)`; the cell keeps its estimate when that is at most
-//! `threshold` (the paper's 2) and it has at least `min_neighbours`
+//! `threshold` (2 in Westerweel & Scarano) and it has at least `min_neighbours`
 //! estimated neighbours. `ε` (`noise_rad`) is the estimates' own noise
 //! level, so that agreeing neighbours do not make the test arbitrarily
 //! strict. Normalising by the neighbours' own spread is what lets a real
@@ -34,8 +34,9 @@
 //! agree with each other outvote a good cell among them.
 //!
 //! Does not: replace a dropped estimate (no smoothing: the kept values are
-//! the cells' own), look across frames, or judge the paper's estimator,
-//! which the simulator keeps as the paper describes it.
+//! the cells' own), look across frames, or choose the estimators it is
+//! applied to (the simulator applies it to all but the paper's, which it
+//! keeps as the paper describes it).
 
 /// Parameters of the neighbour test.
 #[derive(Clone, Debug, PartialEq)]
