@@ -9,7 +9,7 @@
 //! indented `key: value` lines; `#` starts a comment to the end of the line.
 //! Keys: `description`, `enabled`, `range`, `lock-range`, `term` (Triangle,
 //! Trapezoid, Rectangle, optional trailing height 1.0), `aggregation`
-//! (Maximum), `defuzzifier` (`Centroid [RESOLUTION]`, default 1000), `default`,
+//! (Maximum), `defuzzifier` (`Centroid [RESOLUTION]`, default 1000, at most [`MAX_RESOLUTION`]), `default`,
 //! `lock-previous` (true or false), `conjunction` (Minimum), `disjunction` (Maximum),
 //! `implication` (Minimum), `activation` (General), `rule`. Rules:
 //! `if A then OUT is TERM`, where `A` is built from `VAR is TERM`, `and`,
@@ -21,6 +21,12 @@
 
 use crate::engine::{Shape, Term};
 use crate::NavError;
+
+/// The largest centroid resolution accepted: an evaluation samples the
+/// output range this many times (1000 by default, about 10 µs per
+/// evaluation; at this limit about 1 ms), so a larger one would let a rule
+/// file stall the controller.
+pub const MAX_RESOLUTION: usize = 100_000;
 
 /// A parsed FLL document.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,7 +77,8 @@ pub struct FllOutput {
     pub range: (f64, f64),
     /// `lock-range:`: clip the output to the range.
     pub lock_range: bool,
-    /// Centroid resolution (`defuzzifier: Centroid N`, default 1000).
+    /// Centroid resolution (`defuzzifier: Centroid N`, default 1000, at
+    /// most [`MAX_RESOLUTION`]).
     pub resolution: usize,
     /// `default:` value when no rule fires (default NaN, as fuzzylite).
     pub default: f64,
@@ -510,7 +517,16 @@ pub fn parse(text: &str) -> Result<FllEngine, NavError> {
                         ["Centroid", n] => {
                             v.resolution = n.parse::<usize>().ok().filter(|r| *r > 0).ok_or_else(|| {
                                 err(line, format!("expected a positive integer resolution, found '{n}'"))
-                            })?
+                            })?;
+                            if v.resolution > MAX_RESOLUTION {
+                                return Err(err(
+                                    line,
+                                    format!(
+                                        "centroid resolution {} exceeds the limit {MAX_RESOLUTION} (each evaluation samples the output that many times)",
+                                        v.resolution
+                                    ),
+                                ));
+                            }
                         }
                         _ => {
                             return Err(err(

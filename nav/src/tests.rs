@@ -392,6 +392,28 @@ fn from_fll_rejects_bad_rule_bases_with_line_numbers() {
         Controller::from_fll(&text),
         Err(NavError::Parse { .. })
     ));
+    // A centroid resolution that would stall every evaluation is refused,
+    // naming its line; the limit itself is accepted.
+    let line = PAPER_FLL
+        .lines()
+        .position(|l| l.contains("defuzzifier: Centroid 1000"))
+        .expect("defuzzifier line")
+        + 1;
+    for huge in ["100001", "4294967296", "9223372036854775807"] {
+        let text = PAPER_FLL.replace("Centroid 1000", &format!("Centroid {huge}"));
+        match Controller::from_fll(&text) {
+            Err(NavError::Parse { line: l, message }) => {
+                assert_eq!(l, line, "{message}");
+                assert!(message.contains("exceeds the limit"), "{message}");
+            }
+            other => panic!("resolution {huge}: {other:?}"),
+        }
+    }
+    let at_limit = PAPER_FLL.replace(
+        "Centroid 1000",
+        &format!("Centroid {}", crate::fll::MAX_RESOLUTION),
+    );
+    assert!(Controller::from_fll(&at_limit).is_ok());
 }
 
 #[test]
