@@ -411,7 +411,7 @@ fn from_fll_rejects_bad_rule_bases_with_line_numbers() {
     }
     let at_limit = PAPER_FLL.replace(
         "Centroid 1000",
-        &format!("Centroid {}", crate::fll::MAX_RESOLUTION),
+        &format!("Centroid {}", fll::MAX_RESOLUTION),
     );
     assert!(Controller::from_fll(&at_limit).is_ok());
 }
