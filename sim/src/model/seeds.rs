@@ -18,9 +18,11 @@ pub fn splitmix64(mut x: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// FNV-1a hash of a stream name.
-fn fnv1a(name: &str) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+/// The 64-bit FNV-1a hash of `bytes` (Fowler, Noll, Vo): the one stable
+/// hash of names and texts (stream names here, campaign run ids, the
+/// recording's layout ids).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3)
     })
 }
@@ -28,7 +30,7 @@ fn fnv1a(name: &str) -> u64 {
 /// The 64-bit seed of stream `name` under `master`, further split by `index`
 /// (e.g. the frame number), so per-frame noise needs no shared state.
 pub fn stream_seed(master: u64, name: &str, index: u64) -> u64 {
-    splitmix64(splitmix64(master ^ fnv1a(name)) ^ splitmix64(index.wrapping_add(1)))
+    splitmix64(splitmix64(master ^ fnv1a(name.as_bytes())) ^ splitmix64(index.wrapping_add(1)))
 }
 
 /// A generator for stream `name` of `master`.

@@ -595,18 +595,15 @@ fn height_scale(world: &worlds::World, h: HeightRange) -> (rerun::Boxes3D, rerun
 }
 
 /// Deterministic blueprint ids: a fixed prefix, version-4 and variant bits
-/// set so the viewer parses them, and the 64-bit FNV-1a hash of `key`.
+/// set so the viewer parses them, and the 64-bit FNV-1a hash of `key` (a
+/// view's class and name, or a container's name): the same in every
+/// recording and every version of the layout, so a viewer's remembered
+/// state for an id always belongs to a view of that class.
 fn blueprint_uuid(key: &str) -> [u8; 16] {
-    // A fixed 8-byte prefix and the 64-bit FNV-1a hash of the key.
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in key.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
     let mut id = [
         0x51, 0x6d, 0x72, 0x65, 0x63, 0x6f, 0x40, 0x72, 0, 0, 0, 0, 0, 0, 0, 0,
     ];
-    id[8..].copy_from_slice(&h.to_be_bytes());
+    id[8..].copy_from_slice(&crate::model::seeds::fnv1a(key.as_bytes()).to_be_bytes());
     // RFC 4122 variant bits, as the viewer's other ids have.
     id[8] = (id[8] & 0x3f) | 0x80;
     id
@@ -631,13 +628,6 @@ struct LayoutWriter {
 }
 
 impl LayoutWriter {
-    /// The id of the view or container `key` (its class and name): the same
-    /// in every recording and every version of the layout, so a viewer's
-    /// remembered state for an id always belongs to a view of that class.
-    fn id(&mut self, key: &str) -> [u8; 16] {
-        blueprint_uuid(key)
-    }
-
     /// A view of `class` ("3D", "2D", "TimeSeries", "TextDocument") on
     /// `origin` and everything under it, with view properties
     /// `(archetype name, archetype)`. Returns its blueprint path.
@@ -661,7 +651,10 @@ impl LayoutWriter {
         contents: &str,
         props: &[(&str, &dyn rerun::AsComponents)],
     ) -> rerun::RecordingStreamResult<String> {
-        let path = format!("view/{}", uuid_string(self.id(&format!("{class}/{name}"))));
+        let path = format!(
+            "view/{}",
+            uuid_string(blueprint_uuid(&format!("{class}/{name}")))
+        );
         self.rec.log(
             format!("{path}/ViewContents"),
             &bp::ViewContents::new([bpc::QueryExpression(contents.into())]),
@@ -708,7 +701,7 @@ impl LayoutWriter {
         children: &[String],
         shares: &[f32],
     ) -> rerun::RecordingStreamResult<[u8; 16]> {
-        let id = self.id(&format!("container/{name}"));
+        let id = blueprint_uuid(&format!("container/{name}"));
         let mut c = bp::ContainerBlueprint::new(kind)
             .with_display_name(rerun::components::Name(name.into()))
             .with_contents(

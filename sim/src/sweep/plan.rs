@@ -64,16 +64,9 @@ impl PlannedRun {
     }
 }
 
-/// FNV-1a over bytes.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3)
-    })
-}
-
 /// A stable 64-bit hash of text.
 pub fn hash_text(text: &str) -> u64 {
-    splitmix64(fnv1a(text.as_bytes()))
+    splitmix64(crate::model::seeds::fnv1a(text.as_bytes()))
 }
 
 /// Seeds with `runs_per_point` stay below 2^53, so every JSON reader keeps
