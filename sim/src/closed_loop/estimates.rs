@@ -17,7 +17,7 @@ use glam::DVec3;
 use crate::model::camera::Camera;
 use crate::model::rover::AttitudeReading;
 use crate::model::truth::GroundTruth;
-use crate::scenario::{Estimator, Scenario};
+use crate::scenario::Scenario;
 
 use super::{lap, EstimateRow};
 
@@ -148,14 +148,6 @@ pub(super) fn estimate_rows(
                     )
                 })
                 .unwrap_or(f64::NAN);
-            let slope = match sc.vision.estimator {
-                Estimator::Paper => paper,
-                Estimator::Perspective => persp,
-                Estimator::Bands => bands,
-                Estimator::Vanishing => vanishing,
-                // Truth rows come from `truth_rows`; never reached.
-                Estimator::Truth => f64::NAN,
-            };
             let t = Instant::now();
             let (truth_rad, range_m) = truth
                 .slope_at_pixel(camera, c.u_px, c.v_px)
@@ -169,7 +161,8 @@ pub(super) fn estimate_rows(
                 u_px: c.u_px,
                 v_px: c.v_px,
                 image_angle_rad: c.angle_rad,
-                slope_rad: slope,
+                // Set below, after the neighbour test.
+                slope_rad: f64::NAN,
                 paper_slope_rad: paper,
                 perspective_slope_rad: persp,
                 bands_slope_rad: bands,
@@ -182,13 +175,18 @@ pub(super) fn estimate_rows(
         })
         .collect();
     drop_inconsistent_slopes(sc, &mut rows);
+    // The controller's slope is its estimator's column (truth runs take
+    // their rows from `truth_rows` instead).
+    let used = super::rows::pick(sc.vision.estimator);
+    for r in &mut rows {
+        r.slope_rad = used(r);
+    }
     rows
 }
 
 /// The neighbour test ([`vision::consistency`]) on each of the project's
 /// estimators' slopes in one frame's rows, each estimator's grid on its own;
-/// the paper's estimator is left as the paper has it. The controller's
-/// `slope_rad` follows its estimator's column.
+/// the paper's estimator is left as the paper has it.
 fn drop_inconsistent_slopes(sc: &Scenario, rows: &mut [EstimateRow]) {
     let params = vision::ConsistencyParams {
         threshold: sc.vision.neighbour_threshold,
@@ -218,14 +216,6 @@ fn drop_inconsistent_slopes(sc: &Scenario, rows: &mut [EstimateRow]) {
                 *column(r) = grid[r.row * nc + r.col];
             }
         }
-    }
-    for r in rows.iter_mut() {
-        r.slope_rad = match sc.vision.estimator {
-            Estimator::Perspective => r.perspective_slope_rad,
-            Estimator::Bands => r.bands_slope_rad,
-            Estimator::Vanishing => r.vanishing_slope_rad,
-            Estimator::Paper | Estimator::Truth => r.slope_rad,
-        };
     }
 }
 
