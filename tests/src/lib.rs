@@ -186,3 +186,21 @@ pub fn frames_along_drive(
         })
         .collect()
 }
+
+/// Count, correlation, least-squares slope of estimate on truth, and mean
+/// and std (population) of estimate − truth, of (truth, estimate) pairs.
+pub fn pair_stats(p: &[(f64, f64)]) -> (usize, f64, f64, f64, f64) {
+    let n = p.len() as f64;
+    let mt = p.iter().map(|x| x.0).sum::<f64>() / n;
+    let me = p.iter().map(|x| x.1).sum::<f64>() / n;
+    let (mut stt, mut see, mut ste) = (0.0, 0.0, 0.0);
+    for &(t, e) in p {
+        stt += (t - mt) * (t - mt);
+        see += (e - me) * (e - me);
+        ste += (t - mt) * (e - me);
+    }
+    let errs: Vec<f64> = p.iter().map(|x| x.1 - x.0).collect();
+    let m = errs.iter().sum::<f64>() / n;
+    let var = errs.iter().map(|e| (e - m) * (e - m)).sum::<f64>() / n;
+    (p.len(), ste / (stt * see).sqrt(), ste / stt, m, var.sqrt())
+}

@@ -17,7 +17,7 @@
 
 use std::collections::HashMap;
 
-use tests::{out_dir, run_scenario_with, Csv};
+use tests::{out_dir, pair_stats, run_scenario_with, Csv};
 
 type Key = (u64, u64, u64);
 
@@ -32,13 +32,6 @@ fn by_cell(csv: &Csv, cols: &[&str]) -> HashMap<Key, Vec<f64>> {
             )
         })
         .collect()
-}
-
-fn error_std(pairs: &[(f64, f64)]) -> f64 {
-    let n = pairs.len() as f64;
-    let e: Vec<f64> = pairs.iter().map(|(t, v)| v - t).collect();
-    let m = e.iter().sum::<f64>() / n;
-    (e.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n).sqrt()
 }
 
 #[test]
@@ -97,7 +90,7 @@ fn the_neighbour_test_drops_outliers_keeps_steep_ground_and_changes_no_value() {
             dropped += 1;
         }
     }
-    let (std_on, std_off) = (error_std(&pairs_on), error_std(&pairs_off));
+    let (std_on, std_off) = (pair_stats(&pairs_on).4, pair_stats(&pairs_off).4);
     let msg = format!(
         "bands: {kept} kept, {dropped} dropped; steeper than 10 deg: {steep_kept} of {steep_all} \
          kept; error std {std_on:.3} deg with the test, {std_off:.3} without"

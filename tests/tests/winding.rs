@@ -18,7 +18,7 @@
 //! One run serves every check: the drive is scripted, so the estimator in
 //! use does not change the path, and every row carries every estimate.
 
-use tests::{out_dir, run_scenario, Csv};
+use tests::{out_dir, pair_stats, run_scenario, Csv};
 
 fn acc(s: &serde_json::Value, est: &str, k: &str) -> f64 {
     s["accuracy_by_estimator"][est][k]
@@ -126,7 +126,7 @@ fn winding_drive_vanishing_matches_bands_and_meets_the_targets_across_the_bands(
         .map(|((_, tr), e)| (*tr, *e))
         .filter(|(tr, e)| tr.is_finite() && e.is_finite())
         .collect();
-    let (n, r, fit, mean, std) = stats(&pairs);
+    let (n, r, fit, mean, std) = pair_stats(&pairs);
     let msg =
         format!("across the bands: n {n}, r {r:.3}, fit {fit:.3}, mean {mean:.2}, std {std:.2}");
     eprintln!("vanishing {msg}");
@@ -135,24 +135,6 @@ fn winding_drive_vanishing_matches_bands_and_meets_the_targets_across_the_bands(
     assert!((0.9..=1.1).contains(&fit), "{msg}");
     assert!(mean.abs() <= 0.5, "{msg}");
     assert!(std <= 2.0, "{msg}");
-}
-
-/// Count, correlation, least-squares slope of estimate on truth, and mean
-/// and std (population) of estimate − truth, of (truth, estimate) pairs.
-fn stats(p: &[(f64, f64)]) -> (usize, f64, f64, f64, f64) {
-    let n = p.len() as f64;
-    let mt = p.iter().map(|x| x.0).sum::<f64>() / n;
-    let me = p.iter().map(|x| x.1).sum::<f64>() / n;
-    let (mut stt, mut see, mut ste) = (0.0, 0.0, 0.0);
-    for &(t, e) in p {
-        stt += (t - mt) * (t - mt);
-        see += (e - me) * (e - me);
-        ste += (t - mt) * (e - me);
-    }
-    let errs: Vec<f64> = p.iter().map(|x| x.1 - x.0).collect();
-    let m = errs.iter().sum::<f64>() / n;
-    let var = errs.iter().map(|e| (e - m) * (e - m)).sum::<f64>() / n;
-    (p.len(), ste / (stt * see).sqrt(), ste / stt, m, var.sqrt())
 }
 
 #[test]
