@@ -52,7 +52,18 @@
 //!   required for the connection: the snow just in front of the camera can be
 //!   smooth at the striation scale) (the ground-plane assumption of appearance-based
 //!   obstacle detection, I. Ulrich, I. Nourbakhsh, "Appearance-based obstacle
-//!   detection with monocular color vision", AAAI 2000).
+//!   detection with monocular color vision", AAAI 2000). Without a horizon
+//!   (a photograph) each block column is also scanned upwards, as Ulrich
+//!   and Nourbakhsh scan pixel columns: from the column's lowest connected
+//!   block, blocks are kept up to the first block of a barrier: a region of
+//!   blocks that are not ground-like and that spans at least
+//!   `barrier_min_width` of the frame's width (a dark ridge or a treeline
+//!   across the view; a rock on the snow is too narrow to be one). A region
+//!   that is connected to the ground only round the side, such as a cloud
+//!   deck above a dark ridge that a near hill hides at one edge of the
+//!   frame, is then kept only in the columns where no barrier lies between
+//!   it and the ground below. The cost is ground seen beyond a barrier, so
+//!   with the horizon known the scan is not applied.
 //! * **Horizon** (closed loop only): a ray at or above the horizon cannot hit
 //!   level ground near the rover, so every pixel above the horizon line, and
 //!   within `horizon_margin_px` below it, is excluded (the horizon of a
@@ -186,6 +197,16 @@ pub struct TerrainMaskParams {
     pub smooth_margin_px: f64,
     /// Keep only regions 4-connected to the bottom block row.
     pub require_bottom_connected: bool,
+    /// Without a horizon, also keep in each block column only the run of
+    /// ground blocks that starts at the column's lowest bottom-connected
+    /// block and ends at the first barrier block (the column scan of the
+    /// module doc). Ignored when the horizon is given: the horizon cue then
+    /// bounds the ground.
+    pub column_scan_without_horizon: bool,
+    /// A non-ground region is a barrier to the column scan when it spans at
+    /// least this fraction of the frame's width (a ridge or a treeline; a
+    /// rock on the snow is not), in [0, 1].
+    pub barrier_min_width: f64,
     /// Pixels closer than this below the horizon are excluded too, pixels.
     pub horizon_margin_px: f64,
 }
@@ -206,6 +227,8 @@ impl TerrainMaskParams {
             relative_texture: 0.1,
             smooth_margin_px: width as f64 * 0.02,
             require_bottom_connected: true,
+            column_scan_without_horizon: true,
+            barrier_min_width: 0.125,
             horizon_margin_px: 0.0,
         }
     }
@@ -378,11 +401,15 @@ pub fn terrain_mask(
     // horizon): the snow just in front of the rover may be smooth at the
     // striation scale; texture is required afterwards.
     let ground: Vec<bool> = (0..nb).map(|k| ok_colour[k] && ok_horizon[k]).collect();
-    let connected = if params.require_bottom_connected {
+    let mut connected = if params.require_bottom_connected {
         bottom_connected(&ground, bw, bh)
     } else {
-        ground
+        ground.clone()
     };
+    if params.column_scan_without_horizon && cues.horizon.is_none() {
+        let barrier = wide_regions(&ground, bw, bh, params.barrier_min_width);
+        column_scan(&barrier, &mut connected, bw, bh);
+    }
     let kept: Vec<bool> = (0..nb).map(|k| connected[k] && ok_texture[k]).collect();
 
     let mut mask = vec![0u8; w * h];
@@ -474,6 +501,77 @@ fn box_mean(v: &[f32], bw: usize, bh: usize, win: usize) -> Vec<f32> {
         }
     }
     out
+}
+
+/// The blocks that are not `ground` and belong to a 4-connected region of
+/// such blocks spanning at least `min_width` of the `bw` block columns.
+fn wide_regions(ground: &[bool], bw: usize, bh: usize, min_width: f64) -> Vec<bool> {
+    let mut label = vec![u32::MAX; ground.len()];
+    let mut wide = vec![false; ground.len()];
+    let need = (min_width.clamp(0.0, 1.0) * bw as f64).ceil() as usize;
+    let mut stack = Vec::new();
+    let mut members = Vec::new();
+    for start in 0..ground.len() {
+        if ground[start] || label[start] != u32::MAX {
+            continue;
+        }
+        label[start] = start as u32;
+        stack.push(start);
+        members.clear();
+        let (mut x0, mut x1) = (usize::MAX, 0);
+        while let Some(k) = stack.pop() {
+            members.push(k);
+            let (x, y) = (k % bw, k / bw);
+            (x0, x1) = (x0.min(x), x1.max(x));
+            let mut visit = |j: usize| {
+                if !ground[j] && label[j] == u32::MAX {
+                    label[j] = start as u32;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(k - 1);
+            }
+            if x + 1 < bw {
+                visit(k + 1);
+            }
+            if y > 0 {
+                visit(k - bw);
+            }
+            if y + 1 < bh {
+                visit(k + bw);
+            }
+        }
+        if x1 + 1 - x0 >= need.max(1) {
+            for &k in &members {
+                wide[k] = true;
+            }
+        }
+    }
+    wide
+}
+
+/// Keeps, in each column of `kept`, only the blocks from the column's
+/// lowest kept block up to its first `barrier` block above that: everything
+/// from the barrier up is dropped.
+fn column_scan(barrier: &[bool], kept: &mut [bool], bw: usize, bh: usize) {
+    for x in 0..bw {
+        let mut started = false;
+        let mut ended = false;
+        for y in (0..bh).rev() {
+            let k = y * bw + x;
+            if ended {
+                kept[k] = false;
+            } else if started {
+                if barrier[k] {
+                    ended = true;
+                    kept[k] = false;
+                }
+            } else if kept[k] {
+                started = true;
+            }
+        }
+    }
 }
 
 /// The cells of `cand` 4-connected (through candidate cells) to the bottom row.
@@ -602,6 +700,58 @@ mod tests {
         let (m, _, _) = terrain_mask(&gray, &bp, &cues, &p, false);
         assert_eq!(m[110 * w + 20], 0);
         assert_eq!(m[110 * w + 140], 1);
+    }
+
+    #[test]
+    fn column_scan_stops_at_a_wide_dark_band_but_not_at_a_rock() {
+        let (w, h) = (160usize, 120usize);
+        // Striated bright texture everywhere (clouds above, snow below), a
+        // dark ridge across columns 40..160 at rows 40..50 (a near hill
+        // hides its left end), and a small dark rock at 60..76 x 80..92.
+        let gray = GrayImage::from_fn(w as u32, h as u32, |x, y| {
+            let v = if (40..50).contains(&y) && x >= 40
+                || (60..76).contains(&x) && (80..92).contains(&y)
+            {
+                40.0
+            } else {
+                170.0 + 30.0 * ((y as f64) * 0.6).sin()
+            };
+            image::Luma([v as u8])
+        });
+        let bp = crate::bandpass::dog(
+            gray.as_raw(),
+            w,
+            h,
+            &crate::BandPassParams::for_size(w as u32, h as u32),
+        );
+        let p = TerrainMaskParams::for_size(w as u32, h as u32);
+        let (m, _, _) = terrain_mask(&gray, &bp, &FrameCues::default(), &p, false);
+        let at = |x: usize, y: usize| m[y * w + x];
+        // Connected round the ridge's left end, but cut off above it.
+        assert_eq!(at(120, 20), 0, "cloud above the ridge kept");
+        assert_eq!(at(10, 20), 1, "texture above the hidden end dropped");
+        // The rock is no barrier: the snow beyond it stays.
+        assert_eq!(at(68, 70), 1, "snow beyond the rock dropped");
+        assert_eq!(at(68, 86), 0, "rock kept");
+        // Without the scan the cloud is kept (connected round the side).
+        let off = TerrainMaskParams {
+            column_scan_without_horizon: false,
+            ..p.clone()
+        };
+        let (m, _, _) = terrain_mask(&gray, &bp, &FrameCues::default(), &off, false);
+        assert_eq!(m[20 * w + 120], 1, "cloud not connected round the side");
+        // A barrier must span `barrier_min_width` of the frame: the ridge
+        // spans 3/4 of it, so at 0.8 it no longer counts.
+        let narrow = TerrainMaskParams {
+            barrier_min_width: 0.8,
+            ..p
+        };
+        let (m, _, _) = terrain_mask(&gray, &bp, &FrameCues::default(), &narrow, false);
+        assert_eq!(
+            m[20 * w + 120],
+            1,
+            "a ridge of 3/4 the width is a barrier at 0.8"
+        );
     }
 
     #[test]
