@@ -278,15 +278,16 @@ pub fn terrain_mask(
     let mut s_energy = vec![0f32; nb];
     let mut count = vec![0u32; nb];
     let g = gray.as_raw();
-    for y in 0..h {
-        let by = y / b;
-        let row = &g[y * w..(y + 1) * w];
-        let brow = &bp[y * w..(y + 1) * w];
-        for (bx, (gc, ec)) in row.chunks(b).zip(brow.chunks(b)).enumerate() {
-            let k = by * bw + bx;
-            s_gray[k] += gc.iter().map(|&v| v as u32).sum::<u32>();
-            s_energy[k] += ec.iter().map(|v| v.abs()).sum::<f32>();
-            count[k] += gc.len() as u32;
+    for (y, (row, brow)) in g.chunks_exact(w).zip(bp.chunks_exact(w)).enumerate() {
+        let blocks = (y / b) * bw..(y / b + 1) * bw;
+        let cells = s_gray[blocks.clone()]
+            .iter_mut()
+            .zip(&mut s_energy[blocks.clone()])
+            .zip(&mut count[blocks]);
+        for (((sg, se), n), (gc, ec)) in cells.zip(row.chunks(b).zip(brow.chunks(b))) {
+            *sg += gc.iter().map(|&v| v as u32).sum::<u32>();
+            *se += ec.iter().map(|v| v.abs()).sum::<f32>();
+            *n += gc.len() as u32;
         }
     }
     let rgb = cues
@@ -412,26 +413,20 @@ pub fn terrain_mask(
     }
     let kept: Vec<bool> = (0..nb).map(|k| connected[k] && ok_texture[k]).collect();
 
+    // Blocks to pixels: the first row of each block row, copied down.
     let mut mask = vec![0u8; w * h];
-    for y in 0..h {
-        let by = y / b;
-        let row = &mut mask[y * w..(y + 1) * w];
-        for (x, m) in row.iter_mut().enumerate() {
-            *m = u8::from(kept[by * bw + x / b]);
+    for (by, rows) in mask.chunks_mut(b * w).enumerate() {
+        let (first, rest) = rows.split_at_mut(w);
+        for (bx, run) in first.chunks_mut(b).enumerate() {
+            run.fill(u8::from(kept[by * bw + bx]));
+        }
+        for row in rest.chunks_mut(w) {
+            row.copy_from_slice(first);
         }
     }
     if let Some(hz) = cues.horizon {
         // Exact line at pixel level (blocks are coarse).
-        for y in 0..h {
-            for x in 0..w {
-                let i = y * w + x;
-                if mask[i] != 0
-                    && hz.ground_side_px(x as f64 + 0.5, y as f64 + 0.5) < params.horizon_margin_px
-                {
-                    mask[i] = 0;
-                }
-            }
-        }
+        cut_off_ground(&mut mask, w, &hz, params.horizon_margin_px);
     }
     let maps = want_maps.then(|| CueMaps {
         colour: block_image(&ok_colour, bw, b, w, h),
@@ -440,6 +435,42 @@ pub fn terrain_mask(
         connected: block_image(&connected, bw, b, w, h),
     });
     (mask, dark, maps)
+}
+
+/// Clears the pixels of the row-major `w`-wide `mask` that lie less than
+/// `margin_px` on the ground side of `hz`. Along a row the signed distance is
+/// a rounded linear function of u, hence monotone in x: the cleared pixels
+/// form one run at the start or the end of the row, found by bisection on
+/// the same expression, so the result is that of testing every pixel.
+fn cut_off_ground(mask: &mut [u8], w: usize, hz: &Horizon, margin_px: f64) {
+    if w == 0 {
+        return;
+    }
+    let off = |x: usize, y: usize| hz.ground_side_px(x as f64 + 0.5, y as f64 + 0.5) < margin_px;
+    for (y, row) in mask.chunks_mut(w).enumerate() {
+        let first = off(0, y);
+        match (first, off(w - 1, y)) {
+            (false, false) => {}
+            (true, true) => row.fill(0),
+            _ => {
+                // The first x whose predicate differs from x = 0's.
+                let (mut lo, mut hi) = (0, w - 1);
+                while hi - lo > 1 {
+                    let mid = lo + (hi - lo) / 2;
+                    if off(mid, y) == first {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                if first {
+                    row[..hi].fill(0);
+                } else {
+                    row[hi..].fill(0);
+                }
+            }
+        }
+    }
 }
 
 fn blank_maps(w: u32, h: u32) -> CueMaps {
@@ -481,23 +512,29 @@ fn percentile_u8(hist: &[u64; 256], q: f64) -> u8 {
 /// Mean over a `win`×`win` window (clipped at the borders) of a `bw`×`bh`
 /// grid, by a summed-area table.
 fn box_mean(v: &[f32], bw: usize, bh: usize, win: usize) -> Vec<f32> {
-    let mut sat = vec![0f64; (bw + 1) * (bh + 1)];
-    for y in 0..bh {
+    if bw == 0 || bh == 0 {
+        return Vec::new();
+    }
+    let sw = bw + 1;
+    let mut sat = vec![0f64; sw * (bh + 1)];
+    for (y, vrow) in v.chunks_exact(bw).take(bh).enumerate() {
+        let (done, next) = sat.split_at_mut((y + 1) * sw);
+        let (prev, cur) = (&done[y * sw..], &mut next[..sw]);
         for x in 0..bw {
-            sat[(y + 1) * (bw + 1) + x + 1] =
-                v[y * bw + x] as f64 + sat[y * (bw + 1) + x + 1] + sat[(y + 1) * (bw + 1) + x]
-                    - sat[y * (bw + 1) + x];
+            cur[x + 1] = vrow[x] as f64 + prev[x + 1] + cur[x] - prev[x];
         }
     }
     let (lo, hi) = (win / 2, win - win / 2);
+    let cols: Vec<(usize, usize)> = (0..bw)
+        .map(|x| (x.saturating_sub(lo), (x + hi).min(bw)))
+        .collect();
     let mut out = vec![0f32; bw * bh];
-    for y in 0..bh {
+    for (y, orow) in out.chunks_exact_mut(bw).enumerate() {
         let (y0, y1) = (y.saturating_sub(lo), (y + hi).min(bh));
-        for x in 0..bw {
-            let (x0, x1) = (x.saturating_sub(lo), (x + hi).min(bw));
-            let s = sat[y1 * (bw + 1) + x1] - sat[y0 * (bw + 1) + x1] - sat[y1 * (bw + 1) + x0]
-                + sat[y0 * (bw + 1) + x0];
-            out[y * bw + x] = (s / ((y1 - y0) * (x1 - x0)) as f64) as f32;
+        let (r0, r1) = (&sat[y0 * sw..(y0 + 1) * sw], &sat[y1 * sw..(y1 + 1) * sw]);
+        for (o, &(x0, x1)) in orow.iter_mut().zip(&cols) {
+            let s = r1[x1] - r0[x1] - r1[x0] + r0[x0];
+            *o = (s / ((y1 - y0) * (x1 - x0)) as f64) as f32;
         }
     }
     out
@@ -700,6 +737,47 @@ mod tests {
         let (m, _, _) = terrain_mask(&gray, &bp, &cues, &p, false);
         assert_eq!(m[110 * w + 20], 0);
         assert_eq!(m[110 * w + 140], 1);
+    }
+
+    #[test]
+    fn horizon_cut_matches_the_per_pixel_test() {
+        let (w, h) = (97usize, 61usize);
+        // A mask with holes, so a wrong run also shows on zeros.
+        let start: Vec<u8> = (0..w * h).map(|i| u8::from((i * 7919) % 13 != 0)).collect();
+        let (mut cut_rows, mut cleared) = (0, 0);
+        for k in 0..80 {
+            // Lines of every tilt, both ground sides, some exactly on pixel
+            // centres (k % 4 == 0 with a = 0 or b = 0).
+            let t = k as f64 * std::f64::consts::PI / 40.0;
+            let hz = Horizon {
+                a: t.sin(),
+                b: t.cos(),
+                c: -(t.sin() * 48.5 + t.cos() * 30.5) + (k % 7) as f64 - 3.0,
+            };
+            let margin = 0.5 * (k % 3) as f64;
+            let mut m = start.clone();
+            cut_off_ground(&mut m, w, &hz, margin);
+            for y in 0..h {
+                let mut seen = (false, false);
+                for x in 0..w {
+                    let i = y * w + x;
+                    let off = hz.ground_side_px(x as f64 + 0.5, y as f64 + 0.5) < margin;
+                    let want = if off { 0 } else { start[i] };
+                    assert_eq!(m[i], want, "line {k}: pixel ({x}, {y})");
+                    cleared += usize::from(off && start[i] != 0);
+                    if off {
+                        seen.0 = true;
+                    } else {
+                        seen.1 = true;
+                    }
+                }
+                cut_rows += usize::from(seen.0 && seen.1);
+            }
+        }
+        assert!(
+            cut_rows > 1000 && cleared > 50_000,
+            "{cut_rows} rows cross a line, {cleared} pixels cleared"
+        );
     }
 
     #[test]
