@@ -22,6 +22,7 @@
 //!
 //! Does not: threshold or normalise contrast (Canny's thresholds are adaptive).
 
+use crate::scratch;
 use image::GrayImage;
 
 /// Parameters of the difference-of-Gaussians band-pass.
@@ -109,7 +110,7 @@ fn conv_col(src: &[f32], w: usize, h: usize, y: usize, k: &[f32], out: &mut [f32
 
 /// Separable Gaussian blur of an `f32` image, replicated borders.
 pub fn gaussian_blur(src: &[f32], w: usize, h: usize, k: &[f32]) -> Vec<f32> {
-    let mut tmp = vec![0.0f32; w * h];
+    let mut tmp = scratch::f32_filled(w * h, 0.0);
     if w == 0 || h == 0 {
         return tmp;
     }
@@ -122,10 +123,11 @@ pub fn gaussian_blur(src: &[f32], w: usize, h: usize, k: &[f32]) -> Vec<f32> {
         padded[r + w..].fill(row[w - 1]);
         conv_row(&padded, k, &mut tmp[y * w..(y + 1) * w]);
     }
-    let mut out = vec![0.0f32; w * h];
+    let mut out = scratch::f32_filled(w * h, 0.0);
     for (y, o) in out.chunks_exact_mut(w).enumerate() {
         conv_col(&tmp, w, h, y, k, o);
     }
+    scratch::give_f32(tmp);
     out
 }
 
@@ -176,16 +178,20 @@ fn dog_decimated(
     f: usize,
     sigma_rem: f64,
 ) -> Vec<f32> {
-    let src: Vec<f32> = gray.iter().map(|&p| p as f32).collect();
+    let mut src = scratch::f32_filled(w * h, 0.0);
+    for (s, &p) in src.iter_mut().zip(gray) {
+        *s = p as f32;
+    }
     let mut low = gaussian_blur(
         &src,
         w,
         h,
         &half_kernel(params.sigma_low_px, params.truncate_sigmas),
     );
+    scratch::give_f32(src);
     // f×f block means, replicated borders for partial blocks.
     let (dw, dh) = (w.div_ceil(f), h.div_ceil(f));
-    let mut dec = vec![0.0f32; dw * dh];
+    let mut dec = scratch::f32_filled(dw * dh, 0.0);
     let mut colsum = vec![0.0f32; w];
     let inv = 1.0 / (f * f) as f32;
     for by in 0..dh {
@@ -210,6 +216,7 @@ fn dog_decimated(
         dh,
         &half_kernel(sigma_rem, params.truncate_sigmas),
     );
+    scratch::give_f32(dec);
     // Bilinear interpolation back; block i is centred on full-res pixel
     // coordinate f·i + (f - 1) / 2.
     let coord = |x: usize, n: usize| -> (usize, usize, f32) {
@@ -237,6 +244,7 @@ fn dog_decimated(
             *l -= u;
         }
     }
+    scratch::give_f32(high);
     low
 }
 
@@ -250,8 +258,8 @@ fn dog_direct(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f
     let (rl, rh) = (k_low.len() - 1, k_high.len() - 1);
     let r = rl.max(rh);
     // Horizontal passes.
-    let mut tl = vec![0.0f32; w * h];
-    let mut th = vec![0.0f32; w * h];
+    let mut tl = scratch::f32_filled(w * h, 0.0);
+    let mut th = scratch::f32_filled(w * h, 0.0);
     let mut padded = vec![0.0f32; w + 2 * r];
     let mut sum = vec![0.0f32; w];
     for y in 0..h {
@@ -288,7 +296,7 @@ fn dog_direct(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f
         }
     }
     // Vertical passes, difference written directly.
-    let mut out = vec![0.0f32; w * h];
+    let mut out = scratch::f32_filled(w * h, 0.0);
     let mut tmp = vec![0.0f32; w];
     for (y, o) in out.chunks_exact_mut(w).enumerate() {
         conv_col(&tl, w, h, y, &k_low, o);
@@ -297,6 +305,8 @@ fn dog_direct(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f
             *a -= b;
         }
     }
+    scratch::give_f32(tl);
+    scratch::give_f32(th);
     out
 }
 

@@ -20,6 +20,7 @@
 //! gradient that merely falls off towards the border does not read as an
 //! edge line one pixel in from it.
 
+use crate::scratch;
 use image::GrayImage;
 
 /// Parameters of the Canny detector.
@@ -97,8 +98,8 @@ impl EdgeMap {
 
 /// Sobel gradients with replicated borders.
 fn sobel(src: &[f32], w: usize, h: usize) -> (Vec<f32>, Vec<f32>) {
-    let mut gx = vec![0.0f32; w * h];
-    let mut gy = vec![0.0f32; w * h];
+    let mut gx = scratch::f32_filled(w * h, 0.0);
+    let mut gy = scratch::f32_filled(w * h, 0.0);
     let mut s = vec![0.0f32; w];
     let mut d = vec![0.0f32; w];
     for y in 0..h {
@@ -138,11 +139,10 @@ pub fn canny(
         return out;
     }
     let (gx, gy) = sobel(src, w, h);
-    let mag: Vec<f32> = gx
-        .iter()
-        .zip(&gy)
-        .map(|(&a, &b)| (a * a + b * b).sqrt())
-        .collect();
+    let mut mag = scratch::f32_filled(w * h, 0.0);
+    for ((m, &a), &b) in mag.iter_mut().zip(&gx).zip(&gy) {
+        *m = (a * a + b * b).sqrt();
+    }
     // The border pixels keep their (replicated-border) magnitude: zeroing
     // it would make every pixel one in from the border a local maximum of a
     // gradient falling off towards the border, i.e. a false edge line along
@@ -190,7 +190,7 @@ pub fn canny(
 
     // Non-maximum suppression; state 1 = weak, 2 = strong.
     const TAN_22_5: f32 = 0.414_213_57;
-    let mut state = vec![0u8; w * h];
+    let mut state = scratch::u8_filled(w * h, 0);
     let mut stack = Vec::new();
     // Every NMS survivor, in raster order: the only pixels that can be edges.
     let mut candidates = Vec::new();
@@ -256,6 +256,10 @@ pub fn canny(
             });
         }
     }
+    scratch::give_f32(gx);
+    scratch::give_f32(gy);
+    scratch::give_f32(mag);
+    scratch::give_u8(state);
     out
 }
 

@@ -55,6 +55,7 @@ pub mod hough;
 pub mod mask;
 pub mod overlay;
 pub mod perspective;
+mod scratch;
 pub mod slope;
 pub mod synth;
 pub mod terrain;
@@ -340,6 +341,8 @@ fn run(
         edges: edges.to_image(w, h),
         cues: cue_maps,
     });
+    scratch::give_f32(bp);
+    scratch::give_u8(region);
     (est, stages)
 }
 

@@ -414,7 +414,7 @@ pub fn terrain_mask(
     let kept: Vec<bool> = (0..nb).map(|k| connected[k] && ok_texture[k]).collect();
 
     // Blocks to pixels: the first row of each block row, copied down.
-    let mut mask = vec![0u8; w * h];
+    let mut mask = crate::scratch::u8_filled(w * h, 0);
     for (by, rows) in mask.chunks_mut(b * w).enumerate() {
         let (first, rest) = rows.split_at_mut(w);
         for (bx, run) in first.chunks_mut(b).enumerate() {
