@@ -6,6 +6,11 @@
 //! paid a page fault and a kernel page clear for each 4 KiB of every plane:
 //! about 1500 faults per 640×480 frame.
 //!
+//! Buffers of at least [`MIN_POOLED`] elements that are not pooled still
+//! cost page faults once the allocator's `mmap` threshold has stayed low
+//! (it rises only when a large `mmap`ed block is freed), so every such
+//! buffer of a frame is pooled, whatever its size.
+//!
 //! Input: a length and a fill value. Output: a `Vec` of that length with
 //! every element set to the value, exactly as `vec![value; len]` gives it,
 //! taken from a small per-thread pool when one is there; `give_*` returns a
@@ -28,6 +33,7 @@ pub const MIN_POOLED: usize = 16 * 1024;
 thread_local! {
     static F32: RefCell<Vec<Vec<f32>>> = const { RefCell::new(Vec::new()) };
     static U8: RefCell<Vec<Vec<u8>>> = const { RefCell::new(Vec::new()) };
+    static U32: RefCell<Vec<Vec<u32>>> = const { RefCell::new(Vec::new()) };
 }
 
 fn take<T: Copy>(
@@ -77,6 +83,16 @@ pub fn f32_filled(len: usize, value: f32) -> Vec<f32> {
 /// `vec![value; len]` of `u8`, from the pool when possible.
 pub fn u8_filled(len: usize, value: u8) -> Vec<u8> {
     take(&U8, len, value)
+}
+
+/// `vec![value; len]` of `u32`, from the pool when possible.
+pub fn u32_filled(len: usize, value: u32) -> Vec<u32> {
+    take(&U32, len, value)
+}
+
+/// Returns a `u32` buffer to this thread's pool.
+pub fn give_u32(v: Vec<u32>) {
+    give(&U32, v)
 }
 
 /// Returns an `f32` buffer to this thread's pool.

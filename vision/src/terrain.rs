@@ -293,19 +293,22 @@ pub fn terrain_mask(
     let rgb = cues
         .rgb
         .filter(|im| im.width() as usize == w && im.height() as usize == h);
+    // Colour sums, three per block (empty without colour).
     let mut s_rgb = Vec::new();
     if let Some(im) = rgb {
-        s_rgb = vec![[0u32; 3]; nb];
-        let raw = im.as_raw();
-        for y in 0..h {
-            let by = y / b;
-            for (bx, c) in raw[y * w * 3..(y + 1) * w * 3].chunks(3 * b).enumerate() {
-                let acc = &mut s_rgb[by * bw + bx];
+        s_rgb = crate::scratch::u32_filled(3 * nb, 0);
+        for (y, row) in im.as_raw().chunks_exact(3 * w).enumerate() {
+            let blocks = &mut s_rgb[3 * (y / b) * bw..3 * (y / b + 1) * bw];
+            for (acc, c) in blocks.chunks_exact_mut(3).zip(row.chunks(3 * b)) {
+                let (mut r, mut gg, mut bb) = (0u32, 0u32, 0u32);
                 for px in c.chunks_exact(3) {
-                    acc[0] += px[0] as u32;
-                    acc[1] += px[1] as u32;
-                    acc[2] += px[2] as u32;
+                    r += px[0] as u32;
+                    gg += px[1] as u32;
+                    bb += px[2] as u32;
                 }
+                acc[0] += r;
+                acc[1] += gg;
+                acc[2] += bb;
             }
         }
     }
@@ -373,7 +376,7 @@ pub fn terrain_mask(
         let v = bright[k] as f64;
         let mut keep =
             p99 > 0 && v >= dark as f64 && v >= params.local_dark_fraction * reference[k] as f64;
-        if let Some(c) = s_rgb.get(k) {
+        if let Some(c) = s_rgb.get(3 * k..3 * k + 3) {
             let n = count[k].max(1) as f64;
             let (r, gg, bb) = (c[0] as f64 / n, c[1] as f64 / n, c[2] as f64 / n);
             let mx = r.max(gg).max(bb);
@@ -434,6 +437,7 @@ pub fn terrain_mask(
         horizon: block_image(&ok_horizon, bw, b, w, h),
         connected: block_image(&connected, bw, b, w, h),
     });
+    crate::scratch::give_u32(s_rgb);
     (mask, dark, maps)
 }
 
