@@ -73,7 +73,7 @@ fn vision_one(
         params,
         estimate: est,
         stages: st,
-    } = estimate_file(path, opts)?;
+    } = estimate_file(path, opts, stages.is_some())?;
     let img = &picture.image;
     let stem = path
         .file_stem()
@@ -97,7 +97,7 @@ fn vision_one(
         };
         save_image(&draw().into(), &target)?;
     }
-    if let Some(d) = stages {
+    if let (Some(d), Some(st)) = (stages, &st) {
         let d = if n == 1 {
             d.to_path_buf()
         } else {

@@ -98,7 +98,7 @@ pub const MIN_CELL_PX: u32 = 8;
 /// (`"auto"` or `"paper"`): decoding, the checks for bad input, the estimate.
 pub fn vision_file(path: &Path, mask: &str) -> Result<vision::FrameEstimate> {
     let opts = VisionOpts::parse(mask, None, "8x8")?;
-    let f = estimate_file(path, &opts)?;
+    let f = estimate_file(path, &opts, false)?;
     Ok(in_original_px(&f.estimate, &f.picture))
 }
 
@@ -110,8 +110,8 @@ pub struct FileEstimate {
     pub params: vision::EstimatorParams,
     /// The estimate, in working-resolution pixels.
     pub estimate: vision::FrameEstimate,
-    /// The pipeline's intermediate images.
-    pub stages: vision::Stages,
+    /// The pipeline's intermediate images, when asked for.
+    pub stages: Option<vision::Stages>,
 }
 
 /// A working-resolution estimate with its size and cell coordinates in the
@@ -129,8 +129,9 @@ pub fn in_original_px(est: &vision::FrameEstimate, p: &picture::Picture) -> visi
 
 /// Reads one file ([`crate::photo::picture::read`]), refuses images too small for
 /// the grid or blank, and runs the estimator with every cue a photograph
-/// has (colour; no horizon).
-pub fn estimate_file(path: &Path, opts: &VisionOpts) -> Result<FileEstimate> {
+/// has (colour, unless the image is gray; no horizon); with `want_stages`
+/// it also returns the intermediate images.
+pub fn estimate_file(path: &Path, opts: &VisionOpts, want_stages: bool) -> Result<FileEstimate> {
     let picture = picture::read(path, opts.max_pixels)?;
     let img = &picture.image;
     let gray = vision::to_gray(img);
@@ -157,12 +158,25 @@ pub fn estimate_file(path: &Path, opts: &VisionOpts) -> Result<FileEstimate> {
         );
     }
     let params = opts.params(w, h);
-    let rgb = img.to_rgb8();
-    let cues = vision::FrameCues {
-        rgb: Some(&rgb),
-        horizon: None,
+    // A gray image has no colour cue to give (every block would pass it),
+    // so it is not copied into three channels; a colour image is borrowed
+    // when it is 8-bit RGB already.
+    let converted;
+    let rgb = match img {
+        image::DynamicImage::ImageLuma8(_) => None,
+        image::DynamicImage::ImageRgb8(rgb) => Some(rgb),
+        other => {
+            converted = other.to_rgb8();
+            Some(&converted)
+        }
     };
-    let (estimate, stages) = vision::estimate_with_cues_and_stages(&gray, &cues, &params);
+    let cues = vision::FrameCues { rgb, horizon: None };
+    let (estimate, stages) = if want_stages {
+        let (e, s) = vision::estimate_with_cues_and_stages(&gray, &cues, &params);
+        (e, Some(s))
+    } else {
+        (vision::estimate_with(&gray, &cues, &params), None)
+    };
     Ok(FileEstimate {
         picture,
         params,
