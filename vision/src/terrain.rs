@@ -562,26 +562,14 @@ fn wide_regions(ground: &[bool], bw: usize, bh: usize, min_width: f64) -> Vec<bo
         let (mut x0, mut x1) = (usize::MAX, 0);
         while let Some(k) = stack.pop() {
             members.push(k);
-            let (x, y) = (k % bw, k / bw);
+            let x = k % bw;
             (x0, x1) = (x0.min(x), x1.max(x));
-            let mut visit = |j: usize| {
+            neighbours4(k, bw, bh, |j| {
                 if !ground[j] && label[j] == u32::MAX {
                     label[j] = start as u32;
                     stack.push(j);
                 }
-            };
-            if x > 0 {
-                visit(k - 1);
-            }
-            if x + 1 < bw {
-                visit(k + 1);
-            }
-            if y > 0 {
-                visit(k - bw);
-            }
-            if y + 1 < bh {
-                visit(k + bw);
-            }
+            });
         }
         if x1 + 1 - x0 >= need.max(1) {
             for &k in &members {
@@ -626,32 +614,54 @@ fn bottom_connected(cand: &[bool], bw: usize, bh: usize) -> Vec<bool> {
         kept[k] = true;
     }
     while let Some(k) = stack.pop() {
-        let (x, y) = (k % bw, k / bw);
-        let mut visit = |j: usize| {
+        neighbours4(k, bw, bh, |j| {
             if cand[j] && !kept[j] {
                 kept[j] = true;
                 stack.push(j);
             }
-        };
-        if x > 0 {
-            visit(k - 1);
-        }
-        if x + 1 < bw {
-            visit(k + 1);
-        }
-        if y > 0 {
-            visit(k - bw);
-        }
-        if y + 1 < bh {
-            visit(k + bw);
-        }
+        });
     }
     kept
+}
+
+/// Calls `visit` with each 4-neighbour of cell `k` of a `bw`×`bh` grid.
+fn neighbours4(k: usize, bw: usize, bh: usize, mut visit: impl FnMut(usize)) {
+    let (x, y) = (k % bw, k / bw);
+    if x > 0 {
+        visit(k - 1);
+    }
+    if x + 1 < bw {
+        visit(k + 1);
+    }
+    if y > 0 {
+        visit(k - bw);
+    }
+    if y + 1 < bh {
+        visit(k + bw);
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A `w`×`h` gray frame with gray level `level(x, y)` and its band-pass.
+    fn frame_and_bandpass(
+        w: usize,
+        h: usize,
+        level: impl Fn(usize, usize) -> f64,
+    ) -> (GrayImage, Vec<f32>) {
+        let gray = GrayImage::from_fn(w as u32, h as u32, |x, y| {
+            image::Luma([level(x as usize, y as usize) as u8])
+        });
+        let bp = crate::bandpass::dog(
+            gray.as_raw(),
+            w,
+            h,
+            &crate::BandPassParams::for_size(w as u32, h as u32),
+        );
+        (gray, bp)
+    }
 
     #[test]
     fn horizon_of_a_level_camera_is_the_principal_row() {
@@ -687,22 +697,15 @@ mod tests {
     fn mask_keeps_textured_bright_ground_and_drops_smooth_sky_and_dark_blocks() {
         let (w, h) = (160usize, 120usize);
         // Top third smooth bright sky, bottom striated snow, a dark rock.
-        let gray = GrayImage::from_fn(w as u32, h as u32, |x, y| {
-            let v = if y < 40 {
+        let (gray, bp) = frame_and_bandpass(w, h, |x, y| {
+            if y < 40 {
                 230.0
             } else if (60..80).contains(&x) && (70..90).contains(&y) {
                 40.0
             } else {
                 170.0 + 30.0 * ((y as f64) * 0.6).sin()
-            };
-            image::Luma([v as u8])
+            }
         });
-        let bp = crate::bandpass::dog(
-            gray.as_raw(),
-            w,
-            h,
-            &crate::BandPassParams::for_size(w as u32, h as u32),
-        );
         let p = TerrainMaskParams::for_size(w as u32, h as u32);
         let (m, _, maps) = terrain_mask(&gray, &bp, &FrameCues::default(), &p, true);
         let at = |x: usize, y: usize| m[y * w + x];
@@ -790,22 +793,13 @@ mod tests {
         // Striated bright texture everywhere (clouds above, snow below), a
         // dark ridge across columns 40..160 at rows 40..50 (a near hill
         // hides its left end), and a small dark rock at 60..76 x 80..92.
-        let gray = GrayImage::from_fn(w as u32, h as u32, |x, y| {
-            let v = if (40..50).contains(&y) && x >= 40
-                || (60..76).contains(&x) && (80..92).contains(&y)
-            {
+        let (gray, bp) = frame_and_bandpass(w, h, |x, y| {
+            if (40..50).contains(&y) && x >= 40 || (60..76).contains(&x) && (80..92).contains(&y) {
                 40.0
             } else {
                 170.0 + 30.0 * ((y as f64) * 0.6).sin()
-            };
-            image::Luma([v as u8])
+            }
         });
-        let bp = crate::bandpass::dog(
-            gray.as_raw(),
-            w,
-            h,
-            &crate::BandPassParams::for_size(w as u32, h as u32),
-        );
         let p = TerrainMaskParams::for_size(w as u32, h as u32);
         let (m, _, _) = terrain_mask(&gray, &bp, &FrameCues::default(), &p, false);
         let at = |x: usize, y: usize| m[y * w + x];
