@@ -14,8 +14,9 @@
 //!   the share whose cell centre shows sky (a ray that hits no terrain) must
 //!   stay at most 5 %; the rest of what lies above the horizon are hills
 //!   that rise above it. The column scan of the mask is what removes the
-//!   clouds: both tests also run with it off and require it to remove at
-//!   least half of the sky estimates.
+//!   clouds: both tests also run with it off and print the result; the
+//!   second requires the scan to remove at least half of at least 100 sky
+//!   estimates.
 //! - In the closed loop with `mask = "auto"`, the horizon comes from the
 //!   measured attitude: no estimate the controller receives may lie more
 //!   than the attitude noise above the true horizon. With the histogram
@@ -229,7 +230,7 @@ fn auto_mask_without_attitude_on_other_cloudy_drives() {
         pct(s, t)
     );
     assert!(
-        2 * s <= so,
+        so >= 100 && 2 * s <= so,
         "the column scan removes fewer than half of the sky estimates ({so} -> {s})"
     );
 }

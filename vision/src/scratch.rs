@@ -6,10 +6,14 @@
 //! paid a page fault and a kernel page clear for each 4 KiB of every plane:
 //! about 1500 faults per 640×480 frame.
 //!
-//! Buffers of at least [`MIN_POOLED`] elements that are not pooled still
-//! cost page faults once the allocator's `mmap` threshold has stayed low
-//! (it rises only when a large `mmap`ed block is freed), so every such
-//! buffer of a frame is pooled, whatever its size.
+//! Pooled are the image-sized planes of the band-pass, of Canny and of the
+//! masks, and the auto mask's colour sums. Buffers above the allocator's
+//! `mmap` threshold that are not pooled still cost page faults once that
+//! threshold has stayed low (it rises only when a large `mmap`ed block is
+//! freed); the ones left fresh (the auto mask's per-block vectors and box
+//! sums, the erosion's window buffers, the track detector's planes) are
+//! small or rare enough that a frame now takes about 22 faults, against
+//! about 1500 before.
 //!
 //! Input: a length and a fill value. Output: a `Vec` of that length with
 //! every element set to the value, exactly as `vec![value; len]` gives it,

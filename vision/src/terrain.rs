@@ -62,8 +62,11 @@
 //!   that is connected to the ground only round the side, such as a cloud
 //!   deck above a dark ridge that a near hill hides at one edge of the
 //!   frame, is then kept only in the columns where no barrier lies between
-//!   it and the ground below. The cost is ground seen beyond a barrier, so
-//!   with the horizon known the scan is not applied.
+//!   it and the column's lowest connected block. A barrier below that block
+//!   does not end the column: where a wide dark object reaches the bottom
+//!   of the frame (a tree at the edge that joins the ridge), the column
+//!   starts above it, and a cloud there stays. The cost is ground seen
+//!   beyond a barrier, so with the horizon known the scan is not applied.
 //! * **Horizon** (closed loop only): a ray at or above the horizon cannot hit
 //!   level ground near the rover, so every pixel above the horizon line, and
 //!   within `horizon_margin_px` below it, is excluded (the horizon of a
@@ -549,7 +552,8 @@ fn box_mean(v: &[f32], bw: usize, bh: usize, win: usize) -> Vec<f32> {
 fn wide_regions(ground: &[bool], bw: usize, bh: usize, min_width: f64) -> Vec<bool> {
     let mut label = vec![u32::MAX; ground.len()];
     let mut wide = vec![false; ground.len()];
-    let need = (min_width.clamp(0.0, 1.0) * bw as f64).ceil() as usize;
+    // Less a rounding slack, so that e.g. 0.07 of 100 columns asks for 7.
+    let need = (min_width.clamp(0.0, 1.0) * bw as f64 - 1e-9).ceil() as usize;
     let mut stack = Vec::new();
     let mut members = Vec::new();
     for start in 0..ground.len() {
@@ -753,8 +757,8 @@ mod tests {
         let start: Vec<u8> = (0..w * h).map(|i| u8::from((i * 7919) % 13 != 0)).collect();
         let (mut cut_rows, mut cleared) = (0, 0);
         for k in 0..80 {
-            // Lines of every tilt, both ground sides, some exactly on pixel
-            // centres (k % 4 == 0 with a = 0 or b = 0).
+            // Lines of every tilt and both ground sides; with k % 7 == 3 the
+            // line passes through the frame's centre pixel.
             let t = k as f64 * std::f64::consts::PI / 40.0;
             let hz = Horizon {
                 a: t.sin(),
