@@ -147,12 +147,13 @@ pub fn count_above_horizon(
 
 /// Rendered frames of a scenario's world at `n` poses spread along its
 /// scripted drive (waypoint polyline from the start; rover attitude from
-/// the terrain), each with the camera that took it. Panics without a drive.
+/// the terrain), each with the camera that took it (gray levels and depth).
+/// Panics without a drive.
 pub fn frames_along_drive(
     sc: &sim::scenario::Scenario,
     world: &worlds::World,
     n: usize,
-) -> Vec<(sim::model::camera::Camera, image::GrayImage)> {
+) -> Vec<(sim::model::camera::Camera, sim::render::Frame)> {
     use glam::DVec2;
     let drive = sc.drive.as_ref().expect("scenario has a [drive]");
     let mut pts = vec![DVec2::new(sc.start.x_m, sc.start.y_m)];
@@ -181,8 +182,7 @@ pub fn frames_along_drive(
                 state.roll_rad,
                 state.pitch_rad,
             );
-            let frame = sim::render::render(world, &cam, &params, k as u64);
-            (cam, frame.gray)
+            (cam, sim::render::render(world, &cam, &params, k as u64))
         })
         .collect()
 }

@@ -31,11 +31,11 @@ fn cloudy() -> (sim::scenario::Scenario, worlds::World) {
 
 /// `(above, total)` estimates over the frames, with `params`.
 fn above_horizon(
-    frames: &[(sim::model::camera::Camera, image::GrayImage)],
+    frames: &[(sim::model::camera::Camera, sim::render::Frame)],
     params: &vision::EstimatorParams,
 ) -> (usize, usize) {
-    frames.iter().fold((0, 0), |(a, t), (cam, gray)| {
-        let est = vision::estimate(gray, params);
+    frames.iter().fold((0, 0), |(a, t), (cam, frame)| {
+        let est = vision::estimate(&frame.gray, params);
         let (a1, t1) = count_above_horizon(cam, est.cells.iter().map(|c| (c.u_px, c.v_px)));
         (a + a1, t + t1)
     })
@@ -57,7 +57,7 @@ fn histogram_mask_puts_estimates_on_grey_clouds() {
             "only {a} of {t} sample points above the horizon"
         );
     }
-    let (w, h) = frames[0].1.dimensions();
+    let (w, h) = frames[0].1.gray.dimensions();
     let mut tuned = vision::EstimatorParams::for_size(w, h);
     tuned.mask_mode = vision::MaskMode::Paper;
     let mut paper = tuned.clone();
@@ -118,31 +118,25 @@ fn sky_counts(overrides: &[&str], n: usize) -> [(usize, usize, usize); 2] {
     let (sc, world) = sim::scenario::load_with(&repo_root().join("scenarios/cloudy.toml"), &ov)
         .expect("scenario loads");
     let frames = frames_along_drive(&sc, &world, n);
-    let render = sim::render::RenderParams::from_camera(&sc.camera);
-    let (w, h) = frames[0].1.dimensions();
+    let (w, h) = frames[0].1.gray.dimensions();
     let on = vision::EstimatorParams::for_size(w, h);
     let mut off = on.clone();
     off.terrain.column_scan_without_horizon = false;
     [on, off].map(|p| {
-        frames
-            .iter()
-            .enumerate()
-            .fold((0, 0, 0), |(a, s, t), (k, (cam, gray))| {
-                // The same frame as `frames_along_drive` rendered (same seed).
-                let depth = sim::render::render(&world, cam, &render, k as u64).depth_m;
-                let est = vision::estimate(gray, &p);
-                let (a1, t1) = count_above_horizon(cam, est.cells.iter().map(|c| (c.u_px, c.v_px)));
-                let s1 = est
-                    .cells
-                    .iter()
-                    .filter(|c| {
-                        let (x, y) = (c.u_px as usize, c.v_px as usize);
-                        !depth[y.min(h as usize - 1) * w as usize + x.min(w as usize - 1)]
-                            .is_finite()
-                    })
-                    .count();
-                (a + a1, s + s1, t + t1)
-            })
+        frames.iter().fold((0, 0, 0), |(a, s, t), (cam, frame)| {
+            let depth = &frame.depth_m;
+            let est = vision::estimate(&frame.gray, &p);
+            let (a1, t1) = count_above_horizon(cam, est.cells.iter().map(|c| (c.u_px, c.v_px)));
+            let s1 = est
+                .cells
+                .iter()
+                .filter(|c| {
+                    let (x, y) = (c.u_px as usize, c.v_px as usize);
+                    !depth[y.min(h as usize - 1) * w as usize + x.min(w as usize - 1)].is_finite()
+                })
+                .count();
+            (a + a1, s + s1, t + t1)
+        })
     })
 }
 

@@ -110,7 +110,7 @@ fn conv_col(src: &[f32], w: usize, h: usize, y: usize, k: &[f32], out: &mut [f32
 
 /// Separable Gaussian blur of an `f32` image, replicated borders.
 pub fn gaussian_blur(src: &[f32], w: usize, h: usize, k: &[f32]) -> Vec<f32> {
-    let mut tmp = scratch::f32_filled(w * h, 0.0);
+    let mut tmp = scratch::filled(w * h, 0.0f32);
     if w == 0 || h == 0 {
         return tmp;
     }
@@ -123,11 +123,11 @@ pub fn gaussian_blur(src: &[f32], w: usize, h: usize, k: &[f32]) -> Vec<f32> {
         padded[r + w..].fill(row[w - 1]);
         conv_row(&padded, k, &mut tmp[y * w..(y + 1) * w]);
     }
-    let mut out = scratch::f32_filled(w * h, 0.0);
+    let mut out = scratch::filled(w * h, 0.0f32);
     for (y, o) in out.chunks_exact_mut(w).enumerate() {
         conv_col(&tmp, w, h, y, k, o);
     }
-    scratch::give_f32(tmp);
+    scratch::give(tmp);
     out
 }
 
@@ -178,7 +178,7 @@ fn dog_decimated(
     f: usize,
     sigma_rem: f64,
 ) -> Vec<f32> {
-    let mut src = scratch::f32_filled(w * h, 0.0);
+    let mut src = scratch::filled(w * h, 0.0f32);
     for (s, &p) in src.iter_mut().zip(gray) {
         *s = p as f32;
     }
@@ -188,10 +188,10 @@ fn dog_decimated(
         h,
         &half_kernel(params.sigma_low_px, params.truncate_sigmas),
     );
-    scratch::give_f32(src);
+    scratch::give(src);
     // f×f block means, replicated borders for partial blocks.
     let (dw, dh) = (w.div_ceil(f), h.div_ceil(f));
-    let mut dec = scratch::f32_filled(dw * dh, 0.0);
+    let mut dec = scratch::filled(dw * dh, 0.0f32);
     let mut colsum = vec![0.0f32; w];
     let inv = 1.0 / (f * f) as f32;
     for by in 0..dh {
@@ -216,7 +216,7 @@ fn dog_decimated(
         dh,
         &half_kernel(sigma_rem, params.truncate_sigmas),
     );
-    scratch::give_f32(dec);
+    scratch::give(dec);
     // Bilinear interpolation back; block i is centred on full-res pixel
     // coordinate f·i + (f - 1) / 2.
     let coord = |x: usize, n: usize| -> (usize, usize, f32) {
@@ -244,7 +244,7 @@ fn dog_decimated(
             *l -= u;
         }
     }
-    scratch::give_f32(high);
+    scratch::give(high);
     low
 }
 
@@ -258,8 +258,8 @@ fn dog_direct(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f
     let (rl, rh) = (k_low.len() - 1, k_high.len() - 1);
     let r = rl.max(rh);
     // Horizontal passes.
-    let mut tl = scratch::f32_filled(w * h, 0.0);
-    let mut th = scratch::f32_filled(w * h, 0.0);
+    let mut tl = scratch::filled(w * h, 0.0f32);
+    let mut th = scratch::filled(w * h, 0.0f32);
     let mut padded = vec![0.0f32; w + 2 * r];
     let mut sum = vec![0.0f32; w];
     for y in 0..h {
@@ -296,7 +296,7 @@ fn dog_direct(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f
         }
     }
     // Vertical passes, difference written directly.
-    let mut out = scratch::f32_filled(w * h, 0.0);
+    let mut out = scratch::filled(w * h, 0.0f32);
     let mut tmp = vec![0.0f32; w];
     for (y, o) in out.chunks_exact_mut(w).enumerate() {
         conv_col(&tl, w, h, y, &k_low, o);
@@ -305,8 +305,8 @@ fn dog_direct(gray: &[u8], w: usize, h: usize, params: &BandPassParams) -> Vec<f
             *a -= b;
         }
     }
-    scratch::give_f32(tl);
-    scratch::give_f32(th);
+    scratch::give(tl);
+    scratch::give(th);
     out
 }
 

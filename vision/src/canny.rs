@@ -98,8 +98,8 @@ impl EdgeMap {
 
 /// Sobel gradients with replicated borders.
 fn sobel(src: &[f32], w: usize, h: usize) -> (Vec<f32>, Vec<f32>) {
-    let mut gx = scratch::f32_filled(w * h, 0.0);
-    let mut gy = scratch::f32_filled(w * h, 0.0);
+    let mut gx = scratch::filled(w * h, 0.0f32);
+    let mut gy = scratch::filled(w * h, 0.0f32);
     let mut s = vec![0.0f32; w];
     let mut d = vec![0.0f32; w];
     for y in 0..h {
@@ -139,7 +139,7 @@ pub fn canny(
         return out;
     }
     let (gx, gy) = sobel(src, w, h);
-    let mut mag = scratch::f32_filled(w * h, 0.0);
+    let mut mag = scratch::filled(w * h, 0.0f32);
     for ((m, &a), &b) in mag.iter_mut().zip(&gx).zip(&gy) {
         *m = (a * a + b * b).sqrt();
     }
@@ -190,7 +190,7 @@ pub fn canny(
 
     // Non-maximum suppression; state 1 = weak, 2 = strong.
     const TAN_22_5: f32 = 0.414_213_57;
-    let mut state = scratch::u8_filled(w * h, 0);
+    let mut state = scratch::filled(w * h, 0u8);
     let mut stack = Vec::new();
     // Every NMS survivor, in raster order: the only pixels that can be edges.
     let mut candidates = Vec::new();
@@ -256,10 +256,10 @@ pub fn canny(
             });
         }
     }
-    scratch::give_f32(gx);
-    scratch::give_f32(gy);
-    scratch::give_f32(mag);
-    scratch::give_u8(state);
+    scratch::give(gx);
+    scratch::give(gy);
+    scratch::give(mag);
+    scratch::give(state);
     out
 }
 

@@ -341,8 +341,8 @@ fn run(
         edges: edges.to_image(w, h),
         cues: cue_maps,
     });
-    scratch::give_f32(bp);
-    scratch::give_u8(region);
+    scratch::give(bp);
+    scratch::give(region);
     (est, stages)
 }
 

@@ -244,11 +244,11 @@ pub fn erode(m: &mut [u8], w: usize, h: usize, r: usize, at_border: bool) {
         row.copy_from_slice(&acc[..w]);
     }
     // Vertical pass: the same on rows as elements (stride w).
-    let mut img = crate::scratch::u8_filled((h + 2 * r) * w, pad);
+    let mut img = crate::scratch::filled((h + 2 * r) * w, pad);
     img[r * w..(r + h) * w].copy_from_slice(m);
     window_and(&img, w, 2 * r + 1, &mut scratch, &mut acc);
     m.copy_from_slice(&acc[..w * h]);
-    crate::scratch::give_u8(img);
+    crate::scratch::give(img);
 }
 
 /// `out[i] = AND of src[i + k·stride] for k in 0..win`, for every element

@@ -17,7 +17,7 @@
 //!
 //! Input: a length and a fill value. Output: a `Vec` of that length with
 //! every element set to the value, exactly as `vec![value; len]` gives it,
-//! taken from a small per-thread pool when one is there; `give_*` returns a
+//! taken from a small per-thread pool when one is there; `give` returns a
 //! buffer to the pool. Contents never carry over (every take overwrites
 //! every element), so results do not depend on what ran before on the
 //! thread, and threads never share buffers.
@@ -27,6 +27,7 @@
 //! allocator's own free lists are as fast), or shrink buffers.
 
 use std::cell::RefCell;
+use std::thread::LocalKey;
 
 /// Buffers kept per thread and element type.
 pub const POOL_SIZE: usize = 8;
@@ -34,21 +35,32 @@ pub const POOL_SIZE: usize = 8;
 /// Buffers shorter than this many elements are not kept.
 pub const MIN_POOLED: usize = 16 * 1024;
 
-thread_local! {
-    static F32: RefCell<Vec<Vec<f32>>> = const { RefCell::new(Vec::new()) };
-    static U8: RefCell<Vec<Vec<u8>>> = const { RefCell::new(Vec::new()) };
-    static U32: RefCell<Vec<Vec<u32>>> = const { RefCell::new(Vec::new()) };
+/// An element type with a pool of its own on every thread.
+pub trait Pooled: Copy + 'static {
+    /// This thread's pool of buffers of `Self`.
+    fn pool() -> &'static LocalKey<RefCell<Vec<Vec<Self>>>>;
 }
 
-fn take<T: Copy>(
-    pool: &'static std::thread::LocalKey<RefCell<Vec<Vec<T>>>>,
-    len: usize,
-    value: T,
-) -> Vec<T> {
+macro_rules! pooled {
+    ($($t:ty),*) => {$(
+        impl Pooled for $t {
+            fn pool() -> &'static LocalKey<RefCell<Vec<Vec<$t>>>> {
+                thread_local! {
+                    static POOL: RefCell<Vec<Vec<$t>>> = const { RefCell::new(Vec::new()) };
+                }
+                &POOL
+            }
+        }
+    )*};
+}
+pooled!(f32, u8, u32);
+
+/// `vec![value; len]`, from this thread's pool when possible.
+pub fn filled<T: Pooled>(len: usize, value: T) -> Vec<T> {
     if len < MIN_POOLED {
         return vec![value; len];
     }
-    let mut v = pool
+    let mut v = T::pool()
         .try_with(|p| {
             let mut p = p.borrow_mut();
             // The smallest pooled buffer that holds `len`, else the largest.
@@ -66,47 +78,18 @@ fn take<T: Copy>(
     v
 }
 
-fn give<T>(pool: &'static std::thread::LocalKey<RefCell<Vec<Vec<T>>>>, v: Vec<T>) {
+/// Returns a buffer to this thread's pool.
+pub fn give<T: Pooled>(v: Vec<T>) {
     if v.capacity() < MIN_POOLED {
         return;
     }
     // A thread being torn down simply drops the buffer.
-    let _ = pool.try_with(|p| {
+    let _ = T::pool().try_with(|p| {
         let mut p = p.borrow_mut();
         if p.len() < POOL_SIZE {
             p.push(v);
         }
     });
-}
-
-/// `vec![value; len]` of `f32`, from the pool when possible.
-pub fn f32_filled(len: usize, value: f32) -> Vec<f32> {
-    take(&F32, len, value)
-}
-
-/// `vec![value; len]` of `u8`, from the pool when possible.
-pub fn u8_filled(len: usize, value: u8) -> Vec<u8> {
-    take(&U8, len, value)
-}
-
-/// `vec![value; len]` of `u32`, from the pool when possible.
-pub fn u32_filled(len: usize, value: u32) -> Vec<u32> {
-    take(&U32, len, value)
-}
-
-/// Returns a `u32` buffer to this thread's pool.
-pub fn give_u32(v: Vec<u32>) {
-    give(&U32, v)
-}
-
-/// Returns an `f32` buffer to this thread's pool.
-pub fn give_f32(v: Vec<f32>) {
-    give(&F32, v)
-}
-
-/// Returns a `u8` buffer to this thread's pool.
-pub fn give_u8(v: Vec<u8>) {
-    give(&U8, v)
 }
 
 #[cfg(test)]
@@ -116,16 +99,16 @@ mod tests {
     #[test]
     fn taken_buffers_are_filled_whatever_was_given_back() {
         for len in [0, 10, MIN_POOLED, 3 * MIN_POOLED] {
-            let mut a = f32_filled(len, 0.0);
+            let mut a = filled(len, 0.0f32);
             a.iter_mut().for_each(|v| *v = 7.0);
-            give_f32(a);
-            let b = f32_filled(len + 5, 0.5);
+            give(a);
+            let b = filled(len + 5, 0.5f32);
             assert_eq!(b.len(), len + 5);
             assert!(b.iter().all(|&v| v == 0.5));
-            let mut c = u8_filled(len, 1);
+            let mut c = filled(len, 1u8);
             c.iter_mut().for_each(|v| *v = 9);
-            give_u8(c);
-            let d = u8_filled(len / 2, 0);
+            give(c);
+            let d = filled(len / 2, 0u8);
             assert_eq!(d.len(), len / 2);
             assert!(d.iter().all(|&v| v == 0));
         }
@@ -133,15 +116,15 @@ mod tests {
 
     #[test]
     fn the_pool_reuses_and_stays_bounded() {
-        let a = f32_filled(MIN_POOLED, 0.0);
+        let a = filled(MIN_POOLED, 0.0f32);
         let ptr = a.as_ptr();
-        give_f32(a);
-        let b = f32_filled(MIN_POOLED, 0.0);
+        give(a);
+        let b = filled(MIN_POOLED, 0.0f32);
         assert_eq!(b.as_ptr(), ptr, "a given-back buffer is taken again");
         for _ in 0..3 * POOL_SIZE {
-            give_f32(vec![0.0; MIN_POOLED]);
+            give(vec![0.0f32; MIN_POOLED]);
         }
-        assert_eq!(F32.with(|p| p.borrow().len()), POOL_SIZE);
+        assert_eq!(f32::pool().with(|p| p.borrow().len()), POOL_SIZE);
         drop(b);
     }
 }

@@ -299,7 +299,7 @@ pub fn terrain_mask(
     // Colour sums, three per block (empty without colour).
     let mut s_rgb = Vec::new();
     if let Some(im) = rgb {
-        s_rgb = crate::scratch::u32_filled(3 * nb, 0);
+        s_rgb = crate::scratch::filled(3 * nb, 0u32);
         for (y, row) in im.as_raw().chunks_exact(3 * w).enumerate() {
             let blocks = &mut s_rgb[3 * (y / b) * bw..3 * (y / b + 1) * bw];
             for (acc, c) in blocks.chunks_exact_mut(3).zip(row.chunks(3 * b)) {
@@ -420,7 +420,7 @@ pub fn terrain_mask(
     let kept: Vec<bool> = (0..nb).map(|k| connected[k] && ok_texture[k]).collect();
 
     // Blocks to pixels: the first row of each block row, copied down.
-    let mut mask = crate::scratch::u8_filled(w * h, 0);
+    let mut mask = crate::scratch::filled(w * h, 0u8);
     for (by, rows) in mask.chunks_mut(b * w).enumerate() {
         let (first, rest) = rows.split_at_mut(w);
         for (bx, run) in first.chunks_mut(b).enumerate() {
@@ -440,7 +440,7 @@ pub fn terrain_mask(
         horizon: block_image(&ok_horizon, bw, b, w, h),
         connected: block_image(&connected, bw, b, w, h),
     });
-    crate::scratch::give_u32(s_rgb);
+    crate::scratch::give(s_rgb);
     (mask, dark, maps)
 }
 
@@ -550,17 +550,17 @@ fn box_mean(v: &[f32], bw: usize, bh: usize, win: usize) -> Vec<f32> {
 /// The blocks that are not `ground` and belong to a 4-connected region of
 /// such blocks spanning at least `min_width` of the `bw` block columns.
 fn wide_regions(ground: &[bool], bw: usize, bh: usize, min_width: f64) -> Vec<bool> {
-    let mut label = vec![u32::MAX; ground.len()];
+    let mut seen = vec![false; ground.len()];
     let mut wide = vec![false; ground.len()];
     // Less a rounding slack, so that e.g. 0.07 of 100 columns asks for 7.
     let need = (min_width.clamp(0.0, 1.0) * bw as f64 - 1e-9).ceil() as usize;
     let mut stack = Vec::new();
     let mut members = Vec::new();
     for start in 0..ground.len() {
-        if ground[start] || label[start] != u32::MAX {
+        if ground[start] || seen[start] {
             continue;
         }
-        label[start] = start as u32;
+        seen[start] = true;
         stack.push(start);
         members.clear();
         let (mut x0, mut x1) = (usize::MAX, 0);
@@ -569,8 +569,8 @@ fn wide_regions(ground: &[bool], bw: usize, bh: usize, min_width: f64) -> Vec<bo
             let x = k % bw;
             (x0, x1) = (x0.min(x), x1.max(x));
             neighbours4(k, bw, bh, |j| {
-                if !ground[j] && label[j] == u32::MAX {
-                    label[j] = start as u32;
+                if !ground[j] && !seen[j] {
+                    seen[j] = true;
                     stack.push(j);
                 }
             });
