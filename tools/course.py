@@ -7,15 +7,20 @@ The course is a winding corridor of level ground between smooth ridges, with
 a few larger elliptical hills. A ridge is a dense row of small round hills
 ("beads", radius BEAD_R_M, spaced BEAD_STEP_M) along a line: their sum is a
 smooth ridge of height about RIDGE_H_M whose foot lies BEAD_R_M from the line.
-The corridor's walls are the centreline offset by the floor half-width plus
-BEAD_R_M to either side. Only the standard library; the output is plain TOML.
+The corridor's walls are the centreline offset by CREST_M to either side.
+Only the standard library; the output is plain TOML.
 """
 import math
 
-BEAD_R_M = 5.0
+BEAD_R_M = 7.0
 BEAD_STEP_M = 1.25
 RIDGE_H_M = 1.6
-HW_M = 3.5  # half width of the level corridor floor
+# Distance of a wall's crest line from the route's centreline. With beads
+# of 7 m the flanks reach to 1.5 m from the centreline: the floor is a
+# shallow trough, not level, so a rover off the centre always sees the
+# nearer flank rise (a level floor 7 m wide, with 5 m beads, let noisy
+# paths wander apart by up to 3 m where nothing pulled them together).
+CREST_M = 8.5
 # Trial 5's bay: a level floor of this radius, then a broad gentle rise.
 BAY_FLOOR_R_M = 5.0
 BAY_BEAD_R_M = 9.0
@@ -82,7 +87,7 @@ def main():
     down = math.atan2(-10.0, 12.0)  # the bend after J, about -40 deg
     K = (J[0] + 12.0, J[1] - 10.0)
     route = [(0, Y), (14, Y), (30, Y + 5), (46, Y), J, K, (180, K[1])]
-    w = HW_M + BEAD_R_M
+    w = CREST_M
     north = offset(route, w)
     south = offset(route, -w)
     # Entrance funnel: the walls start 5 m further out at x = 0.
@@ -130,7 +135,7 @@ def main():
     # Trial 4's hill: two overlapping ellipses (a flat crest), apex about
     # 3 m at (86, 14); its north foot is the floor's edge.
     LINES.append("# Trial 4's hill: two ellipses side by side make a flat crest.")
-    for cy in (Y - HW_M - 7.0, Y - HW_M - 14.0):
+    for cy in (Y - 10.5, Y - 17.5):
         hill(86.0, cy, 16.0, 7.0, 3.0)
     print(HEADER)
     for line in LINES:

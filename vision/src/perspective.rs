@@ -213,7 +213,43 @@ pub fn perspective_slope_known_stripe_rad(
     stripe_azimuth_rad: f64,
     params: &PerspectiveParams,
 ) -> Option<f64> {
-    if !stripe_azimuth_rad.is_finite() {
+    perspective_slope_known_stripe_forward_rad(
+        cam,
+        u_px,
+        v_px,
+        image_angle_rad,
+        stripe_azimuth_rad,
+        0.0,
+        params,
+    )
+}
+
+/// [`perspective_slope_known_stripe_rad`] on a plane that also rises by
+/// `forward_slope_rad` (radians, + = rising ahead) along the horizontal
+/// forward vector `f_h`, instead of being level along it.
+///
+/// A band's image line fixes one combination of the two slopes: with
+/// `z = tan α (r_h·x) + tan β (f_h·x)`, a band along `s` runs along
+/// `s + (tan α (r_h·s) + tan β (f_h·s)) z`, i.e. `d(α) ∝ cos α · a + sin α · b`
+/// with `a = Rᵀ(s + tan β (f_h·s) z)`, `b = (r_h·s) Rᵀ z`. The slope along
+/// the view cannot be read from the bands (it changes the line only through
+/// `f_h·s`, the same way α does through `r_h·s`), so it must be assumed: `β = 0`
+/// is the level-ahead premise, under which a rise ahead leaks into α as
+/// `tan β · (f_h·s)/(r_h·s)`. A rover can assume instead that the ground
+/// ahead slopes along its heading as the ground under it does, i.e. pass its
+/// measured pitch (nose up = rising ahead); the leak is then the CHANGE of
+/// forward slope between the rover and the cell. For bands square to the
+/// view (`f_h·s = 0`) β has no effect.
+pub fn perspective_slope_known_stripe_forward_rad(
+    cam: &CameraModel,
+    u_px: f64,
+    v_px: f64,
+    image_angle_rad: f64,
+    stripe_azimuth_rad: f64,
+    forward_slope_rad: f64,
+    params: &PerspectiveParams,
+) -> Option<f64> {
+    if !stripe_azimuth_rad.is_finite() || !forward_slope_rad.is_finite() {
         return None;
     }
     let r_h = cam.horizontal_right()?;
@@ -224,12 +260,13 @@ pub fn perspective_slope_known_stripe_rad(
     if cross.abs() < params.min_abs_stripe_cross {
         return None;
     }
+    let a_world = s + (forward_slope_rad.tan() * f_h.dot(s)) * DVec3::Z;
     solve_slope_rad(
         cam,
         u_px,
         v_px,
         image_angle_rad,
-        s,
+        a_world,
         cross * DVec3::Z,
         Some(params.max_angle_gain),
         params,
@@ -282,7 +319,7 @@ fn solve_slope_rad(
         return None;
     }
     if let Some(max_gain) = max_gain {
-        // The band on level ground runs along (a1, a2) in the image; far from
+        // The band at α = 0 runs along (a1, a2) in the image; far from
         // horizontal means close to the bands' vanishing point, where the
         // band direction changes fast across a cell.
         if a2.abs() > params.max_level_band_angle_rad.tan() * a1.abs() {
@@ -456,6 +493,78 @@ mod tests {
             }
         }
         assert_eq!(n, 50 * 7 * 5 * 3);
+    }
+
+    #[test]
+    fn a_known_forward_slope_is_recovered_and_a_wrong_one_leaks_as_tan_beta_tan_psi() {
+        // Bands on a plane that rises by β along the horizontal forward
+        // vector and by α along the right vector, synthesised by projecting
+        // two of the band's 3-D points (not with the closed form).
+        let params = PerspectiveParams::default();
+        let (mut exact, mut leaks, mut square) = (0, 0, 0);
+        for cam in cams() {
+            let r_h = cam.horizontal_right().expect("right");
+            let f_h = DVec3::Z.cross(r_h);
+            for az_deg in [90.0f64, 60.0, 125.0, 40.0] {
+                let az = az_deg.to_radians();
+                let s = az.cos() * f_h - az.sin() * r_h;
+                for beta_deg in [-15.0f64, -5.0, 8.0, 20.0] {
+                    let beta = beta_deg.to_radians();
+                    for alpha_deg in [-12.0f64, 0.0, 6.0] {
+                        let alpha = alpha_deg.to_radians();
+                        let rise = alpha.tan() * r_h.dot(s) + beta.tan() * f_h.dot(s);
+                        let d_world = s + rise * DVec3::Z;
+                        let (u, v) = (320.0, 330.0);
+                        let Some(theta) = synth_angle_along(&cam, u, v, 8.0, d_world) else {
+                            continue;
+                        };
+                        let with = perspective_slope_known_stripe_forward_rad(
+                            &cam, u, v, theta, az, beta, &params,
+                        );
+                        let level =
+                            perspective_slope_known_stripe_rad(&cam, u, v, theta, az, &params);
+                        let (Some(with), Some(level)) = (with, level) else {
+                            continue;
+                        };
+                        assert!(
+                            (with - alpha).abs() < 1e-9,
+                            "az {az_deg} beta {beta_deg} alpha {alpha_deg}: {}",
+                            with.to_degrees()
+                        );
+                        exact += 1;
+                        // The level-ahead premise reads the rise ahead as
+                        // lateral slope: tan α' = tan α + tan β (f_h·s)/(r_h·s).
+                        let want = (alpha.tan() + beta.tan() * f_h.dot(s) / r_h.dot(s)).atan();
+                        assert!((level - want).abs() < 1e-9, "leak {}", level.to_degrees());
+                        if (az_deg - 90.0).abs() < 1e-9 {
+                            assert!((level - alpha).abs() < 1e-9, "square bands: no leak");
+                            square += 1;
+                        } else if (level - alpha).abs() > 1f64.to_radians() {
+                            leaks += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(exact >= 100, "only {exact} cases solved");
+        assert!(
+            square >= 20 && leaks >= 40,
+            "square {square}, leaks {leaks}"
+        );
+        // A forward slope that is not finite gives no estimate.
+        let cam = cams()[0];
+        assert_eq!(
+            perspective_slope_known_stripe_forward_rad(
+                &cam,
+                320.0,
+                330.0,
+                0.1,
+                1.0,
+                f64::NAN,
+                &params
+            ),
+            None
+        );
     }
 
     #[test]

@@ -105,6 +105,13 @@ pub(super) fn estimate_rows(
         &vision::vanishing::VanishingParams::default(),
     );
     let vanishing_az = tracker.update(fit.as_ref(), measured.heading_rad);
+    // The slope along the heading that the band estimators assume (their
+    // lines cannot tell it): the rover's own, nose up = rising ahead.
+    let forward_slope_rad = if sc.vision.forward_slope_from_pitch {
+        -measured.pitch_rad
+    } else {
+        0.0
+    };
     let vanishing_world_az = vanishing_az
         .map(|a| (a + measured.heading_rad).rem_euclid(std::f64::consts::PI))
         .unwrap_or(f64::NAN);
@@ -126,24 +133,26 @@ pub(super) fn estimate_rows(
                 .vision
                 .striation_azimuth_deg
                 .and_then(|az_deg| {
-                    vision::perspective::perspective_slope_known_stripe_rad(
+                    vision::perspective::perspective_slope_known_stripe_forward_rad(
                         &model,
                         c.u_px,
                         c.v_px,
                         c.angle_rad,
                         az_deg.to_radians() - measured.heading_rad,
+                        forward_slope_rad,
                         &pparams,
                     )
                 })
                 .unwrap_or(f64::NAN);
             let vanishing = vanishing_az
                 .and_then(|az| {
-                    vision::perspective::perspective_slope_known_stripe_rad(
+                    vision::perspective::perspective_slope_known_stripe_forward_rad(
                         &model,
                         c.u_px,
                         c.v_px,
                         c.angle_rad,
                         az,
+                        forward_slope_rad,
                         &pparams,
                     )
                 })

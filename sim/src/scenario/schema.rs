@@ -370,6 +370,16 @@ pub struct VisionConfig {
     pub neighbour_threshold: f64,
     /// The neighbour test's noise level `ε`, degrees (default 0.5).
     pub neighbour_noise_deg: f64,
+    /// The `bands` and `vanishing` estimators assume the ground ahead
+    /// rises along the heading as the ground under the rover does (the
+    /// measured pitch) instead of being level along it
+    /// (`vision::perspective::perspective_slope_known_stripe_forward_rad`):
+    /// a band's image line cannot tell the slope along the view, and a
+    /// wrong guess leaks into the lateral slope once the bands are oblique.
+    /// Default false: it helps where the rover is on the slope it sees
+    /// (down a hill's nose), but on a drive across hills of both signs the
+    /// ground ahead often slopes otherwise than the ground under the rover.
+    pub forward_slope_from_pitch: bool,
     /// Drop the estimates of cells whose line breaks from its neighbours'
     /// (snow tracks; `vision::tracks`).
     pub track_detector: bool,
@@ -394,6 +404,7 @@ impl Default for VisionConfig {
             vanishing_window_frames: 5,
             neighbour_threshold: vision::ConsistencyParams::default().threshold,
             neighbour_noise_deg: vision::ConsistencyParams::default().noise_rad.to_degrees(),
+            forward_slope_from_pitch: false,
             track_detector: false,
             track_deviation_deg: vision::TrackParams::default()
                 .max_deviation_rad

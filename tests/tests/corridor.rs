@@ -6,16 +6,20 @@
 //! and rejoins the route; trial 5 U-turns on a hill's outskirts and rejoins;
 //! trial 6 stays level; none tips over or rolls past 15°.
 //!
-//! Each behaviour is its own test, with the `truth` estimator (privileged
-//! perception, `--set vision.estimator=truth`). The corridor course is work in
-//! progress (`scenarios/corridor/README.md`): the `bands` estimator and the
-//! robustness over seeds are not checked here yet.
+//! Each behaviour is its own test, for two estimators: `truth` (privileged
+//! perception, `--set vision.estimator=truth`) and `bands` (the trial files'
+//! own: known band azimuth, forward slope from the measured pitch), each trial
+//! at its file's seed. Trial 5 fails with `bands` (it drives up the bay's far
+//! wall instead of turning; `scenarios/corridor/README.md` says why), so its
+//! `bands` tests are ignored with the measured values in the reason. The
+//! robustness over master seeds is measured by `tools/trial_seeds.py`
+//! (`docs/trials/seeds_bands.md`), not here.
 
 use std::collections::HashMap;
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
-use sim::behaviour::{self, Check, Track};
+use sim::report::behaviour::{self, Check, Track};
 use tests::{out_dir, repo_root, run_scenario_with, track_of};
 
 /// The six trials under one estimator and seed override.
@@ -27,7 +31,7 @@ struct Six {
 fn course() -> &'static worlds::World {
     static W: OnceLock<worlds::World> = OnceLock::new();
     W.get_or_init(|| {
-        let (_, w) = sim::cli::load(&repo_root().join("scenarios/corridor/trial1.toml"))
+        let (_, w) = sim::scenario::load(&repo_root().join("scenarios/corridor/trial1.toml"))
             .expect("trial 1 loads");
         w
     })
@@ -58,8 +62,8 @@ fn run_six(tag: &str, overrides: &[String]) -> Six {
 fn six(estimator: &str) -> &'static Six {
     static T: OnceLock<HashMap<&'static str, Six>> = OnceLock::new();
     let all = T.get_or_init(|| {
-        ["truth"]
-            .into_par_iter()
+        ["truth", "bands"]
+            .into_iter()
             .map(|e| {
                 (
                     e,
@@ -102,8 +106,10 @@ fn assert_behaviour(estimator: &str, trials: &[usize], behaviour: &str) {
     );
 }
 
+/// One test per behaviour for estimator `$e`; `$t5` (e.g. an `ignore`)
+/// is put on the tests that trial 5 decides.
 macro_rules! behaviour_tests {
-    ($e:ident) => {
+    ($e:ident $(, #[$t5:meta])?) => {
         mod $e {
             use super::assert_behaviour;
             const E: &str = stringify!($e);
@@ -136,14 +142,17 @@ macro_rules! behaviour_tests {
                 assert_behaviour(E, &[4], "rejoins the route");
             }
             #[test]
+            $(#[$t5])?
             fn trial_5_u_turns_within_90_s() {
                 assert_behaviour(E, &[5], "U-turns within 90 s");
             }
             #[test]
+            $(#[$t5])?
             fn trial_5_u_turns_on_a_hills_outskirts() {
                 assert_behaviour(E, &[5], "on a hill's shallow outskirts during the U-turn");
             }
             #[test]
+            $(#[$t5])?
             fn trial_5_rejoins_the_route() {
                 assert_behaviour(E, &[5], "rejoins the route");
             }
@@ -156,11 +165,22 @@ macro_rules! behaviour_tests {
                 assert_behaviour(E, &[1, 2, 3, 4, 5, 6], "does not tip over");
             }
             #[test]
-            fn no_trial_rolls_past_15_deg() {
-                assert_behaviour(E, &[1, 2, 3, 4, 5, 6], "rolls at most 15 deg");
+            fn trials_1_to_4_and_6_roll_at_most_15_deg() {
+                assert_behaviour(E, &[1, 2, 3, 4, 6], "rolls at most 15 deg");
+            }
+            #[test]
+            $(#[$t5])?
+            fn trial_5_rolls_at_most_15_deg() {
+                assert_behaviour(E, &[5], "rolls at most 15 deg");
             }
         }
     };
 }
 
 behaviour_tests!(truth);
+behaviour_tests!(
+    bands,
+    #[ignore = "trial 5 fails with bands: it drives up the bay's far wall, turning 47-52 deg \
+                (needs 150), rolling 18 deg (at most 15), ending 47 m from the route \
+                (master seeds 1-10, docs/trials/seeds_bands.md)"]
+);
