@@ -27,16 +27,40 @@ pub struct Decision {
 /// blind frame) returns this value instead of the `default`; with no
 /// previous value yet, the `default`. This is the only state the controller
 /// keeps; [`Controller::evaluate`] uses a fresh memory (stateless).
+///
+/// A hold can be bounded ([`Memory::with_hold_limit`], an addition to
+/// fuzzylite's semantics that lives with the caller, not in the rule base):
+/// after `max_held_calls` blind calls in a row, further blind calls give
+/// the `default` until a rule fires again. A rover whose view is blind for a moment (bands seen
+/// end-on while it turns through them) keeps turning; one that stays blind
+/// does not circle for ever.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Memory {
     /// The last output, deg/s (NaN before the first call).
     pub previous_deg_s: f64,
+    /// Consecutive blind calls so far (no rule fired), held or not.
+    pub blind_calls: usize,
+    /// Blind calls in a row that may hold the previous output (default:
+    /// unbounded, fuzzylite's semantics).
+    pub max_held_calls: usize,
 }
 
 impl Default for Memory {
     fn default() -> Self {
         Memory {
             previous_deg_s: f64::NAN,
+            blind_calls: 0,
+            max_held_calls: usize::MAX,
+        }
+    }
+}
+
+impl Memory {
+    /// A fresh memory that holds at most `max_held_calls` calls in a row.
+    pub fn with_hold_limit(max_held_calls: usize) -> Memory {
+        Memory {
+            max_held_calls,
+            ..Memory::default()
         }
     }
 }
@@ -156,10 +180,13 @@ impl Controller {
     }
 
     /// The output when no rule fires: the previous output under
-    /// lock-previous (if there is one), else the default. Returns whether
-    /// the previous value was held.
+    /// lock-previous (if there is one and the hold limit is not reached),
+    /// else the default. Returns whether the previous value was held.
     fn fallback(&self, memory: &Memory) -> (f64, bool) {
-        if self.output.lock_previous && memory.previous_deg_s.is_finite() {
+        if self.output.lock_previous
+            && memory.previous_deg_s.is_finite()
+            && memory.blind_calls < memory.max_held_calls
+        {
             (memory.previous_deg_s, true)
         } else {
             (self.output.default, false)
@@ -179,8 +206,15 @@ impl Controller {
     pub fn evaluate_with(&self, inputs: &[Option<f64>; N_INPUTS], memory: &mut Memory) -> Decision {
         let mut strengths = Vec::with_capacity(self.rules.len());
         let (y, held) = match self.infer(inputs, &mut strengths) {
-            Some(y) => (y, false),
-            None => self.fallback(memory),
+            Some(y) => {
+                memory.blind_calls = 0;
+                (y, false)
+            }
+            None => {
+                let out = self.fallback(memory);
+                memory.blind_calls = memory.blind_calls.saturating_add(1);
+                out
+            }
         };
         memory.previous_deg_s = y;
         let fired = strengths
@@ -225,6 +259,14 @@ impl Controller {
     /// (`lock-previous:` in the rule base).
     pub fn lock_previous(&self) -> bool {
         self.output.lock_previous
+    }
+
+    /// This controller with the output's `lock-previous:` set to `on` (the
+    /// rest of the rule base unchanged).
+    pub fn with_lock_previous(&self, on: bool) -> Controller {
+        let mut c = self.clone();
+        c.output.lock_previous = on;
+        c
     }
 
     /// The output variable's range in deg/s.

@@ -565,3 +565,49 @@ fn blind_frames_hold_the_previous_output() {
     let d = off.evaluate_with(&blind, &mut m);
     assert_eq!((d.yaw_rate_deg_s, d.held), (0.0, false));
 }
+
+#[test]
+fn a_bounded_hold_gives_the_default_after_its_limit() {
+    let c = Controller::paper().with_lock_previous(true);
+    assert!(c.lock_previous());
+    assert_eq!(
+        c,
+        Controller::from_fll(&PAPER_FLL.replace("lock-previous: false", "lock-previous: true"))
+            .expect("loads"),
+        "with_lock_previous changes nothing else"
+    );
+    let blind = [None; N_INPUTS];
+    let right = [
+        0.0, 0.0, 10.0, 15.0, 0.0, 0.0, 10.0, 15.0, 0.0, 0.0, 10.0, 15.0,
+    ]
+    .map(Some);
+    for limit in [0usize, 1, 3] {
+        let mut m = Memory::with_hold_limit(limit);
+        let turn = c.evaluate_with(&right, &mut m).yaw_rate_deg_s;
+        assert!(turn > 1.0, "{turn}");
+        for k in 0..limit {
+            let d = c.evaluate_with(&blind, &mut m);
+            assert!(
+                d.held && d.yaw_rate_deg_s == turn,
+                "limit {limit}, call {k}"
+            );
+        }
+        // The limit reached: the default, and it stays so while blind.
+        for _ in 0..2 {
+            let d = c.evaluate_with(&blind, &mut m);
+            assert_eq!((d.yaw_rate_deg_s, d.held), (0.0, false), "limit {limit}");
+        }
+        // A frame that fires a rule resets the count.
+        c.evaluate_with(&right, &mut m);
+        assert_eq!(m.blind_calls, 0);
+        if limit > 0 {
+            assert!(c.evaluate_with(&blind, &mut m).held);
+        }
+    }
+    // The default memory is unbounded (fuzzylite's semantics).
+    let mut m = Memory::default();
+    let turn = c.evaluate_with(&right, &mut m).yaw_rate_deg_s;
+    for _ in 0..1000 {
+        assert_eq!(c.evaluate_with(&blind, &mut m).yaw_rate_deg_s, turn);
+    }
+}

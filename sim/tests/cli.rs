@@ -542,6 +542,21 @@ fn run_set_overrides() {
         ),
         ("not_table", "seed.x=1", "seed"),
         ("no_equals", "seed", "seed"),
+        (
+            "hold_negative",
+            "control.hold_max_s=-1",
+            "control.hold_max_s",
+        ),
+        (
+            "lock_type",
+            "control.lock_previous=3",
+            "control.lock_previous",
+        ),
+        (
+            "forward_type",
+            "vision.forward_slope_from_pitch=\"yes\"",
+            "vision.forward_slope_from_pitch",
+        ),
     ] {
         let (o, out) = run(tag, &[set]);
         assert_refused(tag, &o, &out, &[key]);

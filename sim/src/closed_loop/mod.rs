@@ -291,7 +291,10 @@ fn simulate_inner(
     times: &mut StepTimes,
 ) -> Result<RunResult, RunError> {
     let t_start = Instant::now();
-    let controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
+    let mut controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
+    if let Some(on) = sc.control.lock_previous {
+        controller = controller.with_lock_previous(on);
+    }
     let vparams = estimator_params(sc);
     let truth = GroundTruth::new(world, sc.truth.offset_m);
     let mut sensor = AttitudeSensor::new(sc.sensor, sc.seed);
@@ -324,7 +327,10 @@ fn simulate_inner(
     let mut stats = RunStats::default();
     let mut cmd = 0.0;
     // The controller's one piece of state: its last output (lock-previous).
-    let mut memory = nav::Memory::default();
+    let mut memory = match sc.control.hold_max_s {
+        Some(s) => nav::Memory::with_hold_limit((s * sc.control.rate_hz).floor() as usize),
+        None => nav::Memory::default(),
+    };
     let mut measured = sensor.read(&state);
     let mut distance_m = 0.0;
     let mut frames = 0usize;

@@ -384,6 +384,9 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
     }
     positive(f, "truth.offset_m", raw.truth.offset_m)?;
     let cp = raw.control;
+    if let Some(hold_s) = cp.hold_max_s {
+        non_negative(f, "control.hold_max_s", hold_s)?;
+    }
     positive(f, "control.flat_full_deg", cp.flat_full_deg)?;
     if !(cp.flat_full_deg < cp.sloped_full_deg
         && cp.sloped_full_deg <= cp.steep_start_deg

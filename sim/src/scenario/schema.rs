@@ -428,6 +428,16 @@ pub struct ControlParams {
     pub steep_start_deg: f64,
     /// From this |slope| fully Steep, degrees.
     pub steep_full_deg: f64,
+    /// Blind frames (no rule fires: every input a rule needs is missing):
+    /// `true` holds the previous command, `false` gives the rule base's
+    /// default (0); `None` (the default) keeps the rule base's own
+    /// `lock-previous:` (false in `nav/rules/paper.fll`).
+    pub lock_previous: Option<bool>,
+    /// With `lock_previous`, the longest run of blind frames that holds the
+    /// previous command, seconds (converted to frames at `rate_hz`, rounded
+    /// down); after it the command is the default. `None` (the default): no
+    /// limit, fuzzylite's semantics.
+    pub hold_max_s: Option<f64>,
 }
 
 impl Default for ControlParams {
@@ -439,6 +449,8 @@ impl Default for ControlParams {
             sloped_full_deg: s.sloped_full_deg,
             steep_start_deg: s.steep_start_deg,
             steep_full_deg: s.steep_full_deg,
+            lock_previous: None,
+            hold_max_s: None,
         }
     }
 }
