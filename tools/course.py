@@ -130,13 +130,15 @@ def main():
     ne = [ne_start] + [p for p in north if p[0] > J[0]]
     LINES.append("# The pocket's north-east wall, the bend's and the final stretch's north wall.")
     ridge(ne)
-    LINES.append("# The corridor's south wall; trial 4's hill takes its place for x 70-100.")
-    ridge(south, skip=lambda x, y: 68.0 < x < 102.0 and y < Y)
+    LINES.append("# The corridor's south wall; trial 4's hill takes its place for x 62-104.")
+    ridge(south, skip=lambda x, y: 62.0 < x < 104.0 and y < Y)
     # Trial 4's hill: two overlapping ellipses (a flat crest), apex about
-    # 3 m at (86, 14); its north foot is the floor's edge.
+    # 3 m at (84, 14), 40 m long so that its east nose falls gently (with
+    # 32 m, down a steeper nose, `bands` rolled 3.3-3.9 deg at 2 of 10
+    # seeds); its north foot is the floor's edge.
     LINES.append("# Trial 4's hill: two ellipses side by side make a flat crest.")
     for cy in (Y - 10.5, Y - 17.5):
-        hill(86.0, cy, 16.0, 7.0, 3.0)
+        hill(84.0, cy, 20.0, 7.0, 3.0)
     print(HEADER)
     for line in LINES:
         print(line)
