@@ -31,9 +31,9 @@ pub struct Decision {
 /// A hold can be bounded ([`Memory::with_hold_limit`], an addition to
 /// fuzzylite's semantics that lives with the caller, not in the rule base):
 /// after `max_held_calls` blind calls in a row, further blind calls give
-/// the `default` until a rule fires again. A rover whose view is blind for a moment (bands seen
-/// end-on while it turns through them) keeps turning; one that stays blind
-/// does not circle for ever.
+/// the `default` until a rule fires again. Meant for a rover whose view is
+/// blind for a moment (bands seen end-on while it turns through them): it
+/// keeps turning, while one that stays blind does not circle for ever.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Memory {
     /// The last output, deg/s (NaN before the first call).
