@@ -3,8 +3,8 @@
 
 Usage: python3 tools/course.py > worlds/presets/corridor.toml
 
-The course is a winding corridor of level ground between smooth ridges, with
-a few larger elliptical hills. A ridge is a dense row of small round hills
+The course is a winding corridor between smooth ridges, its floor a shallow
+trough, with a few larger elliptical hills. A ridge is a dense row of small round hills
 ("beads", radius BEAD_R_M, spaced BEAD_STEP_M) along a line: their sum is a
 smooth ridge of height about RIDGE_H_M whose foot lies BEAD_R_M from the line.
 The corridor's walls are the centreline offset by CREST_M to either side.
@@ -21,6 +21,12 @@ RIDGE_H_M = 1.6
 # nearer flank rise (a level floor 7 m wide, with 5 m beads, let noisy
 # paths wander apart by up to 3 m where nothing pulled them together).
 CREST_M = 8.5
+# Trial 4's hill: two ellipses of this centre x, semi-axes and height, side
+# by side across y; the corridor's south wall gives way to it over its length.
+T4_HILL_X_M = 84.0
+T4_HILL_A_M = 20.0
+T4_HILL_B_M = 7.0
+T4_HILL_H_M = 3.0
 # Trial 5's bay: a level floor of this radius, then a broad gentle rise.
 BAY_FLOOR_R_M = 5.0
 BAY_BEAD_R_M = 9.0
@@ -130,15 +136,17 @@ def main():
     ne = [ne_start] + [p for p in north if p[0] > J[0]]
     LINES.append("# The pocket's north-east wall, the bend's and the final stretch's north wall.")
     ridge(ne)
-    LINES.append("# The corridor's south wall; trial 4's hill takes its place for x 62-104.")
-    ridge(south, skip=lambda x, y: 62.0 < x < 104.0 and y < Y)
+    x0, x1 = T4_HILL_X_M - T4_HILL_A_M - 2.0, T4_HILL_X_M + T4_HILL_A_M
+    LINES.append(f"# The corridor's south wall; trial 4's hill takes its place for x {x0:.0f}-{x1:.0f}.")
+    ridge(south, skip=lambda x, y: x0 < x < x1 and y < Y)
     # Trial 4's hill: two overlapping ellipses (a flat crest), apex about
     # 3 m at (84, 14), 40 m long so that its east nose falls gently (with
     # 32 m, down a steeper nose, `bands` rolled 3.3-3.9 deg at 2 of 10
     # seeds); its north foot is the floor's edge.
     LINES.append("# Trial 4's hill: two ellipses side by side make a flat crest.")
-    for cy in (Y - 10.5, Y - 17.5):
-        hill(84.0, cy, 20.0, 7.0, 3.0)
+    north_cy = Y - 3.5 - T4_HILL_B_M  # north foot 3.5 m south of the centreline
+    for cy in (north_cy, north_cy - T4_HILL_B_M):
+        hill(T4_HILL_X_M, cy, T4_HILL_A_M, T4_HILL_B_M, T4_HILL_H_M)
     print(HEADER)
     for line in LINES:
         print(line)

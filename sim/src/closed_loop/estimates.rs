@@ -129,34 +129,24 @@ pub(super) fn estimate_rows(
                 &pparams,
             )
             .unwrap_or(f64::NAN);
+            // The cell's slope under bands at azimuth `az` from the heading.
+            let under_bands = |az: f64| {
+                vision::perspective::perspective_slope_known_stripe_forward_rad(
+                    &model,
+                    c.u_px,
+                    c.v_px,
+                    c.angle_rad,
+                    az,
+                    forward_slope_rad,
+                    &pparams,
+                )
+            };
             let bands = sc
                 .vision
                 .striation_azimuth_deg
-                .and_then(|az_deg| {
-                    vision::perspective::perspective_slope_known_stripe_forward_rad(
-                        &model,
-                        c.u_px,
-                        c.v_px,
-                        c.angle_rad,
-                        az_deg.to_radians() - measured.heading_rad,
-                        forward_slope_rad,
-                        &pparams,
-                    )
-                })
+                .and_then(|az_deg| under_bands(az_deg.to_radians() - measured.heading_rad))
                 .unwrap_or(f64::NAN);
-            let vanishing = vanishing_az
-                .and_then(|az| {
-                    vision::perspective::perspective_slope_known_stripe_forward_rad(
-                        &model,
-                        c.u_px,
-                        c.v_px,
-                        c.angle_rad,
-                        az,
-                        forward_slope_rad,
-                        &pparams,
-                    )
-                })
-                .unwrap_or(f64::NAN);
+            let vanishing = vanishing_az.and_then(under_bands).unwrap_or(f64::NAN);
             let t = Instant::now();
             let (truth_rad, range_m) = truth
                 .slope_at_pixel(camera, c.u_px, c.v_px)
