@@ -920,26 +920,45 @@ impl World {
         self.with_second_family(a, p, dp_du, dp_dv)
     }
 
-    /// [`World::albedo_aniso`] of two points at once (`p[k]`, `dp_du[k]`,
-    /// `dp_dv[k]`, metres): the same results, computed interleaved so that
-    /// their long dependency chains overlap (a renderer shades pixel pairs).
-    #[inline]
-    pub fn albedo_aniso_pair(
+    /// [`World::albedo_aniso`] of many points (`out[k]` for `p[k]`,
+    /// `dp_du[k]`, `dp_dv[k]`, metres): the same results, bit for bit,
+    /// computed stage by stage over batches so that the points' long
+    /// dependency chains overlap (a renderer shades a row's hits at once).
+    /// The four slices must have the same length.
+    pub fn albedo_aniso_batch(
         &self,
-        p: [DVec2; 2],
-        dp_du: [DVec2; 2],
-        dp_dv: [DVec2; 2],
-    ) -> [f64; 2] {
-        let (a0, g0) = self.footprints(dp_du[0], dp_dv[0]);
-        let (a1, g1) = self.footprints(dp_du[1], dp_dv[1]);
-        let a = self.texture.albedo_pair(p, [a0, a1], [g0, g1]);
-        if self.texture2.is_none() {
-            return a;
+        p: &[DVec2],
+        dp_du: &[DVec2],
+        dp_dv: &[DVec2],
+        out: &mut [f64],
+    ) {
+        let n = p.len();
+        assert!(
+            dp_du.len() == n && dp_dv.len() == n && out.len() == n,
+            "albedo_aniso_batch: slices of different lengths"
+        );
+        let mut start = 0;
+        while start < n {
+            let end = (start + texture::BATCH).min(n);
+            let m = end - start;
+            let mut across = [0.0f64; texture::BATCH];
+            let mut grain = [0.0f64; texture::BATCH];
+            for k in 0..m {
+                (across[k], grain[k]) = self.footprints(dp_du[start + k], dp_dv[start + k]);
+            }
+            self.texture.albedo_batch(
+                &p[start..end],
+                &across[..m],
+                &grain[..m],
+                &mut out[start..end],
+            );
+            if self.texture2.is_some() {
+                for k in start..end {
+                    out[k] = self.with_second_family(out[k], p[k], dp_du[k], dp_dv[k]);
+                }
+            }
+            start = end;
         }
-        [
-            self.with_second_family(a[0], p[0], dp_du[0], dp_dv[0]),
-            self.with_second_family(a[1], p[1], dp_du[1], dp_dv[1]),
-        ]
     }
 
     /// Footprints across the bands and for the grain of [`World::albedo_aniso`].

@@ -558,14 +558,27 @@ fn second_band_family_is_off_by_default_and_adds_crossing_bands() {
     };
     let (s1, s2) = (sd_along_y(&one), sd_along_y(&two));
     assert!(s1 < 1e-9 && s2 > 0.05, "one family {s1}, two {s2}");
-    // The pair version agrees with the single one.
-    let p = [DVec2::new(4.0, 9.0), DVec2::new(11.0, 2.5)];
-    let pair = two.albedo_aniso_pair(p, [dp.0; 2], [dp.1; 2]);
-    for (i, q) in p.iter().enumerate() {
-        assert_eq!(
-            pair[i].to_bits(),
-            two.albedo_aniso(q.x, q.y, dp.0, dp.1).to_bits()
-        );
+    // The batch version agrees with the single one, bit for bit, over
+    // more than one batch and for footprints from fine to coarse, with one
+    // family and with two.
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let n = 100;
+    let p: Vec<DVec2> = (0..n)
+        .map(|_| DVec2::new(rng.random_range(-5.0..45.0), rng.random_range(-5.0..45.0)))
+        .collect();
+    let scale = |k: usize| 10f64.powf(-3.0 + 4.0 * k as f64 / n as f64);
+    let du: Vec<DVec2> = (0..n).map(|k| dp.0 * scale(k)).collect();
+    let dv: Vec<DVec2> = (0..n).map(|k| dp.1 * scale(n - 1 - k)).collect();
+    for w in [&one, &two] {
+        let mut batch = vec![0.0; n];
+        w.albedo_aniso_batch(&p, &du, &dv, &mut batch);
+        for k in 0..n {
+            assert_eq!(
+                batch[k].to_bits(),
+                w.albedo_aniso(p[k].x, p[k].y, du[k], dv[k]).to_bits(),
+                "point {k}"
+            );
+        }
     }
     // Bad values are rejected with the key's name.
     let bad = World::new(WorldSpec {

@@ -47,6 +47,10 @@ const HALF_BANDS: usize = 1024;
 /// 7.7 m at the default 3 cm grain: far larger than any grain feature).
 const GRAIN_TILE: usize = 256;
 
+/// Largest batch of [`Texture::albedo_batch`] (its stage buffers live on
+/// the stack).
+pub(crate) const BATCH: usize = 32;
+
 /// Precomputed band table for one world.
 #[derive(Clone, Debug)]
 pub(crate) struct Texture {
@@ -413,26 +417,37 @@ impl Texture {
         self.finish(p, band, footprint_grain_m)
     }
 
-    /// [`Texture::albedo`] of two points, stage by stage: the two
-    /// computations are independent, and each is one long chain of
-    /// dependent look-ups and divisions, so interleaving them lets the CPU
-    /// overlap the chains. Each result is bit-identical to `albedo`'s.
+    /// [`Texture::albedo`] of up to [`BATCH`] points (`out[k]` for `p[k]`,
+    /// `footprint_across_m[k]`, `footprint_grain_m[k]`), stage by stage over
+    /// the batch: each point's albedo is one long chain of dependent
+    /// look-ups, divisions and roots, and short loops of independent
+    /// iterations let the CPU overlap many chains. Each result is
+    /// bit-identical to `albedo`'s (the same arithmetic per point).
     #[inline]
-    pub(crate) fn albedo_pair(
+    pub(crate) fn albedo_batch(
         &self,
-        p: [DVec2; 2],
-        footprint_across_m: [f64; 2],
-        footprint_grain_m: [f64; 2],
-    ) -> [f64; 2] {
-        let s = [self.wrapped_s(p[0]), self.wrapped_s(p[1])];
-        let band = [
-            self.band_lookup(s[0], footprint_across_m[0].max(0.0)),
-            self.band_lookup(s[1], footprint_across_m[1].max(0.0)),
-        ];
-        [
-            self.finish(p[0], band[0], footprint_grain_m[0]),
-            self.finish(p[1], band[1], footprint_grain_m[1]),
-        ]
+        p: &[DVec2],
+        footprint_across_m: &[f64],
+        footprint_grain_m: &[f64],
+        out: &mut [f64],
+    ) {
+        let n = p.len().min(BATCH);
+        let mut s = [0.0f64; BATCH];
+        for (s, &q) in s.iter_mut().zip(&p[..n]) {
+            *s = self.wrapped_s(q);
+        }
+        let mut band = [0.0f64; BATCH];
+        for ((b, &s), &a) in band.iter_mut().zip(&s[..n]).zip(footprint_across_m) {
+            *b = self.band_lookup(s, a.max(0.0));
+        }
+        for (((o, &q), &b), &g) in out
+            .iter_mut()
+            .zip(&p[..n])
+            .zip(&band[..n])
+            .zip(footprint_grain_m)
+        {
+            *o = self.finish(q, b, g);
+        }
     }
 
     /// Base albedo + band deviation + pre-filtered grain, clamped to `[0, 1]`.

@@ -25,8 +25,10 @@
 //! Speed (BENCHMARKS.md): the camera centre is prepared once per frame
 //! ([`worlds::World::ray_origin`]); a ray past the fast path starts from
 //! the coherent bound of the pixel below (exact: the traversal from there
-//! finds the same hit); within a row, hits are shaded in pairs,
-//! interleaved, so that two pixels' long dependency chains overlap; gray
+//! finds the same hit); a row is cast first and its hits are shaded
+//! afterwards, stage by stage over batches of 32 (short loops of
+//! independent iterations, so that many pixels' long dependency chains
+//! overlap, and no track look-up when there are no tracks); gray
 //! frames skip the sky/ridge classification that only RGB pictures need.
 //! Every such change keeps each pixel's arithmetic, so frames stay
 //! bit-identical to the straightforward version.
@@ -227,6 +229,7 @@ fn track_factor(tracks: &worlds::Tracks, p: DVec3, dp_du: DVec2, dp_dv: DVec2) -
 
 /// Shades a terrain hit: pre-filtered albedo, tracks, smooth normal, Lambert.
 #[inline]
+#[cfg(test)]
 fn shade_hit(
     world: &worlds::World,
     tracks: &worlds::Tracks,
@@ -239,33 +242,44 @@ fn shade_hit(
     lit_sample(world, hit, p, albedo)
 }
 
-/// [`shade_hit`] of two hits, interleaved stage by stage: each pixel's
-/// shading is one long chain of dependent divisions, roots and table
-/// look-ups, and two independent chains side by side keep the CPU busy.
-/// Each sample is bit-identical to `shade_hit`'s.
-#[inline]
-fn shade_hit_pair(
+/// Hits shaded per batch: [`shade_hits`]'s stage buffers live on the stack.
+const SHADE_BATCH: usize = 32;
+
+/// [`shade_hit`] of a row's hits (`hits[k] = (column, hit)`, written to
+/// `samples[column]`), stage by stage over batches: each pixel's shading is
+/// one long chain of dependent divisions, roots and table look-ups, and
+/// short loops of independent iterations keep the CPU busy. Each sample is
+/// bit-identical to `shade_hit`'s.
+fn shade_hits(
     world: &worlds::World,
     tracks: &worlds::Tracks,
     o: DVec3,
-    hits: [&Hit; 2],
+    hits: &[(usize, Hit)],
     dd: (DVec3, DVec3),
-) -> [Sample; 2] {
-    let (p0, du0, dv0) = hit_footprint(o, hits[0], dd);
-    let (p1, du1, dv1) = hit_footprint(o, hits[1], dd);
-    let [a0, a1] = world.albedo_aniso_pair(
-        [DVec2::new(p0.x, p0.y), DVec2::new(p1.x, p1.y)],
-        [du0, du1],
-        [dv0, dv1],
-    );
-    let (a0, a1) = (
-        a0 * track_factor(tracks, p0, du0, dv0),
-        a1 * track_factor(tracks, p1, du1, dv1),
-    );
-    [
-        lit_sample(world, hits[0], p0, a0),
-        lit_sample(world, hits[1], p1, a1),
-    ]
+    samples: &mut [Sample],
+) {
+    for batch in hits.chunks(SHADE_BATCH) {
+        let n = batch.len();
+        let mut p = [DVec3::ZERO; SHADE_BATCH];
+        let mut p2 = [DVec2::ZERO; SHADE_BATCH];
+        let mut du = [DVec2::ZERO; SHADE_BATCH];
+        let mut dv = [DVec2::ZERO; SHADE_BATCH];
+        for (k, (_, hit)) in batch.iter().enumerate() {
+            (p[k], du[k], dv[k]) = hit_footprint(o, hit, dd);
+            p2[k] = DVec2::new(p[k].x, p[k].y);
+        }
+        let mut albedo = [0.0f64; SHADE_BATCH];
+        world.albedo_aniso_batch(&p2[..n], &du[..n], &dv[..n], &mut albedo[..n]);
+        // Without tracks the factor is exactly 1.
+        if !tracks.is_empty() {
+            for k in 0..n {
+                albedo[k] *= track_factor(tracks, p[k], du[k], dv[k]);
+            }
+        }
+        for (k, (col, hit)) in batch.iter().enumerate() {
+            samples[*col] = lit_sample(world, hit, p[k], albedo[k]);
+        }
+    }
 }
 
 /// A per-pixel ray caster for [`render_rows`]; every ray starts at the
@@ -372,15 +386,19 @@ fn render_rows<C, R, S>(
                 below_row = Some(d_row);
             }
             let mut samples = Vec::with_capacity(w);
+            // The row's terrain hits: cast first, shaded together afterwards.
+            let mut hits: Vec<(usize, Hit)> = Vec::with_capacity(w);
+            let placeholder = Sample {
+                radiance: 0.0,
+                depth_m: f32::INFINITY,
+                kind: Kind::Terrain,
+            };
             for (row, chunk) in band.into_iter().rev() {
                 let v = row as f64 + 0.5;
                 let d_row = row_dir(row);
                 let hood_half = hood_half_width(params, w as f64, h as f64, v);
-                // Hits are shaded in pairs (see `shade_hit_pair`): a hit waits in
-                // `pending` (its sample a placeholder) until the next one arrives.
-                let dd = (dd_du, dd_dv);
                 samples.clear();
-                let mut pending: Option<(usize, Hit)> = None;
+                hits.clear();
                 // Pixel centre u = col + 0.5, counted in f64 (exact: small
                 // half-integers), which saves an integer conversion per pixel.
                 let mut u = -0.5;
@@ -403,23 +421,8 @@ fn render_rows<C, R, S>(
                     match caster.cast(d, below, max_s) {
                         Ok((s, n)) => {
                             *clear_col = s;
-                            let hit = Hit { d, d_len, s, n };
-                            match pending.take() {
-                                Some((col0, hit0)) => {
-                                    let [a, b] =
-                                        shade_hit_pair(world, tracks, o, [&hit0, &hit], dd);
-                                    samples[col0] = a;
-                                    samples.push(b);
-                                }
-                                None => {
-                                    pending = Some((col, hit));
-                                    samples.push(Sample {
-                                        radiance: 0.0,
-                                        depth_m: f32::INFINITY,
-                                        kind: Kind::Terrain,
-                                    });
-                                }
-                            }
+                            hits.push((col, Hit { d, d_len, s, n }));
+                            samples.push(placeholder);
                         }
                         Err(c) => {
                             *clear_col = c;
@@ -427,9 +430,7 @@ fn render_rows<C, R, S>(
                         }
                     }
                 }
-                if let Some((col, hit)) = pending {
-                    samples[col] = shade_hit(world, tracks, o, &hit, dd);
-                }
+                shade_hits(world, tracks, o, &hits, (dd_du, dd_dv), &mut samples);
                 below_row = Some(d_row);
                 store(row, chunk, &samples);
             }
@@ -693,6 +694,75 @@ mod tests {
         }
         assert!(hits > total / 2, "{hits} hits of {total}");
         assert!(agree as f64 >= 0.999 * total as f64, "{agree} / {total}");
+    }
+
+    /// The batched shading of a row gives every pixel exactly the sample of
+    /// the one-pixel reference `shade_hit`, with and without tracks in view,
+    /// over more than one batch.
+    #[test]
+    fn batched_shading_is_the_reference_bit_for_bit() {
+        let world = fixtures::course_world().expect("course loads");
+        let cam = posed(&world, &CameraParams::default(), 40.0, 30.0, 10.0);
+        let caster = WorldCaster::new(&world, &cam);
+        let rot = cam.world_from_camera.matrix3;
+        let o = cam.world_from_camera.translation;
+        let k = cam.intrinsics;
+        let dd = (rot.x_axis / k.fx_px, rot.y_axis / k.fy_px);
+        let mut tracks = world.empty_tracks();
+        let id = tracks.begin(0.25, 1.2, 0.5).expect("valid track");
+        // Along the view, from 1 m to 12 m ahead of the camera.
+        for x in [41.0, 46.0, 52.0] {
+            tracks.push_point(
+                id,
+                DVec2::new(x, 30.0 + 10f64.to_radians().tan() * (x - 40.0)),
+            );
+        }
+        let (mut checked, mut darkened) = (0usize, 0usize);
+        for row in [300.5, 380.5, 470.5] {
+            let hits: Vec<(usize, Hit)> = (0..k.width_px as usize)
+                .filter_map(|col| {
+                    let d = rot * cam.dir_in_camera(col as f64 + 0.5, row);
+                    let (s, n) = caster.cast(d, None, 1e4).ok()?;
+                    Some((
+                        col,
+                        Hit {
+                            d,
+                            d_len: d.length(),
+                            s,
+                            n,
+                        },
+                    ))
+                })
+                .collect();
+            assert!(hits.len() > SHADE_BATCH, "only {} hits", hits.len());
+            for set in [&world.empty_tracks(), &tracks] {
+                let blank = Sample {
+                    radiance: f64::NAN,
+                    depth_m: 0.0,
+                    kind: Kind::Sky,
+                };
+                let mut samples = vec![blank; k.width_px as usize];
+                shade_hits(&world, set, o, &hits, dd, &mut samples);
+                for (col, hit) in &hits {
+                    let want = shade_hit(&world, set, o, hit, dd);
+                    let got = samples[*col];
+                    assert_eq!(got.radiance.to_bits(), want.radiance.to_bits(), "col {col}");
+                    assert_eq!(got.depth_m.to_bits(), want.depth_m.to_bits(), "col {col}");
+                    assert_eq!(got.kind, want.kind);
+                    checked += 1;
+                    if !set.is_empty()
+                        && got.radiance
+                            < shade_hit(&world, &world.empty_tracks(), o, hit, dd).radiance
+                    {
+                        darkened += 1;
+                    }
+                }
+            }
+        }
+        assert!(
+            checked > 1000 && darkened > 10,
+            "{checked} samples checked, {darkened} on ruts"
+        );
     }
 
     #[test]
