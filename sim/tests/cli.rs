@@ -579,3 +579,60 @@ fn trials_set_bad_key_writes_nothing() {
     assert_refused("trials", &o, &out, &["vision.estimator", "trial1.toml"]);
     assert!(!out.exists(), "wrote {}", out.display());
 }
+
+/// Outputs that would overwrite inputs or each other are refused before
+/// anything runs: `--rrd` onto the scenario (or any file not named
+/// `.rrd`), a scenario `name` that climbs out of `runs/`, six trials given
+/// one name, an overlay onto its own image, and two images of one name.
+#[test]
+fn outputs_never_overwrite_inputs_or_each_other() {
+    let d = tmp("clobber");
+    std::fs::write(d.join("w.toml"), WORLD).unwrap();
+    let scenario = d.join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let s = scenario.to_str().unwrap();
+    let out = d.join("out");
+    let o = sim(&["run", s, "--out", out.to_str().unwrap(), "--rrd", s]);
+    assert_refused("rrd_onto_scenario", &o, &out, &["--rrd", ".rrd"]);
+    assert_eq!(std::fs::read_to_string(&scenario).unwrap(), SCENARIO);
+    for name in ["../../x", "/abs/x", "..", "a/b"] {
+        let set = format!("name={name:?}");
+        let o = sim(&[
+            "run",
+            s,
+            "--out",
+            out.to_str().unwrap(),
+            "--no-rrd",
+            "--set",
+            &set,
+        ]);
+        assert_refused(name, &o, &out, &["s.toml", "name"]);
+    }
+    let trials = d.join("trials");
+    let o = sim(&[
+        "trials",
+        trials.to_str().unwrap(),
+        "--no-rrd",
+        "--set",
+        "name=\"same\"",
+    ]);
+    assert_refused("trials_one_name", &o, &trials, &["same name", "same"]);
+    assert!(!trials.exists(), "wrote {}", trials.display());
+    // Images: a small striped PNG in two folders.
+    let img = image::GrayImage::from_fn(64, 48, |x, y| {
+        image::Luma([if (x + y) % 8 < 4 { 60 } else { 200 }])
+    });
+    std::fs::create_dir_all(d.join("sub")).unwrap();
+    let (a, b) = (d.join("p.png"), d.join("sub/p.png"));
+    img.save(&a).unwrap();
+    img.save(&b).unwrap();
+    let before = std::fs::read(&a).unwrap();
+    let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
+    let o = sim(&["vision", a, "--overlay", a]);
+    assert_refused("overlay_onto_input", &o, &d, &["--overlay", "overwrite"]);
+    assert_eq!(std::fs::read(d.join("p.png")).unwrap(), before);
+    let ov = d.join("ov/o.png");
+    let o = sim(&["vision", a, b, "--overlay", ov.to_str().unwrap()]);
+    assert_refused("same_stem", &o, &d, &["same name", "p.png"]);
+    assert!(!d.join("ov").exists(), "wrote overlays");
+}

@@ -286,7 +286,7 @@ fn shards_jobs_resume_and_gnu_parallel_merge_byte_identical() {
 
 #[test]
 fn bad_specs_and_shards_are_refused_before_anything_is_written() {
-    let cases: [(&str, String, &[&str], &[&str]); 9] = [
+    let cases: [(&str, String, &[&str], &[&str]); 11] = [
         ("unknown-top", format!("{SPEC}bogus = 1\n"), &[], &["c.toml", "bogus"]),
         ("unknown-key", SPEC.replace("\"vision.estimator\"", "\"vision.bogus\""), &[], &["c.toml", "vision.bogus"]),
         ("wrong-type", SPEC.replace("[3, 6, 40]", "[\"far\", 6]"), &[], &["c.toml", "start.x_m"]),
@@ -296,6 +296,8 @@ fn bad_specs_and_shards_are_refused_before_anything_is_written() {
         ("shard-0", SPEC.to_owned(), &["--shard", "0/3"], &["--shard", "0/3"]),
         ("shard-4", SPEC.to_owned(), &["--shard", "4/3"], &["--shard", "4/3"]),
         ("bad-metric-field", SPEC.replace("plot = [\"success\", \"distance_m\"]", "plot = [\"success\", \"bad..name\"]"), &[], &["c.toml", "bad..name"]),
+        ("success-typo", SPEC.replace("outcome == completed", "outcome == complted"), &[], &["c.toml", "report.success", "complted"]),
+        ("success-operator", SPEC.replace("outcome == completed", "outcome === completed"), &[], &["c.toml", "report.success", "==="]),
     ];
     for (tag, spec, extra, must) in &cases {
         let d = setup(tag, spec);
@@ -409,5 +411,38 @@ fn keep_modes_keep_their_files_and_the_same_results() {
     assert!(
         results.windows(2).all(|w| w[0] == w[1]),
         "results differ by --keep"
+    );
+}
+
+/// A campaign in which every run fails exits non-zero (its table still
+/// records each run's error), and so does its merge.
+#[test]
+fn a_campaign_of_failed_runs_exits_non_zero() {
+    let d = setup(
+        "all-failed",
+        &SPEC
+            .replace("[3, 6, 40]", "[40, 50]")
+            .replace("seeds = [1, 2]", "seeds = [1, 1]"),
+    );
+    let out = d.join("out");
+    let o = run(&[
+        "sweep",
+        d.join("c.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "1",
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("all 4 runs") && e.contains("failed"), "{e}");
+    let table = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(table.lines().count(), 5, "{table}");
+    let o = run(&["sweep", "merge", out.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
     );
 }

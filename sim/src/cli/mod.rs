@@ -96,7 +96,9 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Draw the estimates over the image (one image: this file; several:
-        /// FILE gets the image's stem appended). Missing folders are created.
+        /// FILE gets the image's stem appended). Missing folders are created;
+        /// an overlay that would overwrite an input image, or two images of
+        /// the same name, is refused before anything is written.
         #[arg(long)]
         overlay: Option<PathBuf>,
         /// Write the Fig. 2 panels (histogram, mask, band-pass, edges,
@@ -196,7 +198,7 @@ struct RunArgs {
     /// Output directory (default runs/<scenario name>).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Recording file (default DIR/recording.rrd).
+    /// Recording file (default DIR/recording.rrd); its name must end in `.rrd`.
     #[arg(long)]
     rrd: Option<PathBuf>,
     /// Do not write a recording.

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 
 use crate::report::rrd::Sinks;
 use crate::report::run_into;
@@ -13,6 +13,16 @@ use crate::scenario::load_with;
 use super::RunArgs;
 
 pub(super) fn cmd_run(a: RunArgs) -> Result<ExitCode> {
+    // A recording only ever goes to a `.rrd` file: a mistyped `--rrd` must
+    // not overwrite the scenario, its world or another output.
+    if let Some(p) = a.rrd.as_ref().filter(|_| !a.no_rrd) {
+        if p.extension().and_then(|e| e.to_str()) != Some("rrd") || p.is_dir() {
+            bail!(
+                "--rrd {}: the recording's file name must end in `.rrd` (nothing was run or written)",
+                p.display()
+            );
+        }
+    }
     let (sc, world) = load_with(&a.scenario, &a.set)?;
     let dir = a
         .out

@@ -70,6 +70,10 @@ pub(super) fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
             r.missing,
             dir.display()
         );
+        if r.done == 0 && r.failed > 0 {
+            eprintln!("error: every run that ran failed; the table holds only their errors");
+            return Ok(ExitCode::from(1));
+        }
         return Ok(ExitCode::SUCCESS);
     }
     let spec_path = a
@@ -141,6 +145,14 @@ pub(super) fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
             "when every shard is done: sim sweep merge {}",
             out.display()
         );
+    }
+    if r.completed == 0 && r.failed > 0 {
+        eprintln!(
+            "error: all {} runs of this shard failed (their errors are in {}/results.csv and the runs' folders)",
+            r.failed,
+            out.display()
+        );
+        return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -39,9 +39,22 @@ impl SixTrials {
 
 /// Loads trial1..6 with `overrides` (all before anything is written).
 fn load_six(scenarios: &Path, overrides: &[Override]) -> Result<Vec<(Scenario, worlds::World)>> {
-    (1..=6)
+    let six: Vec<(Scenario, worlds::World)> = (1..=6)
         .map(|i| load_with(&scenarios.join(format!("trial{i}.toml")), overrides))
-        .collect()
+        .collect::<Result<_>>()?;
+    // Each trial writes into the folder of its name: two of one name would
+    // write over each other.
+    for (i, (a, _)) in six.iter().enumerate() {
+        if let Some((b, _)) = six[..i].iter().find(|(b, _)| b.name == a.name) {
+            anyhow::bail!(
+                "{} and {} have the same name `{}` (with the overrides), so their outputs would share one folder; the six trials need six names (nothing was run)",
+                b.path.display(),
+                a.path.display(),
+                a.name
+            );
+        }
+    }
+    Ok(six)
 }
 
 /// Runs loaded trial sets in parallel, set `k` into `dirs[k]/<trial name>`.

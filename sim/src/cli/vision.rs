@@ -19,6 +19,7 @@ pub(super) fn cmd_vision(
     stages: Option<&Path>,
     opts: &VisionOpts,
 ) -> Result<ExitCode> {
+    check_outputs(images, overlay, stages)?;
     let mut failed = 0usize;
     let stdout = std::io::stdout();
     for path in images {
@@ -61,6 +62,66 @@ pub(super) fn cmd_vision(
     Ok(ExitCode::SUCCESS)
 }
 
+/// The name an image's outputs are filed under.
+fn stem_of(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "image".into())
+}
+
+/// Where the overlay of one of `n` images with stem `stem` goes.
+fn overlay_target(o: &Path, n: usize, stem: &str) -> PathBuf {
+    if n == 1 {
+        return o.to_path_buf();
+    }
+    let ext = o
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "png".into());
+    let base = o.with_extension("");
+    PathBuf::from(format!("{}_{stem}.{ext}", base.display()))
+}
+
+/// Refuses, before any image is read, outputs that would overwrite an
+/// input image or each other: an overlay path that is one of the images,
+/// or (with several images) two images of the same name, whose overlays
+/// and stage folders would share a path.
+fn check_outputs(images: &[PathBuf], overlay: Option<&Path>, stages: Option<&Path>) -> Result<()> {
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    };
+    if let Some(o) = overlay {
+        for img in images {
+            let target = overlay_target(o, images.len(), &stem_of(img));
+            if let Some(input) = images.iter().find(|i| same(i, &target)) {
+                anyhow::bail!(
+                    "--overlay {}: the overlay of {} would overwrite the input image {} (nothing was written)",
+                    o.display(),
+                    img.display(),
+                    input.display()
+                );
+            }
+        }
+    }
+    if images.len() > 1 && (overlay.is_some() || stages.is_some()) {
+        let mut seen: std::collections::HashMap<String, &PathBuf> = Default::default();
+        for img in images {
+            if let Some(first) = seen.insert(stem_of(img), img) {
+                if !same(first, img) {
+                    anyhow::bail!(
+                        "{} and {} have the same name `{}`: their overlays and stage folders would overwrite each other (nothing was written; rename one, or run them separately)",
+                        first.display(),
+                        img.display(),
+                        stem_of(img)
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 fn vision_one(
     path: &Path,
     n: usize,
@@ -75,27 +136,14 @@ fn vision_one(
         stages: st,
     } = estimate_file(path, opts, stages.is_some())?;
     let img = &picture.image;
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "image".into());
+    let stem = stem_of(path);
     let draw = || {
         let mut rgb = img.to_rgb8();
         vision::draw_overlay(&mut rgb, &est, None, &params);
         rgb
     };
     if let Some(o) = overlay {
-        let target = if n == 1 {
-            o.to_path_buf()
-        } else {
-            let ext = o
-                .extension()
-                .map(|e| e.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "png".into());
-            let base = o.with_extension("");
-            PathBuf::from(format!("{}_{stem}.{ext}", base.display()))
-        };
-        save_image(&draw().into(), &target)?;
+        save_image(&draw().into(), &overlay_target(o, n, &stem))?;
     }
     if let (Some(d), Some(st)) = (stages, &st) {
         let d = if n == 1 {

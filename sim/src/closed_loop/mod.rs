@@ -72,6 +72,9 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// Every outcome.
+    pub const ALL: [Outcome; 3] = [Outcome::Completed, Outcome::LeftWorld, Outcome::TippedOver];
+
     /// The name used in `summary.json`.
     pub fn as_str(self) -> &'static str {
         match self {

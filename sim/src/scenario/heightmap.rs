@@ -35,9 +35,10 @@ pub(super) fn load_heightmap(
     let img_path = base.join(&hm.path);
     if !img_path.is_file() {
         bail!(
-            "{}: `heightmap.path`: heightmap file {} does not exist",
+            "{}: `heightmap.path`: heightmap file {} {}",
             f.display(),
-            img_path.display()
+            img_path.display(),
+            super::load::not_a_file(&img_path)
         );
     }
     let img = image::ImageReader::open(&img_path)

@@ -16,7 +16,12 @@
 //!   field of view > 0) and the camera must not look past straight down;
 //! - noise smaller than the signal it disturbs: `camera.pixel_noise_std`
 //!   at most 255 gray levels, attitude noise at most 90°;
-//! - `camera.height_m` at most [`MAX_CAMERA_HEIGHT_M`].
+//! - `camera.height_m`, and the size of `camera.forward_offset_m`, at most
+//!   [`MAX_CAMERA_HEIGHT_M`]; roll and pitch biases at most 90° in size, the
+//!   yaw bias at most 180°;
+//! - estimation cells of at least [`MIN_CELL_PX`] pixels each way
+//!   (`vision.grid_rows`, `vision.grid_cols` against the frame size), and
+//!   `vision.min_confidence` at most 1.
 //!
 //! Does not: read files, or judge whether a scenario is a good experiment.
 
@@ -34,8 +39,11 @@ pub const MAX_YAW_RATE_DEG_S: f64 = 720.0;
 pub const MAX_CAMERA_HEIGHT_M: f64 = 100.0;
 /// Largest pixel noise standard deviation, gray levels.
 pub const MAX_PIXEL_NOISE_STD: f64 = 255.0;
-/// Largest attitude-sensor noise standard deviation, degrees.
+/// Largest attitude-sensor noise standard deviation (and roll or pitch
+/// bias), degrees.
 pub const MAX_ATTITUDE_NOISE_STD_DEG: f64 = 90.0;
+/// Smallest estimation cell, pixels along either side.
+pub const MIN_CELL_PX: usize = 8;
 
 /// Checks the limits above; errors name `file` and the key(s).
 pub fn check(sc: &Scenario) -> Result<()> {
@@ -107,6 +115,55 @@ pub fn check(sc: &Scenario) -> Result<()> {
             bail!("{f}: `{key}` ({v}) is above {max} ({what})");
         }
     }
+    // Signed offsets, bounded in size.
+    let signed: [(&str, f64, f64, &str); 4] = [
+        (
+            "sensor.roll_bias_deg",
+            s.roll_bias_deg,
+            MAX_ATTITUDE_NOISE_STD_DEG,
+            "a bias past a right angle",
+        ),
+        (
+            "sensor.pitch_bias_deg",
+            s.pitch_bias_deg,
+            MAX_ATTITUDE_NOISE_STD_DEG,
+            "a bias past a right angle",
+        ),
+        (
+            "sensor.yaw_bias_deg",
+            s.yaw_bias_deg,
+            180.0,
+            "a bias past a half turn",
+        ),
+        (
+            "camera.forward_offset_m",
+            c.forward_offset_m,
+            MAX_CAMERA_HEIGHT_M,
+            "m from the rover",
+        ),
+    ];
+    for (key, v, max, what) in signed {
+        if v.abs() > max {
+            bail!("{f}: `{key}` ({v}) is larger than {max} in size ({what})");
+        }
+    }
+    let v = &sc.vision;
+    let (cell_w, cell_h) = (
+        c.width_px as usize / v.grid_cols.max(1),
+        c.height_px as usize / v.grid_rows.max(1),
+    );
+    if cell_w < MIN_CELL_PX || cell_h < MIN_CELL_PX {
+        bail!(
+            "{f}: `vision.grid_rows` x `vision.grid_cols` ({}x{}) on a {}x{} frame gives cells of {cell_w}x{cell_h} px; a cell needs at least {MIN_CELL_PX} px each way",
+            v.grid_rows,
+            v.grid_cols,
+            c.width_px,
+            c.height_px
+        );
+    }
+    if let Some(mc) = v.min_confidence.filter(|&mc| mc > 1.0) {
+        bail!("{f}: `vision.min_confidence` ({mc}) is above 1, the largest confidence: no cell could pass");
+    }
     Ok(())
 }
 
@@ -175,6 +232,31 @@ mod tests {
                 "roll",
                 "[sensor]\nroll_noise_std_deg = 400\n",
                 &["sensor.roll_noise_std_deg"][..],
+            ),
+            (
+                "bias",
+                "[sensor]\nroll_bias_deg = -1e300\n",
+                &["sensor.roll_bias_deg"][..],
+            ),
+            (
+                "yawbias",
+                "[sensor]\nyaw_bias_deg = 200\n",
+                &["sensor.yaw_bias_deg"][..],
+            ),
+            (
+                "offset",
+                "[camera]\nforward_offset_m = 1e6\n",
+                &["camera.forward_offset_m"][..],
+            ),
+            (
+                "grid",
+                "[vision]\ngrid_rows = 1000\ngrid_cols = 8\n",
+                &["vision.grid_rows", "8 px"][..],
+            ),
+            (
+                "conf",
+                "[vision]\nmin_confidence = 2\n",
+                &["vision.min_confidence"][..],
             ),
         ] {
             let (top, tables) = if extra.starts_with('[') {

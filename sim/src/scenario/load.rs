@@ -63,6 +63,7 @@ struct RawStart {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawDrive {
+    #[serde(deserialize_with = "points")]
     waypoints_m: Vec<[f64; 2]>,
     #[serde(default = "default_lookahead_m")]
     lookahead_m: f64,
@@ -75,6 +76,7 @@ fn default_lookahead_m() -> f64 {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawWorld {
+    #[serde(deserialize_with = "point")]
     size_m: [f64; 2],
     cell_m: f64,
     #[serde(default)]
@@ -93,6 +95,7 @@ struct RawWorld {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawTrack {
+    #[serde(deserialize_with = "points")]
     points_m: Vec<[f64; 2]>,
     #[serde(default = "default_rut_width_m")]
     width_m: f64,
@@ -121,7 +124,9 @@ fn default_texture_seed() -> u64 {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawHill {
+    #[serde(deserialize_with = "point")]
     center_m: [f64; 2],
+    #[serde(deserialize_with = "point")]
     semi_axes_m: [f64; 2],
     height_m: f64,
     #[serde(default)]
@@ -132,7 +137,49 @@ struct RawHill {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawHeightmap {
     pub(super) path: String,
+    #[serde(deserialize_with = "point")]
     pub(super) height_range_m: [f64; 2],
+}
+
+/// Why `path`, which is not a regular file, cannot be read as one.
+pub(super) fn not_a_file(path: &Path) -> &'static str {
+    if path.as_os_str().is_empty() {
+        "is empty (no path given)"
+    } else if path.is_dir() {
+        "is a folder, not a file"
+    } else if path.exists() {
+        "is not a regular file"
+    } else {
+        "does not exist"
+    }
+}
+
+/// A pair of numbers, `[a, b]`: exactly two elements (a plain `[f64; 2]`
+/// would let a longer array through and drop its tail).
+fn point<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<[f64; 2], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    match v[..] {
+        [a, b] => Ok([a, b]),
+        _ => Err(serde::de::Error::custom(format!(
+            "expected an array of 2 numbers, got {} element(s)",
+            v.len()
+        ))),
+    }
+}
+
+/// A list of pairs `[[x, y], ...]`, each exactly two numbers.
+fn points<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<[f64; 2]>, D::Error> {
+    let v = Vec::<Vec<f64>>::deserialize(d)?;
+    v.iter()
+        .enumerate()
+        .map(|(i, p)| match p[..] {
+            [a, b] => Ok([a, b]),
+            _ => Err(serde::de::Error::custom(format!(
+                "element {i}: expected an array of 2 numbers, got {} element(s)",
+                p.len()
+            ))),
+        })
+        .collect()
 }
 
 /// Reads a TOML file into `T`, with the file named in every error.
@@ -238,6 +285,14 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
     let raw: RawScenario = read_scenario(path, overrides)?;
     let f = path;
     let name = match raw.name {
+        // The name is a folder name (`runs/<name>`, a trial's folder): no
+        // path separators, no `.` or `..`, nothing that climbs out.
+        Some(n) if n.contains(['/', '\\', '\0']) || n.trim() == "." || n.trim() == ".." => {
+            bail!(
+                "{}: `name` ({n:?}) must be a plain folder name: no `/`, `\\`, `.` or `..`",
+                f.display()
+            )
+        }
         Some(n) if !n.trim().is_empty() => n,
         Some(_) => bail!("{}: `name` must not be empty", f.display()),
         None => path
@@ -246,12 +301,19 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
             .unwrap_or_else(|| "scenario".to_owned()),
     };
     let base = path.parent().unwrap_or_else(|| Path::new("."));
+    if raw.world.trim().is_empty() {
+        bail!(
+            "{}: `world` is empty: it must name the world file",
+            f.display()
+        );
+    }
     let world_path = base.join(&raw.world);
     if !world_path.is_file() {
         bail!(
-            "{}: `world`: world file {} does not exist",
+            "{}: `world`: world file {} {}",
             f.display(),
-            world_path.display()
+            world_path.display(),
+            not_a_file(&world_path)
         );
     }
     let world = load_world(&world_path)?;
@@ -600,6 +662,30 @@ mod tests {
         assert!(e.contains("leaves_tracks"), "{e}");
         let e = err_of(WORLD, "world = \"w.toml\"\nduration_s = 10\n[start\n");
         assert!(e.contains("s.toml") && e.contains("line"), "{e}");
+        // Pairs are exactly two numbers, in worlds and scenarios alike.
+        for (world, key) in [
+            (
+                WORLD.replace("size_m = [20.0, 10.0]", "size_m = [20.0, 10.0, 3.0]"),
+                "size_m",
+            ),
+            (
+                WORLD.replace("[3.0, 2.0]", "[3.0, 2.0, 1.0]"),
+                "semi_axes_m",
+            ),
+            (WORLD.replace("[3.0, 2.0]", "[3.0]"), "semi_axes_m"),
+            (tr("points_m = [[1.0, 1.0], [5.0, 5.0, 0.0]]"), "points_m"),
+        ] {
+            let e = err_of(&world, SC);
+            assert!(
+                e.contains("w.toml") && e.contains(key) && e.contains("2 numbers"),
+                "{key}: {e}"
+            );
+        }
+        let e = err_of(
+            WORLD,
+            &format!("{SC}[drive]\nwaypoints_m = [[1.0, 5.0], [9.0, 5.0, 1.0]]\n"),
+        );
+        assert!(e.contains("s.toml") && e.contains("waypoints_m"), "{e}");
     }
 
     fn with_sets(sets: &[&str]) -> Result<Scenario> {

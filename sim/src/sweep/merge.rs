@@ -383,6 +383,19 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
                 );
             }
         }
+        for cond in &conds {
+            if !summaries
+                .iter()
+                .any(|s| spec::lookup(s, &cond.field).is_some())
+            {
+                bail!(
+                    "{}: `report.success`: `{}` is not a field of any summary.json (numbers there: {})",
+                    c.spec,
+                    cond.field,
+                    columns.join(", ")
+                );
+            }
+        }
     }
 
     // results.csv

@@ -187,7 +187,19 @@ impl Condition {
         if rhs.is_empty() {
             bail!("{text:?}: missing value after `{sym}`");
         }
+        if rhs.starts_with(['=', '<', '>', '!']) {
+            bail!(
+                "{text:?}: `{sym}{}` is not an operator (use one of == != < <= > >=)",
+                &rhs[..1]
+            );
+        }
         let value = parse_value(rhs);
+        if field == "outcome" {
+            let names = crate::closed_loop::Outcome::ALL.map(|o| o.as_str());
+            if !matches!(&value, toml::Value::String(v) if names.contains(&v.as_str())) {
+                bail!("{text:?}: a run's `outcome` is one of {}", names.join(", "));
+            }
+        }
         if matches!(op, Op::Lt | Op::Le | Op::Gt | Op::Ge) && as_f64(&value).is_none() {
             bail!("{text:?}: `{sym}` needs a number on the right");
         }
@@ -1016,7 +1028,17 @@ mod tests {
         assert!(!holds("accuracy.correlation > 0"));
         assert!(!holds("missing.field == 1"));
         assert!(holds("ok == true"));
-        assert!(holds("outcome != 3"));
+        assert!(holds("ok != 3"));
+        // Typos are refused when the spec is read, not counted as failures.
+        for bad in [
+            "outcome == complted",
+            "outcome === completed",
+            "outcome != 3",
+            "final_pose.y_m >= = 2",
+            "final_pose.y_m => 2",
+        ] {
+            assert!(Condition::parse(bad).is_err(), "{bad} was accepted");
+        }
     }
 
     #[test]
