@@ -60,7 +60,14 @@ pub(super) fn cmd_bench(scenario: &Path, as_json: bool, reps: usize) -> Result<E
     let t = Instant::now();
     let (res, times) = closed_loop::simulate_timed(&short, &world, &mut closed_loop::NoObserver)?;
     let wall_s = t.elapsed().as_secs_f64();
-    let per_frame_ms = 1e3 / res.frames.max(1) as f64;
+    if res.frames == 0 {
+        anyhow::bail!(
+            "{}: the closed loop ended ({}) before its first frame, so there is no control step to time",
+            sc.path.display(),
+            res.outcome.as_str()
+        );
+    }
+    let per_frame_ms = 1e3 / res.frames as f64;
     let loop_ms = wall_s * per_frame_ms;
     let real_time_factor = res.sim_time_s / wall_s;
     // One control step, part by part (each measured on its own; the parts

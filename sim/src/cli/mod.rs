@@ -75,10 +75,10 @@ enum Command {
         #[arg(short = 'o', long = "out")]
         out: PathBuf,
         /// East coordinate, metres (default: the scenario start).
-        #[arg(long = "x-m")]
+        #[arg(long = "x-m", allow_hyphen_values = true)]
         x_m: Option<f64>,
         /// North coordinate, metres.
-        #[arg(long = "y-m")]
+        #[arg(long = "y-m", allow_hyphen_values = true)]
         y_m: Option<f64>,
         /// Heading, degrees counter-clockwise from east.
         #[arg(long = "heading-deg", allow_hyphen_values = true)]
@@ -121,8 +121,9 @@ enum Command {
         /// the smallest integer factor that fits, with a box filter (cell
         /// coordinates in the output stay in the original image's pixels;
         /// overlays and stage panels are drawn at the working resolution).
+        /// At most 64 000 000 (about 4 GB of working planes).
         #[arg(long, default_value_t = crate::photo::picture::DEFAULT_MAX_PIXELS,
-              value_parser = clap::value_parser!(u64).range(4096..))]
+              value_parser = clap::value_parser!(u64).range(4096..=64_000_000))]
         max_pixels: u64,
     },
     /// Evaluate or export the fuzzy controller.

@@ -54,8 +54,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         let _ = std::fs::remove_file(&tmp);
         return Err(e).with_context(|| cannot_write(path, &tmp));
     }
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+    std::fs::rename(&tmp, path).map_err(|e| {
+        // The target is unusable (a folder, say): drop the finished copy too.
+        let _ = std::fs::remove_file(&tmp);
+        anyhow::Error::new(e).context(format!(
+            "cannot rename {} to {}",
+            tmp.display(),
+            path.display()
+        ))
+    })
 }
 
 /// A finished run's figures as PNG bytes: `map.png` and, when the run has
