@@ -636,3 +636,62 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     assert_refused("same_stem", &o, &d, &["same name", "p.png"]);
     assert!(!d.join("ov").exists(), "wrote overlays");
 }
+
+/// A JPEG whose EXIF orientation tag says "rotate 90° clockwise" (a camera
+/// held on its side) is estimated upright: the reported size is the
+/// upright one, and every cell lies inside it.
+#[test]
+fn vision_turns_a_photo_upright_by_its_exif_orientation() {
+    let d = tmp("exif");
+    // 96 × 64, stripes rising to the right: upright it is 64 × 96.
+    let img = image::RgbImage::from_fn(96, 64, |x, y| {
+        let v = if (x + 2 * y) % 12 < 6 { 70 } else { 210 };
+        image::Rgb([v, v, v])
+    });
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 95)
+        .encode_image(&img)
+        .unwrap();
+    // APP1 with a big-endian TIFF header and one IFD entry: Orientation
+    // (0x0112), SHORT, 1 value, 6.
+    let mut app1: Vec<u8> = vec![0xFF, 0xE1, 0x00, 0x22];
+    app1.extend_from_slice(b"Exif\0\0MM\0\x2A\0\0\0\x08\0\x01");
+    app1.extend_from_slice(&[
+        0x01, 0x12, 0x00, 0x03, 0, 0, 0, 1, 0x00, 0x06, 0, 0, 0, 0, 0, 0,
+    ]);
+    assert_eq!(app1.len(), 2 + 0x22);
+    let mut tagged = jpeg[..2].to_vec();
+    tagged.extend_from_slice(&app1);
+    tagged.extend_from_slice(&jpeg[2..]);
+    let (plain, turned) = (d.join("plain.jpg"), d.join("turned.jpg"));
+    std::fs::write(&plain, &jpeg).unwrap();
+    std::fs::write(&turned, &tagged).unwrap();
+    let o = sim(&[
+        "vision",
+        "--json",
+        "--min-confidence",
+        "0",
+        plain.to_str().unwrap(),
+        turned.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        (lines[0]["width"].as_u64(), lines[0]["height"].as_u64()),
+        (Some(96), Some(64))
+    );
+    assert_eq!(
+        (lines[1]["width"].as_u64(), lines[1]["height"].as_u64()),
+        (Some(64), Some(96))
+    );
+    for c in lines[1]["cells"].as_array().unwrap() {
+        let (u, v) = (c["u_px"].as_f64().unwrap(), c["v_px"].as_f64().unwrap());
+        assert!(
+            (0.0..=64.0).contains(&u) && (0.0..=96.0).contains(&v),
+            "{c}"
+        );
+    }
+}

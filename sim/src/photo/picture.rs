@@ -22,13 +22,16 @@
 //! Bad files: a file that cannot be read or decoded, a JPEG cut off before
 //! its end-of-image marker (the decoder would fill the missing part with
 //! grey and report no error), a PNG whose rows or checksums run short, and an
-//! image of zero pixels are all errors that name the file. Nothing here
+//! image of zero pixels are all errors that name the file. An image decoded
+//! whole is turned upright by its EXIF orientation tag (a camera held on
+//! its side); the coordinates then refer to the upright image. Nothing here
 //! draws or estimates.
 
 use std::io::{BufReader, Read as _};
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
+use image::ImageDecoder as _;
 
 /// Default for `sim vision --max-pixels`: about 4 megapixels.
 pub const DEFAULT_MAX_PIXELS: u64 = 4_000_000;
@@ -103,8 +106,11 @@ pub fn read(path: &Path, max_pixels: u64) -> Result<Picture> {
         );
     }
     let pixels = u64::from(w) * u64::from(h);
+    let (mut w, mut h) = (w, h);
     let image = if pixels <= MAX_DECODE_PIXELS {
         let img = decode_whole(path, format)?;
+        // Upright: a quarter turn swaps the sides.
+        (w, h) = (img.width(), img.height());
         if k == 1 {
             img
         } else {
@@ -162,9 +168,14 @@ fn decode_whole(path: &Path, format: Option<image::ImageFormat>) -> Result<image
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(1 << 30);
     reader.limits(limits);
-    reader
-        .decode()
-        .with_context(|| format!("{shown}: not a readable PNG or JPEG image"))
+    let bad = || format!("{shown}: not a readable PNG or JPEG image");
+    let mut decoder = reader.into_decoder().with_context(bad)?;
+    // A camera that was held on its side says so in the EXIF orientation
+    // tag; the estimator needs the scene upright (the horizon across).
+    let orientation = decoder.orientation().with_context(bad)?;
+    let mut img = image::DynamicImage::from_decoder(decoder).with_context(bad)?;
+    img.apply_orientation(orientation);
+    Ok(img)
 }
 
 /// Whether a JPEG stream has an end-of-image marker (FF D9) after its last
