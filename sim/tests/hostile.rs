@@ -82,9 +82,16 @@ fn kill_mid_run(sc: &Path, out: &Path, signal: &str) {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    // The recording is opened when the loop starts; give the loop a moment.
+    // The recording is opened (under a temporary name) when the loop
+    // starts; give the loop a moment.
+    let recording_open = || {
+        std::fs::read_dir(out).is_ok_and(|d| {
+            d.flatten()
+                .any(|e| e.file_name().to_string_lossy().contains("recording.rrd"))
+        })
+    };
     let t0 = Instant::now();
-    while !out.join("recording.rrd").exists() && t0.elapsed() < Duration::from_secs(60) {
+    while !recording_open() && t0.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(300));
@@ -102,6 +109,10 @@ fn kill_mid_run(sc: &Path, out: &Path, signal: &str) {
     assert!(
         !out.join("summary.json").exists(),
         "{signal}: a killed run left summary.json"
+    );
+    assert!(
+        !out.join("recording.rrd").exists(),
+        "{signal}: a killed run left a truncated recording.rrd under its final name"
     );
 }
 

@@ -227,6 +227,11 @@ struct HeightRange {
 /// The recorder.
 pub struct Recorder {
     streams: Vec<RecordingStream>,
+    /// The file sink's temporary and final paths: the recording is written
+    /// under a hidden temporary name and renamed when it is complete, so a
+    /// run that is killed or fails leaves no truncated `.rrd` that looks
+    /// whole.
+    file: Option<(std::path::PathBuf, std::path::PathBuf)>,
     /// The path's latest stretch.
     path: Vec<[f32; 3]>,
     /// Full stretches logged so far.
@@ -240,6 +245,7 @@ impl Recorder {
     /// no sink is requested.
     pub fn open(sinks: &Sinks, app: &str, world: &worlds::World) -> Result<Option<Recorder>> {
         let mut streams = Vec::new();
+        let mut file = None;
         let id = app.to_owned();
         if let Some(url) = &sinks.connect {
             check_listening(url)?;
@@ -260,11 +266,17 @@ impl Recorder {
             // Chunks cut by size only: the file's index of chunks (kept in
             // memory until the file is closed) grows slowly, and chunking
             // does not depend on the wall clock.
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let tmp = p.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
             let s = builder()
                 .batcher_config(FILE_BATCHER)
-                .save(p)
-                .with_context(|| format!("cannot open recording {}", p.display()))?;
+                .save(&tmp)
+                .with_context(|| format!("cannot open recording {}", tmp.display()))?;
             streams.push(s);
+            file = Some((tmp, p.clone()));
         }
         if let Some(url) = &sinks.connect {
             let s = builder()
@@ -292,6 +304,7 @@ impl Recorder {
         }
         let r = Recorder {
             streams,
+            file,
             path: Vec::new(),
             path_chunks: 0,
             step: 0,
@@ -1020,11 +1033,19 @@ impl Recorder {
         })
     }
 
-    /// Flushes every sink; errors name the problem.
+    /// Flushes every sink, closes them and gives the file its final name;
+    /// errors name the problem.
     pub fn finish(self) -> Result<()> {
-        for s in &self.streams {
+        let Recorder { streams, file, .. } = self;
+        for s in &streams {
             s.flush_with_timeout(Duration::from_secs(10))
                 .context("cannot flush the Rerun recording")?;
+        }
+        drop(streams);
+        if let Some((tmp, path)) = file {
+            std::fs::rename(&tmp, &path).with_context(|| {
+                format!("cannot rename {} to {}", tmp.display(), path.display())
+            })?;
         }
         Ok(())
     }
