@@ -64,7 +64,13 @@ fn path_line(s: &mut String, r: &StepRow) {
         p.x,
         p.y,
         p.z,
-        r.state.heading_rad.to_degrees(),
+        // The rover wraps its heading as it turns; the start pose's may not
+        // be wrapped yet (a start heading of 720°).
+        if r.state.heading_rad.abs() > std::f64::consts::PI {
+            crate::model::rover::wrap_pi(r.state.heading_rad).to_degrees()
+        } else {
+            r.state.heading_rad.to_degrees()
+        },
         r.state.roll_rad.to_degrees(),
         r.state.pitch_rad.to_degrees(),
         r.yaw_rate_cmd_rad_s.to_degrees(),

@@ -110,13 +110,27 @@ pub fn check(sc: &Scenario) -> Result<()> {
             noise,
         ),
     ];
+    // Huge values in scientific notation, not three hundred digits.
+    let show = |v: f64| {
+        if v.abs() >= 1e7 {
+            format!("{v:e}")
+        } else {
+            format!("{v}")
+        }
+    };
     for (key, v, max, what) in bounds {
         if v > max {
-            bail!("{f}: `{key}` ({v}) is above {max} ({what})");
+            bail!("{f}: `{key}` ({}) is above {max} ({what})", show(v));
         }
     }
     // Signed offsets, bounded in size.
-    let signed: [(&str, f64, f64, &str); 4] = [
+    let signed: [(&str, f64, f64, &str); 5] = [
+        (
+            "start.heading_deg",
+            sc.start.heading_rad.to_degrees(),
+            1e6,
+            "degrees: a typo, not a heading",
+        ),
         (
             "sensor.roll_bias_deg",
             s.roll_bias_deg,
@@ -144,7 +158,10 @@ pub fn check(sc: &Scenario) -> Result<()> {
     ];
     for (key, v, max, what) in signed {
         if v.abs() > max {
-            bail!("{f}: `{key}` ({v}) is larger than {max} in size ({what})");
+            bail!(
+                "{f}: `{key}` ({}) is larger than {max} in size ({what})",
+                show(v)
+            );
         }
     }
     let v = &sc.vision;
