@@ -619,7 +619,7 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     assert_refused("trials_one_name", &o, &trials, &["same name", "same"]);
     assert!(!trials.exists(), "wrote {}", trials.display());
     // Images: a small striped PNG in two folders.
-    let img = image::GrayImage::from_fn(64, 48, |x, y| {
+    let img = image::GrayImage::from_fn(96, 72, |x, y| {
         image::Luma([if (x + y) % 8 < 4 { 60 } else { 200 }])
     });
     std::fs::create_dir_all(d.join("sub")).unwrap();
@@ -635,6 +635,27 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     let o = sim(&["vision", a, b, "--overlay", ov.to_str().unwrap()]);
     assert_refused("same_stem", &o, &d, &["same name", "p.png"]);
     assert!(!d.join("ov").exists(), "wrote overlays");
+    // A stage panel onto the input: the image is itself a stage file.
+    let staged = d.join("st/5_overlay.png");
+    std::fs::create_dir_all(d.join("st")).unwrap();
+    img.save(&staged).unwrap();
+    let o = sim(&[
+        "vision",
+        staged.to_str().unwrap(),
+        "--stages",
+        d.join("st").to_str().unwrap(),
+    ]);
+    assert_refused("stages_onto_input", &o, &d, &["--stages", "overwrite"]);
+    assert!(!d.join("st/1_histogram.png").exists(), "wrote stage panels");
+    // The same image given twice is no collision.
+    let o = sim(&[
+        "vision",
+        a,
+        a,
+        "--overlay",
+        d.join("twice/o.png").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
 }
 
 /// A JPEG whose EXIF orientation tag says "rotate 90° clockwise" (a camera

@@ -924,7 +924,10 @@ impl World {
     /// `dp_du[k]`, `dp_dv[k]`, metres): the same results, bit for bit,
     /// computed stage by stage over batches so that the points' long
     /// dependency chains overlap (a renderer shades a row's hits at once).
-    /// The four slices must have the same length.
+    ///
+    /// # Panics
+    ///
+    /// When the four slices differ in length.
     pub fn albedo_aniso_batch(
         &self,
         p: &[DVec2],
@@ -941,15 +944,15 @@ impl World {
         while start < n {
             let end = (start + texture::BATCH).min(n);
             let m = end - start;
-            let mut across = [0.0f64; texture::BATCH];
-            let mut grain = [0.0f64; texture::BATCH];
+            let mut across_m = [0.0f64; texture::BATCH];
+            let mut grain_m = [0.0f64; texture::BATCH];
             for k in 0..m {
-                (across[k], grain[k]) = self.footprints(dp_du[start + k], dp_dv[start + k]);
+                (across_m[k], grain_m[k]) = self.footprints(dp_du[start + k], dp_dv[start + k]);
             }
             self.texture.albedo_batch(
                 &p[start..end],
-                &across[..m],
-                &grain[..m],
+                &across_m[..m],
+                &grain_m[..m],
                 &mut out[start..end],
             );
             if self.texture2.is_some() {

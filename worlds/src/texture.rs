@@ -431,6 +431,13 @@ impl Texture {
         footprint_grain_m: &[f64],
         out: &mut [f64],
     ) {
+        debug_assert!(
+            p.len() <= BATCH
+                && footprint_across_m.len() == p.len()
+                && footprint_grain_m.len() == p.len()
+                && out.len() == p.len(),
+            "albedo_batch: at most {BATCH} points, one footprint pair and output each"
+        );
         let n = p.len().min(BATCH);
         let mut s = [0.0f64; BATCH];
         for (s, &q) in s.iter_mut().zip(&p[..n]) {

@@ -123,7 +123,7 @@ enum Command {
         /// overlays and stage panels are drawn at the working resolution).
         /// At most 64 000 000 (about 4 GB of working planes).
         #[arg(long, default_value_t = crate::photo::picture::DEFAULT_MAX_PIXELS,
-              value_parser = clap::value_parser!(u64).range(4096..=64_000_000))]
+              value_parser = clap::value_parser!(u64).range(4096..=crate::photo::picture::MAX_MAX_PIXELS))]
         max_pixels: u64,
     },
     /// Evaluate or export the fuzzy controller.

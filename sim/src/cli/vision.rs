@@ -82,36 +82,65 @@ fn overlay_target(o: &Path, n: usize, stem: &str) -> PathBuf {
     PathBuf::from(format!("{}_{stem}.{ext}", base.display()))
 }
 
+/// The files `--stages` writes into an image's stage folder.
+const STAGE_FILES: [&str; 9] = [
+    "1_histogram.png",
+    "2_mask.png",
+    "2a_cue_brightness_colour.png",
+    "2b_cue_texture.png",
+    "2c_cue_horizon.png",
+    "2d_cue_connected.png",
+    "3_bandpass.png",
+    "4_edges.png",
+    "5_overlay.png",
+];
+
 /// Refuses, before any image is read, outputs that would overwrite an
-/// input image or each other: an overlay path that is one of the images,
-/// or (with several images) two images of the same name, whose overlays
-/// and stage folders would share a path.
+/// input image or each other: an overlay or stage file that is one of the
+/// images, or (with several images) two images of the same name, whose
+/// overlays and stage folders would share a path.
 fn check_outputs(images: &[PathBuf], overlay: Option<&Path>, stages: Option<&Path>) -> Result<()> {
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    };
-    if let Some(o) = overlay {
-        for img in images {
-            let target = overlay_target(o, images.len(), &stem_of(img));
-            if let Some(input) = images.iter().find(|i| same(i, &target)) {
-                anyhow::bail!(
-                    "--overlay {}: the overlay of {} would overwrite the input image {} (nothing was written)",
-                    o.display(),
-                    img.display(),
-                    input.display()
-                );
+    // Paths compared as the file system resolves them (once each); a path
+    // that does not exist yet is compared as given.
+    let resolve = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+    let inputs: Vec<PathBuf> = images.iter().map(|i| resolve(i)).collect();
+    let n = images.len();
+    let mut targets: Vec<(PathBuf, &PathBuf, &str)> = Vec::new();
+    for img in images {
+        let stem = stem_of(img);
+        if let Some(o) = overlay {
+            targets.push((overlay_target(o, n, &stem), img, "--overlay"));
+        }
+        if let Some(d) = stages {
+            let dir = if n == 1 {
+                d.to_path_buf()
+            } else {
+                d.join(&stem)
+            };
+            for f in STAGE_FILES {
+                targets.push((dir.join(f), img, "--stages"));
             }
         }
     }
-    if images.len() > 1 && (overlay.is_some() || stages.is_some()) {
-        let mut seen: std::collections::HashMap<String, &PathBuf> = Default::default();
-        for img in images {
-            if let Some(first) = seen.insert(stem_of(img), img) {
-                if !same(first, img) {
+    for (target, img, option) in &targets {
+        let t = resolve(target);
+        if let Some(k) = inputs.iter().position(|i| *i == t) {
+            anyhow::bail!(
+                "{option}: the output {} for {} would overwrite the input image {} (nothing was written)",
+                target.display(),
+                img.display(),
+                images[k].display()
+            );
+        }
+    }
+    if n > 1 && (overlay.is_some() || stages.is_some()) {
+        let mut seen: std::collections::HashMap<String, usize> = Default::default();
+        for (k, img) in images.iter().enumerate() {
+            if let Some(first) = seen.insert(stem_of(img), k) {
+                if inputs[first] != inputs[k] {
                     anyhow::bail!(
                         "{} and {} have the same name `{}`: their overlays and stage folders would overwrite each other (nothing was written; rename one, or run them separately)",
-                        first.display(),
+                        images[first].display(),
                         img.display(),
                         stem_of(img)
                     );

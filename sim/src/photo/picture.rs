@@ -24,7 +24,8 @@
 //! grey and report no error), a PNG whose rows or checksums run short, and an
 //! image of zero pixels are all errors that name the file. An image decoded
 //! whole is turned upright by its EXIF orientation tag (a camera held on
-//! its side); the coordinates then refer to the upright image. Nothing here
+//! its side); the coordinates then refer to the upright image. PNGs decoded
+//! row by row (above [`MAX_DECODE_PIXELS`]) are taken as stored. Nothing here
 //! draws or estimates.
 
 use std::io::{BufReader, Read as _};
@@ -35,6 +36,9 @@ use image::ImageDecoder as _;
 
 /// Default for `sim vision --max-pixels`: about 4 megapixels.
 pub const DEFAULT_MAX_PIXELS: u64 = 4_000_000;
+
+/// Largest `sim vision --max-pixels`: working planes of about 4 GB.
+pub const MAX_MAX_PIXELS: u64 = 64_000_000;
 
 /// Largest image decoded whole before it is reduced, pixels.
 pub const MAX_DECODE_PIXELS: u64 = 40_000_000;
@@ -47,9 +51,9 @@ const MAX_WHOLE_FILE_BYTES: u64 = 512 << 20;
 pub struct Picture {
     /// The pixels the pipeline works on.
     pub image: image::DynamicImage,
-    /// Original width, pixels.
+    /// Original width, pixels (of the image turned upright).
     pub width_px: u32,
-    /// Original height, pixels.
+    /// Original height, pixels (of the image turned upright).
     pub height_px: u32,
     /// Reduction factor k (1: the original pixels).
     pub scale: u32,

@@ -224,14 +224,69 @@ struct HeightRange {
     max_m: f64,
 }
 
+/// A recording file being written: under a hidden temporary name beside
+/// its final path, renamed there by [`PendingFile::commit`] once complete
+/// and deleted if dropped before. A run that fails or is killed therefore
+/// leaves no truncated `.rrd` that looks whole, and no stale recording of
+/// an earlier run beside its new outputs (the final path is cleared when
+/// the file is opened).
+struct PendingFile {
+    tmp: std::path::PathBuf,
+    path: std::path::PathBuf,
+    committed: bool,
+}
+
+impl PendingFile {
+    fn new(path: &std::path::Path) -> Result<PendingFile> {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        match std::fs::remove_file(path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(e)
+                    .with_context(|| format!("cannot replace the recording {}", path.display()))
+            }
+            _ => {}
+        }
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        Ok(PendingFile {
+            tmp: path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id())),
+            path: path.to_path_buf(),
+            committed: false,
+        })
+    }
+
+    /// Gives the finished file its final name.
+    fn commit(mut self) -> Result<()> {
+        std::fs::rename(&self.tmp, &self.path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.tmp.display(),
+                self.path.display()
+            )
+        })?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for PendingFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
 /// The recorder.
 pub struct Recorder {
     streams: Vec<RecordingStream>,
-    /// The file sink's temporary and final paths: the recording is written
-    /// under a hidden temporary name and renamed when it is complete, so a
-    /// run that is killed or fails leaves no truncated `.rrd` that looks
-    /// whole.
-    file: Option<(std::path::PathBuf, std::path::PathBuf)>,
+    /// The file sink's temporary file, renamed to its final path when the
+    /// recording is complete.
+    file: Option<PendingFile>,
     /// The path's latest stretch.
     path: Vec<[f32; 3]>,
     /// Full stretches logged so far.
@@ -266,17 +321,13 @@ impl Recorder {
             // Chunks cut by size only: the file's index of chunks (kept in
             // memory until the file is closed) grows slowly, and chunking
             // does not depend on the wall clock.
-            let name = p
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let tmp = p.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+            let pending = PendingFile::new(p)?;
             let s = builder()
                 .batcher_config(FILE_BATCHER)
-                .save(&tmp)
-                .with_context(|| format!("cannot open recording {}", tmp.display()))?;
+                .save(&pending.tmp)
+                .with_context(|| format!("cannot open recording {}", pending.tmp.display()))?;
             streams.push(s);
-            file = Some((tmp, p.clone()));
+            file = Some(pending);
         }
         if let Some(url) = &sinks.connect {
             let s = builder()
@@ -1042,10 +1093,8 @@ impl Recorder {
                 .context("cannot flush the Rerun recording")?;
         }
         drop(streams);
-        if let Some((tmp, path)) = file {
-            std::fs::rename(&tmp, &path).with_context(|| {
-                format!("cannot rename {} to {}", tmp.display(), path.display())
-            })?;
+        if let Some(f) = file {
+            f.commit()?;
         }
         Ok(())
     }

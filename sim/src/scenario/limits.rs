@@ -16,9 +16,11 @@
 //!   field of view > 0) and the camera must not look past straight down;
 //! - noise smaller than the signal it disturbs: `camera.pixel_noise_std`
 //!   at most 255 gray levels, attitude noise at most 90°;
-//! - `camera.height_m`, and the size of `camera.forward_offset_m`, at most
-//!   [`MAX_CAMERA_HEIGHT_M`]; roll and pitch biases at most 90° in size, the
-//!   yaw bias at most 180°;
+//! - `camera.height_m` at most [`MAX_CAMERA_HEIGHT_M`], the size of
+//!   `camera.forward_offset_m` at most [`MAX_CAMERA_OFFSET_M`]; roll and pitch
+//!   biases at most [`MAX_TILT_BIAS_DEG`] in size, the yaw bias at most
+//!   [`MAX_YAW_BIAS_DEG`]; `start.heading_deg` at most
+//!   [`MAX_START_HEADING_DEG`] in size;
 //! - estimation cells of at least [`MIN_CELL_PX`] pixels each way
 //!   (`vision.grid_rows`, `vision.grid_cols` against the frame size), and
 //!   `vision.min_confidence` at most 1.
@@ -39,9 +41,16 @@ pub const MAX_YAW_RATE_DEG_S: f64 = 720.0;
 pub const MAX_CAMERA_HEIGHT_M: f64 = 100.0;
 /// Largest pixel noise standard deviation, gray levels.
 pub const MAX_PIXEL_NOISE_STD: f64 = 255.0;
-/// Largest attitude-sensor noise standard deviation (and roll or pitch
-/// bias), degrees.
+/// Largest attitude-sensor noise standard deviation, degrees.
 pub const MAX_ATTITUDE_NOISE_STD_DEG: f64 = 90.0;
+/// Largest roll or pitch sensor bias, either way, degrees.
+pub const MAX_TILT_BIAS_DEG: f64 = 90.0;
+/// Largest heading sensor bias, either way, degrees.
+pub const MAX_YAW_BIAS_DEG: f64 = 180.0;
+/// Largest camera offset ahead of or behind the rover origin, metres.
+pub const MAX_CAMERA_OFFSET_M: f64 = 100.0;
+/// Largest start heading, either way, degrees (larger is a typo).
+pub const MAX_START_HEADING_DEG: f64 = 1e6;
 /// Smallest estimation cell, pixels along either side.
 pub const MIN_CELL_PX: usize = 8;
 
@@ -128,31 +137,31 @@ pub fn check(sc: &Scenario) -> Result<()> {
         (
             "start.heading_deg",
             sc.start.heading_rad.to_degrees(),
-            1e6,
+            MAX_START_HEADING_DEG,
             "degrees: a typo, not a heading",
         ),
         (
             "sensor.roll_bias_deg",
             s.roll_bias_deg,
-            MAX_ATTITUDE_NOISE_STD_DEG,
+            MAX_TILT_BIAS_DEG,
             "a bias past a right angle",
         ),
         (
             "sensor.pitch_bias_deg",
             s.pitch_bias_deg,
-            MAX_ATTITUDE_NOISE_STD_DEG,
+            MAX_TILT_BIAS_DEG,
             "a bias past a right angle",
         ),
         (
             "sensor.yaw_bias_deg",
             s.yaw_bias_deg,
-            180.0,
+            MAX_YAW_BIAS_DEG,
             "a bias past a half turn",
         ),
         (
             "camera.forward_offset_m",
             c.forward_offset_m,
-            MAX_CAMERA_HEIGHT_M,
+            MAX_CAMERA_OFFSET_M,
             "m from the rover",
         ),
     ];
@@ -165,13 +174,13 @@ pub fn check(sc: &Scenario) -> Result<()> {
         }
     }
     let v = &sc.vision;
-    let (cell_w, cell_h) = (
+    let (cell_w_px, cell_h_px) = (
         c.width_px as usize / v.grid_cols.max(1),
         c.height_px as usize / v.grid_rows.max(1),
     );
-    if cell_w < MIN_CELL_PX || cell_h < MIN_CELL_PX {
+    if cell_w_px < MIN_CELL_PX || cell_h_px < MIN_CELL_PX {
         bail!(
-            "{f}: `vision.grid_rows` x `vision.grid_cols` ({}x{}) on a {}x{} frame gives cells of {cell_w}x{cell_h} px; a cell needs at least {MIN_CELL_PX} px each way",
+            "{f}: `vision.grid_rows` x `vision.grid_cols` ({}x{}) on a {}x{} frame gives cells of {cell_w_px}x{cell_h_px} px; a cell needs at least {MIN_CELL_PX} px each way",
             v.grid_rows,
             v.grid_cols,
             c.width_px,

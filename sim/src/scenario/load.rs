@@ -289,7 +289,7 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
         // path separators, no `.` or `..`, nothing that climbs out.
         Some(n) if n.contains(['/', '\\', '\0']) || n.trim() == "." || n.trim() == ".." => {
             bail!(
-                "{}: `name` ({n:?}) must be a plain folder name: no `/`, `\\`, `.` or `..`",
+                "{}: `name` ({n:?}) must be a plain folder name: no `/` or `\\`, and not `.` or `..`",
                 f.display()
             )
         }

@@ -384,10 +384,9 @@ pub fn merge(dir: &Path, partial: bool) -> Result<MergeReport> {
             }
         }
         for cond in &conds {
-            if !summaries
-                .iter()
-                .any(|s| spec::lookup(s, &cond.field).is_some())
-            {
+            // A field that is null in every run (no estimates) is still a
+            // field: only a name that no summary has is refused.
+            if !summaries.iter().any(|s| spec::has_path(s, &cond.field)) {
                 bail!(
                     "{}: `report.success`: `{}` is not a field of any summary.json (numbers there: {})",
                     c.spec,

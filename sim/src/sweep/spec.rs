@@ -246,6 +246,18 @@ pub fn lookup<'a>(v: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_js
     (!cur.is_null()).then_some(cur)
 }
 
+/// Whether the dotted path exists in `v`, whatever its value (null too).
+pub fn has_path(v: &serde_json::Value, dotted: &str) -> bool {
+    let mut cur = v;
+    for seg in dotted.split('.') {
+        match cur.get(seg) {
+            Some(next) => cur = next,
+            None => return false,
+        }
+    }
+    true
+}
+
 /// A TOML number as `f64`.
 pub fn as_f64(v: &toml::Value) -> Option<f64> {
     match v {
@@ -1029,6 +1041,11 @@ mod tests {
         assert!(!holds("missing.field == 1"));
         assert!(holds("ok == true"));
         assert!(holds("ok != 3"));
+        // A null field exists (merge accepts it); a missing one does not.
+        assert!(
+            has_path(&s, "accuracy.correlation") && lookup(&s, "accuracy.correlation").is_none()
+        );
+        assert!(!has_path(&s, "accuracy.nope") && !has_path(&s, "missing.field"));
         // Typos are refused when the spec is read, not counted as failures.
         for bad in [
             "outcome == complted",
