@@ -163,13 +163,7 @@ impl CsvFile {
                 .and_then(|f| f.sync_all());
             synced.map_err(|e| self.error(e))?;
         }
-        std::fs::rename(&self.tmp, &self.path).with_context(|| {
-            format!(
-                "cannot rename {} to {}",
-                self.tmp.display(),
-                self.path.display()
-            )
-        })?;
+        super::output::rename_into_place(&self.tmp, &self.path)?;
         // Renamed: nothing for `drop` to remove.
         self.tmp = PathBuf::new();
         Ok(())

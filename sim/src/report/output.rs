@@ -31,6 +31,12 @@ pub fn begin(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Renames a finished temporary file to its final path; the error names both.
+pub fn rename_into_place(tmp: &Path, path: &Path) -> Result<()> {
+    std::fs::rename(tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
 /// Writes `bytes` to `path` through a temporary file and a rename. The
 /// temporary file's name (hidden, with the process id and a counter) is one
 /// no other process or thread uses, so concurrent writers of the same file

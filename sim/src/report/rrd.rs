@@ -261,13 +261,7 @@ impl PendingFile {
 
     /// Gives the finished file its final name.
     fn commit(mut self) -> Result<()> {
-        std::fs::rename(&self.tmp, &self.path).with_context(|| {
-            format!(
-                "cannot rename {} to {}",
-                self.tmp.display(),
-                self.path.display()
-            )
-        })?;
+        super::output::rename_into_place(&self.tmp, &self.path)?;
         self.committed = true;
         Ok(())
     }
