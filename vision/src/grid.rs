@@ -8,6 +8,10 @@
 
 use crate::canny::{EdgeMap, EdgePoint};
 
+/// Smallest cell side, pixels, that callers should accept: in smaller
+/// cells a line's angle rests on a handful of edge pixels.
+pub const MIN_CELL_PX: usize = 8;
+
 /// Parameters of the cell grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GridParams {

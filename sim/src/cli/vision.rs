@@ -82,17 +82,35 @@ fn overlay_target(o: &Path, n: usize, stem: &str) -> PathBuf {
     PathBuf::from(format!("{}_{stem}.{ext}", base.display()))
 }
 
-/// The files `--stages` writes into an image's stage folder.
+/// Where the stage panels of one of `n` images with stem `stem` go.
+fn stage_dir(d: &Path, n: usize, stem: &str) -> PathBuf {
+    if n == 1 {
+        d.to_path_buf()
+    } else {
+        d.join(stem)
+    }
+}
+
+// The files `--stages` writes into an image's stage folder.
+const HISTOGRAM_PNG: &str = "1_histogram.png";
+const MASK_PNG: &str = "2_mask.png";
+const CUE_COLOUR_PNG: &str = "2a_cue_brightness_colour.png";
+const CUE_TEXTURE_PNG: &str = "2b_cue_texture.png";
+const CUE_HORIZON_PNG: &str = "2c_cue_horizon.png";
+const CUE_CONNECTED_PNG: &str = "2d_cue_connected.png";
+const BANDPASS_PNG: &str = "3_bandpass.png";
+const EDGES_PNG: &str = "4_edges.png";
+const OVERLAY_PNG: &str = "5_overlay.png";
 const STAGE_FILES: [&str; 9] = [
-    "1_histogram.png",
-    "2_mask.png",
-    "2a_cue_brightness_colour.png",
-    "2b_cue_texture.png",
-    "2c_cue_horizon.png",
-    "2d_cue_connected.png",
-    "3_bandpass.png",
-    "4_edges.png",
-    "5_overlay.png",
+    HISTOGRAM_PNG,
+    MASK_PNG,
+    CUE_COLOUR_PNG,
+    CUE_TEXTURE_PNG,
+    CUE_HORIZON_PNG,
+    CUE_CONNECTED_PNG,
+    BANDPASS_PNG,
+    EDGES_PNG,
+    OVERLAY_PNG,
 ];
 
 /// Refuses, before any image is read, outputs that would overwrite an
@@ -112,11 +130,7 @@ fn check_outputs(images: &[PathBuf], overlay: Option<&Path>, stages: Option<&Pat
             targets.push((overlay_target(o, n, &stem), img, "--overlay"));
         }
         if let Some(d) = stages {
-            let dir = if n == 1 {
-                d.to_path_buf()
-            } else {
-                d.join(&stem)
-            };
+            let dir = stage_dir(d, n, &stem);
             for f in STAGE_FILES {
                 targets.push((dir.join(f), img, "--stages"));
             }
@@ -175,28 +189,21 @@ fn vision_one(
         save_image(&draw().into(), &overlay_target(o, n, &stem))?;
     }
     if let (Some(d), Some(st)) = (stages, &st) {
-        let d = if n == 1 {
-            d.to_path_buf()
-        } else {
-            d.join(&stem)
-        };
+        let d = stage_dir(d, n, &stem);
         std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
         save_image(
             &vision::draw_histogram(&st.histogram, est.mask_thresholds, 512, 256).into(),
-            &d.join("1_histogram.png"),
+            &d.join(HISTOGRAM_PNG),
         )?;
-        save_image(&st.mask.clone().into(), &d.join("2_mask.png"))?;
-        save_image(&st.bandpass.clone().into(), &d.join("3_bandpass.png"))?;
-        save_image(&st.edges.clone().into(), &d.join("4_edges.png"))?;
-        save_image(&draw().into(), &d.join("5_overlay.png"))?;
+        save_image(&st.mask.clone().into(), &d.join(MASK_PNG))?;
+        save_image(&st.bandpass.clone().into(), &d.join(BANDPASS_PNG))?;
+        save_image(&st.edges.clone().into(), &d.join(EDGES_PNG))?;
+        save_image(&draw().into(), &d.join(OVERLAY_PNG))?;
         if let Some(c) = &st.cues {
-            save_image(
-                &c.colour.clone().into(),
-                &d.join("2a_cue_brightness_colour.png"),
-            )?;
-            save_image(&c.texture.clone().into(), &d.join("2b_cue_texture.png"))?;
-            save_image(&c.horizon.clone().into(), &d.join("2c_cue_horizon.png"))?;
-            save_image(&c.connected.clone().into(), &d.join("2d_cue_connected.png"))?;
+            save_image(&c.colour.clone().into(), &d.join(CUE_COLOUR_PNG))?;
+            save_image(&c.texture.clone().into(), &d.join(CUE_TEXTURE_PNG))?;
+            save_image(&c.horizon.clone().into(), &d.join(CUE_HORIZON_PNG))?;
+            save_image(&c.connected.clone().into(), &d.join(CUE_CONNECTED_PNG))?;
         }
     }
     Ok((in_original_px(&est, &picture), picture.scale))

@@ -92,7 +92,7 @@ impl VisionOpts {
 }
 
 /// Smallest cell side, pixels, that `sim vision` accepts.
-pub const MIN_CELL_PX: u32 = 8;
+pub const MIN_CELL_PX: u32 = vision::grid::MIN_CELL_PX as u32;
 
 /// `sim vision` on one file with the default options and mask `mask`
 /// (`"auto"` or `"paper"`): decoding, the checks for bad input, the estimate.

@@ -9,7 +9,7 @@
 
 use std::fmt::Write as _;
 use std::io::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
@@ -37,11 +37,10 @@ pub fn rename_into_place(tmp: &Path, path: &Path) -> Result<()> {
         .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename. The
-/// temporary file's name (hidden, with the process id and a counter) is one
-/// no other process or thread uses, so concurrent writers of the same file
-/// (campaign shards) never see each other's partial output.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+/// A temporary path beside `path` for writing it before a rename: hidden,
+/// with the process id and a counter, so no other process or thread uses
+/// the same one.
+pub fn temp_path(path: &Path) -> PathBuf {
     use std::sync::atomic::{AtomicU64, Ordering};
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
@@ -49,7 +48,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()));
+    path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()))
+}
+
+/// Writes `bytes` to `path` through a temporary file ([`temp_path`]) and a
+/// rename, so concurrent writers of the same file (campaign shards) never
+/// see each other's partial output.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = temp_path(path);
     let written = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -60,14 +66,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         let _ = std::fs::remove_file(&tmp);
         return Err(e).with_context(|| cannot_write(path, &tmp));
     }
-    std::fs::rename(&tmp, path).map_err(|e| {
+    rename_into_place(&tmp, path).inspect_err(|_| {
         // The target is unusable (a folder, say): drop the finished copy too.
         let _ = std::fs::remove_file(&tmp);
-        anyhow::Error::new(e).context(format!(
-            "cannot rename {} to {}",
-            tmp.display(),
-            path.display()
-        ))
     })
 }
 

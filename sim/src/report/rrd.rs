@@ -238,8 +238,6 @@ struct PendingFile {
 
 impl PendingFile {
     fn new(path: &std::path::Path) -> Result<PendingFile> {
-        use std::sync::atomic::{AtomicU64, Ordering};
-        static COUNTER: AtomicU64 = AtomicU64::new(0);
         match std::fs::remove_file(path) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 return Err(e)
@@ -247,13 +245,8 @@ impl PendingFile {
             }
             _ => {}
         }
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
         Ok(PendingFile {
-            tmp: path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id())),
+            tmp: super::output::temp_path(path),
             path: path.to_path_buf(),
             committed: false,
         })

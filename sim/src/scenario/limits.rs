@@ -51,8 +51,9 @@ pub const MAX_YAW_BIAS_DEG: f64 = 180.0;
 pub const MAX_CAMERA_OFFSET_M: f64 = 100.0;
 /// Largest start heading, either way, degrees (larger is a typo).
 pub const MAX_START_HEADING_DEG: f64 = 1e6;
-/// Smallest estimation cell, pixels along either side.
-pub const MIN_CELL_PX: usize = 8;
+/// Smallest estimation cell, pixels along either side (the same as for
+/// photographs).
+pub const MIN_CELL_PX: usize = vision::grid::MIN_CELL_PX;
 
 /// Checks the limits above; errors name `file` and the key(s).
 pub fn check(sc: &Scenario) -> Result<()> {

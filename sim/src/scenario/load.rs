@@ -157,13 +157,17 @@ pub(super) fn not_a_file(path: &Path) -> &'static str {
 /// A pair of numbers, `[a, b]`: exactly two elements (a plain `[f64; 2]`
 /// would let a longer array through and drop its tail).
 fn point<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<[f64; 2], D::Error> {
-    let v = Vec::<f64>::deserialize(d)?;
-    match v[..] {
+    pair(&Vec::<f64>::deserialize(d)?).map_err(serde::de::Error::custom)
+}
+
+/// `v` as a pair, or the message for one that is not.
+fn pair(v: &[f64]) -> std::result::Result<[f64; 2], String> {
+    match *v {
         [a, b] => Ok([a, b]),
-        _ => Err(serde::de::Error::custom(format!(
+        _ => Err(format!(
             "expected an array of 2 numbers, got {} element(s)",
             v.len()
-        ))),
+        )),
     }
 }
 
@@ -172,13 +176,7 @@ fn points<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<[f6
     let v = Vec::<Vec<f64>>::deserialize(d)?;
     v.iter()
         .enumerate()
-        .map(|(i, p)| match p[..] {
-            [a, b] => Ok([a, b]),
-            _ => Err(serde::de::Error::custom(format!(
-                "element {i}: expected an array of 2 numbers, got {} element(s)",
-                p.len()
-            ))),
-        })
+        .map(|(i, p)| pair(p).map_err(|e| serde::de::Error::custom(format!("element {i}: {e}"))))
         .collect()
 }
 

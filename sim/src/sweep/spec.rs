@@ -239,23 +239,17 @@ impl Condition {
 
 /// The value at a dotted path of a JSON object (`None` when absent or null).
 pub fn lookup<'a>(v: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_json::Value> {
-    let mut cur = v;
-    for seg in dotted.split('.') {
-        cur = cur.get(seg)?;
-    }
-    (!cur.is_null()).then_some(cur)
+    walk(v, dotted).filter(|x| !x.is_null())
+}
+
+/// The value at the dotted path, null included; `None` when a key is missing.
+fn walk<'a>(v: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_json::Value> {
+    dotted.split('.').try_fold(v, |cur, seg| cur.get(seg))
 }
 
 /// Whether the dotted path exists in `v`, whatever its value (null too).
 pub fn has_path(v: &serde_json::Value, dotted: &str) -> bool {
-    let mut cur = v;
-    for seg in dotted.split('.') {
-        match cur.get(seg) {
-            Some(next) => cur = next,
-            None => return false,
-        }
-    }
-    true
+    walk(v, dotted).is_some()
 }
 
 /// A TOML number as `f64`.
