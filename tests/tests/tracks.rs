@@ -1,16 +1,15 @@
 //! Snow tracks (the paper's Fig. 3e failure) and the rover's own tracks.
-//! - On the accuracy traverse with three tracks crossing the view
-//!   (`scenarios/traverse_tracks.toml`), the tracks cost visibly (error std
-//!   ≥ 1.15× that of the same traverse without tracks, detector off), which
-//!   checks that the rendered tracks really fool the estimators.
-//! - The paper's estimator (the scenario's, image angle minus roll): the
-//!   track detector removes at least a quarter of that std. The target, at
-//!   most 1.1× with the detector on, is kept by an ignored test: not met
-//!   for it.
-//! - The project's estimators (`perspective`, and `bands` with the bands'
-//!   azimuth given), which the neighbour test on slopes also cleans: with
-//!   the detector on, their error std with tracks is at most 1.1× that of
-//!   the same estimator without tracks.
+//! - On two traverses with three tracks crossing the view each
+//!   (`scenarios/traverse_tracks.toml`, the one the detector was developed
+//!   on, and `scenarios/traverse_tracks_b.toml`, other tracks on another
+//!   part of the course), the tracks cost visibly (error std ≥ 1.15× that
+//!   of the same traverse with the world's tracks removed, detector off)
+//!   for the paper's estimator (image angle minus roll) and the project's
+//!   (`perspective`, and `bands` with the bands' azimuth given), which
+//!   checks that the rendered tracks really fool them.
+//! - With the track detector on, each one's error std with tracks is at
+//!   most 1.1× that of the same traverse without tracks, with the detector
+//!   off there and with it on.
 //! - A rover with `leaves_tracks` sees its own ruts when its path comes back
 //!   in front of it, and a later run sharing the track set sees them too;
 //!   frames that cannot see them are bit-identical to a run without tracks.
@@ -25,23 +24,39 @@ fn std_of(s: &sim::report::summary::Summary, estimator: &str) -> (f64, u64) {
     (a.error_std_deg.expect("error_std_deg"), a.n as u64)
 }
 
-/// Error std (deg) of `estimator` on: the traverse without tracks (detector
-/// off, the default), with tracks and the detector on, with tracks and it
-/// off. The three runs are made once and shared by the tests.
-fn traverse_stds(estimator: &str) -> [f64; 3] {
-    static RUNS: std::sync::OnceLock<Vec<sim::report::summary::Summary>> =
-        std::sync::OnceLock::new();
-    let runs = RUNS.get_or_init(|| {
+/// The two tracks traverses: the one the detector was developed on, and a
+/// second layout of other tracks (other widths, gauges and darkness) on
+/// another part of the course.
+const LAYOUTS: [&str; 2] = [
+    "scenarios/traverse_tracks.toml",
+    "scenarios/traverse_tracks_b.toml",
+];
+
+/// Error std (deg) of `estimator` on one tracks traverse (`LAYOUTS`), in
+/// four runs: the same traverse with the world's tracks removed, detector
+/// off (the default) and on; with the tracks, detector on and off. The
+/// runs are made once per layout and shared by the tests.
+fn traverse_stds(layout: usize, estimator: &str) -> [f64; 4] {
+    static RUNS: [std::sync::OnceLock<Vec<sim::report::summary::Summary>>; 2] =
+        [std::sync::OnceLock::new(), std::sync::OnceLock::new()];
+    let path = LAYOUTS[layout];
+    let runs = RUNS[layout].get_or_init(|| {
         RUN_SET
             .par_iter()
-            .map(|&(label, path, detector)| {
-                let (mut sc, world) =
-                    sim::scenario::load(&repo_root().join(path)).expect("scenario");
+            .map(|&(label, tracks, detector)| {
+                let (mut sc, _) = sim::scenario::load(&repo_root().join(path)).expect("scenario");
+                if !tracks {
+                    sc.world.tracks.clear();
+                }
+                let world = worlds::World::new(sc.world.clone()).expect("world");
                 sc.vision.track_detector = detector;
                 // Fills the `bands` column as well; the paper's estimator
                 // (the one the scenario uses) ignores it.
                 sc.vision.striation_azimuth_deg = Some(90.0);
-                let dir = out_dir(&format!("tracks-{}", label.replace([' ', ','], "_")));
+                let dir = out_dir(&format!(
+                    "tracks-{layout}-{}",
+                    label.replace([' ', ','], "_")
+                ));
                 let (_, s) = sim::report::run_into(&sc, &world, &dir, &Default::default(), false)
                     .expect("run succeeds");
                 s
@@ -50,62 +65,59 @@ fn traverse_stds(estimator: &str) -> [f64; 3] {
     });
     let out: Vec<(f64, u64)> = runs.iter().map(|s| std_of(s, estimator)).collect();
     for ((label, ..), (sd, n)) in RUN_SET.iter().zip(&out) {
-        println!("{estimator}, {label}: error std {sd:.3} deg over {n} estimates");
-        assert!(*n >= 500, "{estimator}, {label}: only {n} estimates");
+        println!("{path}, {estimator}, {label}: error std {sd:.3} deg over {n} estimates");
+        assert!(
+            *n >= 500,
+            "{path}, {estimator}, {label}: only {n} estimates"
+        );
     }
-    let (base, on, off) = (out[0].0, out[1].0, out[2].0);
+    let [base, base_on, on, off] = [out[0].0, out[1].0, out[2].0, out[3].0];
     println!(
-        "{estimator}: tracks cost: detector on {:.2}x, detector off {:.2}x the std without tracks",
+        "{path}, {estimator}: tracks cost: detector on {:.2}x the std without tracks \
+         ({:.2}x with the detector on there too), detector off {:.2}x",
         on / base,
+        on / base_on,
         off / base
     );
-    [base, on, off]
+    [base, base_on, on, off]
 }
 
-/// (label, scenario, track detector) of the three traverse runs.
-const RUN_SET: [(&str, &str, bool); 3] = [
-    ("no tracks", "scenarios/traverse.toml", false),
-    (
-        "tracks, detector on",
-        "scenarios/traverse_tracks.toml",
-        true,
-    ),
-    (
-        "tracks, detector off",
-        "scenarios/traverse_tracks.toml",
-        false,
-    ),
+/// (label, with the world's tracks, track detector) of the four runs.
+const RUN_SET: [(&str, bool, bool); 4] = [
+    ("no tracks", false, false),
+    ("no tracks, detector on", false, true),
+    ("tracks, detector on", true, true),
+    ("tracks, detector off", true, false),
 ];
 
 #[test]
-fn tracks_fool_the_estimator_and_the_detector_removes_part_of_it() {
-    let [base, on, off] = traverse_stds("paper");
-    assert!(
-        off >= 1.15 * base,
-        "detector off: {off:.3} vs {base:.3} deg: the tracks do not fool the estimator"
-    );
-    assert!(on <= 0.75 * off, "detector on {on:.3} vs off {off:.3} deg");
+fn tracks_fool_the_estimators() {
+    for (layout, at) in LAYOUTS.iter().enumerate() {
+        for estimator in ["paper", "perspective", "bands"] {
+            let [base, _, _, off] = traverse_stds(layout, estimator);
+            assert!(
+                off >= 1.15 * base,
+                "{at}, {estimator}, detector off: {off:.3} vs {base:.3} deg: the tracks do not fool it"
+            );
+        }
+    }
 }
 
 #[test]
-#[ignore = "target not met for the paper's estimator: with the detector on the tracks still cost 3.7x the std (measured 4.15 vs 1.13 deg); the project's estimators meet it (the next test); see README Status"]
-fn track_detector_meets_the_target_for_the_paper_estimator() {
-    let [base, on, _] = traverse_stds("paper");
-    assert!(on <= 1.1 * base, "detector on: {on:.3} vs {base:.3} deg");
-}
-
-#[test]
-fn track_detector_meets_the_target_for_the_project_estimators() {
-    for estimator in ["perspective", "bands"] {
-        let [base, on, off] = traverse_stds(estimator);
-        assert!(
-            off >= 1.15 * base,
-            "{estimator}, detector off: {off:.3} vs {base:.3} deg: the tracks do not fool it"
-        );
-        assert!(
-            on <= 1.1 * base,
-            "{estimator}, detector on: {on:.3} vs {base:.3} deg"
-        );
+fn track_detector_meets_the_target_for_every_estimator() {
+    for (layout, at) in LAYOUTS.iter().enumerate() {
+        for estimator in ["paper", "perspective", "bands"] {
+            let [base, base_on, on, _] = traverse_stds(layout, estimator);
+            assert!(
+                on <= 1.1 * base,
+                "{at}, {estimator}, detector on: {on:.3} vs {base:.3} deg without tracks"
+            );
+            assert!(
+                on <= 1.1 * base_on,
+                "{at}, {estimator}, detector on: {on:.3} vs {base_on:.3} deg without tracks \
+                 and the detector on"
+            );
+        }
     }
 }
 

@@ -22,7 +22,15 @@
 //! consistent lines converge together, tracks do not (cf. Rasmussen,
 //! "Grouping dominant orientations for ill-structured road following",
 //! CVPR 2004, where a road's ruts are found by their vote for a vanishing
-//! point).
+//! point). A cell that keeps fewer than `min_neighbours` neighbouring
+//! estimates after that test cannot be confirmed as striation and is
+//! dropped as well (`drop_unconfirmed`): near the camera a rut is wide,
+//! the pixel cue below removes the cells around it, and what is left is
+//! a lone cell, or a pair of cells along the same rut that agree with each
+//! other and with nothing else. The project's neighbour test on slopes
+//! ([`crate::consistency`]) drops such cells for its estimators; this rule
+//! gives the paper's estimator the same protection while the track stage
+//! is on.
 //!
 //! A second cue works on pixels, before the edges: ruts are pressed snow
 //! in shade, darker than any band around them. A pixel darker than
@@ -44,7 +52,10 @@
 //! estimates little. A region where several tracks cross, covering most of
 //! a neighbourhood, can outvote the striations. An abrupt real change of
 //! slope between neighbouring cells of more than `max_deviation_rad` in
-//! image angle is flagged too.
+//! image angle is flagged too. Dropping unconfirmed cells costs estimates
+//! at the grid's edges and corners next to a flagged or empty cell (a
+//! corner cell has only three neighbours), and every estimate of a frame
+//! whose estimates are sparse.
 //!
 //! Does not: look for the ruts' pair at a gauge, or use the rover's
 //! knowledge of its own path.
@@ -59,8 +70,13 @@ pub struct TrackParams {
     /// Largest median angle difference to the neighbours for a striation
     /// cell, radians (default 20°).
     pub max_deviation_rad: f64,
-    /// Cells with fewer neighbouring estimates are not judged (default 3).
+    /// Cells with fewer neighbouring estimates are not judged by the angle
+    /// test (default 3).
     pub min_neighbours: usize,
+    /// After the angle test, drop every cell left with fewer than
+    /// `min_neighbours` neighbouring estimates that passed it (default
+    /// true; false keeps such cells, as before this rule).
+    pub drop_unconfirmed: bool,
     /// A pixel this fraction darker than its window's mean is a rut pixel
     /// (default 0.25; 0 or less turns the pixel cue off).
     pub dark_ratio: f64,
@@ -82,6 +98,7 @@ impl TrackParams {
             enabled: false,
             max_deviation_rad: 20f64.to_radians(),
             min_neighbours: 3,
+            drop_unconfirmed: true,
             dark_ratio: 0.25,
             dark_window_px: ((f64::from(width) * 0.1).round() as usize).max(2),
             dark_dilate_px: ((f64::from(width) / 100.0).round() as usize).max(1),
@@ -225,6 +242,31 @@ pub fn flag_cells(
         );
         *flag = median.is_some_and(|m| m.abs() > params.max_deviation_rad);
     }
+    if params.drop_unconfirmed {
+        // Judged against the cells that passed the angle test, all at once.
+        let mut passed: Vec<Option<f64>> = vec![None; rows * cols];
+        for (c, &f) in cells.iter().zip(&flags) {
+            if !f && c.row < rows && c.col < cols {
+                passed[c.row * cols + c.col] = Some(c.angle_rad);
+            }
+        }
+        for (flag, c) in flags.iter_mut().zip(cells) {
+            if *flag || c.row >= rows || c.col >= cols {
+                continue;
+            }
+            let index = c.row * cols + c.col;
+            let confirmed = crate::consistency::neighbour_median(
+                &passed,
+                rows,
+                cols,
+                index,
+                params.min_neighbours,
+                |_, _| 0.0,
+            )
+            .is_some();
+            *flag = !confirmed;
+        }
+    }
     flags
 }
 
@@ -345,8 +387,51 @@ mod tests {
         assert!(flags.iter().all(|&f| !f), "{flags:?}");
         let off = TrackParams::default();
         assert!(flag_cells(&grid(0.0, 60.0), 6, 6, &off).iter().all(|&f| !f));
-        // Isolated cells are not judged.
+        // Isolated cells are not judged by the angle test...
         let lone = vec![cell(0, 0, 0.0), cell(3, 3, 70.0)];
-        assert!(flag_cells(&lone, 6, 6, &on()).iter().all(|&f| !f));
+        let keep_lone = TrackParams {
+            drop_unconfirmed: false,
+            ..on()
+        };
+        assert!(flag_cells(&lone, 6, 6, &keep_lone).iter().all(|&f| !f));
+        // ...and are dropped as unconfirmed.
+        assert!(flag_cells(&lone, 6, 6, &on()).iter().all(|&f| f));
+    }
+
+    #[test]
+    fn cells_left_without_confirming_neighbours_are_dropped() {
+        // A full striation field keeps every cell, corners (3 neighbours)
+        // included.
+        let field = grid(2.0, 2.0);
+        assert!(flag_cells(&field, 6, 6, &on()).iter().all(|&f| !f));
+        // Two neighbouring cells along one near rut, agreeing with each
+        // other, with every other cell around them empty (the pixel cue
+        // took them): neither has three confirming neighbours.
+        let pair = vec![cell(5, 2, 70.0), cell(5, 3, 68.0)];
+        assert_eq!(flag_cells(&pair, 6, 6, &on()), vec![true, true]);
+        // One track cell inside a striation field: only it goes, its
+        // neighbours keep enough confirming ones (a corner cell next to it
+        // would keep two and go too).
+        let mut cells = field;
+        cells[3 * 6 + 2].angle_rad = 60f64.to_radians();
+        let flags = flag_cells(&cells, 6, 6, &on());
+        for (f, c) in flags.iter().zip(&cells) {
+            assert_eq!(*f, (c.row, c.col) == (3, 2), "{c:?}");
+        }
+        // On a 3 × 3 patch the same cell also leaves the patch's corners
+        // with two confirming neighbours each.
+        let patch: Vec<CellEstimate> = cells
+            .iter()
+            .filter(|c| (2..5).contains(&c.row) && (1..4).contains(&c.col))
+            .cloned()
+            .collect();
+        let flags = flag_cells(&patch, 6, 6, &on());
+        let dropped: Vec<(usize, usize)> = patch
+            .iter()
+            .zip(&flags)
+            .filter(|(_, &f)| f)
+            .map(|(c, _)| (c.row, c.col))
+            .collect();
+        assert_eq!(dropped, vec![(2, 1), (2, 3), (3, 2), (4, 1), (4, 3)]);
     }
 }
