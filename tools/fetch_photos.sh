@@ -22,6 +22,12 @@ photos=(
   "kite_sky.jpg|plasma-workspace-wallpapers|usr/share/wallpapers/Kite/contents/images/640x480.jpg"
   "forest_path.jpg|plasma-workspace-wallpapers|usr/share/wallpapers/Path/contents/images/640x480.jpg"
   "picos_mountains.jpg|lomiri-wallpapers-16.04|usr/share/backgrounds/picosdeeuropa_by_Aitzol_Berasategi.jpg"
+  "drift_slope.jpg|endless-sky-data|usr/share/games/endless-sky/images/land/snow7.jpg"
+  "aletsch_plateau.jpg|endless-sky-data|usr/share/games/endless-sky/images/land/snow8.jpg"
+  "iceberg_lagoon.jpg|endless-sky-data|usr/share/games/endless-sky/images/land/snow9.jpg"
+  "spruce_fog.jpg|endless-sky-data|usr/share/games/endless-sky/images/land/snow11-sfiera.jpg"
+  "alpine_valley.jpg|endless-sky-data|usr/share/games/endless-sky/images/land/snow1.jpg"
+  "glacier_front.jpg|endless-sky-data|usr/share/games/endless-sky/images/land/snow5.jpg"
 )
 
 missing=()

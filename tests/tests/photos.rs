@@ -30,6 +30,12 @@ const PHOTOS: &[(&str, bool)] = &[
     ("kite_sky.jpg", true),
     ("forest_path.jpg", true),
     ("picos_mountains.jpg", false),
+    ("drift_slope.jpg", false),
+    ("aletsch_plateau.jpg", false),
+    ("iceberg_lagoon.jpg", false),
+    ("spruce_fog.jpg", true),
+    ("alpine_valley.jpg", false),
+    ("glacier_front.jpg", false),
 ];
 
 fn photo_dir() -> PathBuf {
@@ -197,11 +203,11 @@ fn auto_mask_on_real_photographs() {
 
 /// The two targets on estimates, NOT MET: estimates on cells that are not
 /// snow ground at most 10 % of all estimates, and at least half of the
-/// snow-ground cells estimated. On these photographs the snow has few
-/// straight, parallel edges and the confidence (line support × family ×
-/// coherence) leaves nearly every snow cell below the 0.3 threshold, so the
-/// few estimates left are mostly on structure; measured numbers in README
-/// Status.
+/// snow-ground cells estimated. Most of these photographs' snow ground is
+/// smooth or ploughed (even the paper mask, keeping every pixel, finds
+/// lines in fewer than half of its cells), and on striated snow the
+/// confidence (line support × family × coherence) leaves most cells below
+/// the 0.3 threshold; measured numbers in README Status.
 #[test]
 #[ignore = "targets not met on real photographs (few estimates, mostly off the snow); see README Status"]
 fn estimates_on_real_photographs_are_on_snow_ground() {
