@@ -95,3 +95,82 @@ fn known_bands_estimator_is_not_fooled_by_bands_off_the_view() {
     // The controller used the bands estimate.
     assert!((num(&s, "error_mean_deg") - m).abs() < 1e-9, "{msg}");
 }
+
+/// Turning a world and its drive together leaves the accuracy alone: level
+/// snow seen by a camera pitched down 35° (so that the grain is resolved
+/// in the near cells), the drive square across the bands, with the bands
+/// along a world axis and at 135° and 37° to it. Judged by the share of
+/// gross errors (over 3°) among the `perspective` estimates, at most 1 %
+/// at every azimuth: the error std moves by a degree or two with a single
+/// stray line (one −59° line in 828 makes it 2.1° at 90°). Before the grain
+/// lattice turned with the bands, its diagonals gave an error std of 8.6°
+/// at 135° against 0.5° at 90°.
+#[test]
+fn accuracy_does_not_depend_on_the_band_azimuth() {
+    use rayon::prelude::*;
+    let gross_at = |azimuth_deg: f64| -> (usize, usize, f64) {
+        let (mut sc, _) = sim::scenario::load(&tests::repo_root().join("scenarios/traverse.toml"))
+            .expect("scenario");
+        sc.world = worlds::WorldSpec {
+            size_m: [120.0, 120.0],
+            cell_m: 0.25,
+            texture: worlds::TextureParams {
+                stripe_direction_deg: azimuth_deg,
+                meander_amplitude_m: 0.05,
+                meander_wavelength_m: 30.0,
+                ..Default::default()
+            },
+            ..sc.world.clone()
+        };
+        sc.world.hills.clear();
+        sc.world.tracks.clear();
+        sc.camera.pitch_down_deg = 35.0;
+        // Across the bands: the heading is the stripe direction minus 90°,
+        // from 25 m before the centre to 40 m past it.
+        let h = (azimuth_deg - 90.0).to_radians();
+        let (c, s) = (h.cos(), h.sin());
+        let at = |t: f64| [60.0 + c * t, 60.0 + s * t];
+        sc.start = sim::scenario::StartPose {
+            x_m: at(-25.0)[0],
+            y_m: at(-25.0)[1],
+            heading_rad: h,
+        };
+        sc.drive = Some(sim::scenario::DriveParams {
+            waypoints_m: vec![at(0.0), at(40.0)],
+            lookahead_m: 2.5,
+        });
+        sc.vision.striation_azimuth_deg = Some(azimuth_deg);
+        let world = worlds::World::new(sc.world.clone()).expect("world");
+        let dir = out_dir(&format!("azimuth-{azimuth_deg}"));
+        let (_, summary) = sim::report::run_into(&sc, &world, &dir, &Default::default(), false)
+            .expect("run succeeds");
+        let c = Csv::read(&dir.join("estimates.csv"));
+        let errors: Vec<f64> = c
+            .col("perspective_slope_deg")
+            .iter()
+            .zip(c.col("truth_deg"))
+            .map(|(e, t)| e - t)
+            .filter(|d| d.is_finite())
+            .collect();
+        let gross = errors.iter().filter(|d| d.abs() > 3.0).count();
+        let sd = summary.accuracy_by_estimator["perspective"]
+            .error_std_deg
+            .expect("error std");
+        (gross, errors.len(), sd)
+    };
+    let runs: Vec<(f64, (usize, usize, f64))> = [90.0, 135.0, 37.0]
+        .par_iter()
+        .map(|&az| (az, gross_at(az)))
+        .collect();
+    for (az, (gross, n, sd)) in &runs {
+        println!(
+            "bands at {az} deg: {gross} of {n} perspective estimates off by more than 3 deg \
+             (error std {sd:.3} deg)"
+        );
+        assert!(*n >= 300, "bands at {az} deg: only {n} estimates");
+        assert!(
+            100 * gross <= *n,
+            "bands at {az} deg: {gross} of {n} estimates off by more than 3 deg"
+        );
+    }
+}

@@ -659,3 +659,47 @@ fn coherent_columns_cast_the_same() {
     eprintln!("{rays} rays, {bounded} with a bound, {hits} hits");
     assert!(rays == 6 * 60 * 240 && bounded > rays / 3 && hits > rays / 3);
 }
+
+/// The texture turns with its bands: a world whose bands run at `90° + δ`
+/// shows at `R(δ)·p` (a turn about the world origin, where the band
+/// coordinate and the grain lattice have theirs) what the world with bands
+/// at 90° shows at `p`, grain included, for turns up to the grain
+/// lattice's 45° fold on either side (beyond it the lattice comes back
+/// turned by 90°: another draw of the same noise). The meander is off: its
+/// table's grid would differ between the two worlds.
+#[test]
+fn texture_turns_with_its_bands() {
+    let spec = |deg: f64| WorldSpec {
+        size_m: [200.0, 200.0],
+        cell_m: 1.0,
+        texture: TextureParams {
+            stripe_direction_deg: deg,
+            meander_amplitude_m: 0.0,
+            ..TextureParams::default()
+        },
+        ..WorldSpec::default()
+    };
+    let base = World::new(spec(90.0)).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut checked = 0;
+    for delta_deg in [-44.0, -17.0, 23.0, 45.0] {
+        let turned = World::new(spec(90.0 + delta_deg)).unwrap();
+        let (s, c) = f64::to_radians(delta_deg).sin_cos();
+        let mut worst = 0.0f64;
+        for _ in 0..2000 {
+            let p = DVec2::new(rng.random_range(0.0..100.0), rng.random_range(0.0..100.0));
+            let q = DVec2::new(c * p.x - s * p.y, s * p.x + c * p.y);
+            // Fine footprints: the grain at full strength.
+            let f = rng.random_range(0.0005..0.01);
+            let a = base.texture.albedo(p, f, f);
+            let b = turned.texture.albedo(q, f, f);
+            worst = worst.max((a - b).abs());
+            checked += 1;
+        }
+        assert!(
+            worst < 1e-9,
+            "turn {delta_deg} deg: worst albedo difference {worst}"
+        );
+    }
+    assert_eq!(checked, 8000);
+}

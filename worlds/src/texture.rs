@@ -14,7 +14,8 @@
 //! `[period_min/2, period_max/2]` and a random contrast factor. Edges between
 //! half-bands are smoothstep ramps whose half-width is
 //! `min(w_left, w_right) / (2·sharpness)`. Grain is 2D value noise of size
-//! `grain_scale_m` (a seeded periodic 256 × 256 lattice, smoothstep-interpolated).
+//! `grain_scale_m` (a seeded periodic 256 × 256 lattice, smoothstep-interpolated,
+//! its axes turned to the bands' direction modulo 90°; see `grain_turn_rad`).
 //!
 //! Pre-filtering (anti-aliasing): a box/Gaussian filter of standard deviation
 //! `σ` attenuates a sinusoid of period `P` by `exp(-2π²σ²/P²)`; each band's
@@ -85,6 +86,26 @@ pub(crate) struct Texture {
     inv_two_ds0: f64,
     /// `1 / grain_scale_m`.
     inv_grain_m: f64,
+    /// The grain lattice's axes turned to the bands, `(cos r, sin r)`
+    /// (see [`grain_turn_rad`]); `None` when `r = 0` (bands along a world
+    /// axis), where the lattice uses the world coordinates as they are.
+    grain_axes: Option<(f64, f64)>,
+}
+
+/// The turn `r` of the grain lattice, radians: the stripe direction minus
+/// 90°, reduced into `(−45°, 45°]` (the lattice looks the same every 90°).
+/// Value noise on a square lattice is not isotropic: its smoothstep
+/// interpolation leaves edges along the lattice's axes and diagonals,
+/// which a line finder picks up where the grain is resolved (near the
+/// camera). Turned with the bands, that structure keeps one orientation
+/// relative to the striations whatever their azimuth, so that a world and
+/// its drive turned together render the same texture.
+fn grain_turn_rad(stripe_direction_deg: f64) -> f64 {
+    let mut r = (stripe_direction_deg - 90.0).rem_euclid(90.0);
+    if r > 45.0 {
+        r -= 90.0;
+    }
+    r.to_radians()
 }
 
 #[inline]
@@ -159,6 +180,10 @@ impl Texture {
             pyramid: Vec::new(),
             inv_ds: Vec::new(),
             inv_grain_m: 1.0 / params.grain_scale_m,
+            grain_axes: {
+                let r = grain_turn_rad(params.stripe_direction_deg);
+                (r != 0.0).then(|| (r.cos(), r.sin()))
+            },
             inv_ds0: 0.0,
             inv_two_ds0: 0.0,
             meander_t0: t_lo,
@@ -470,7 +495,11 @@ impl Texture {
             );
             if g_att > 1e-4 {
                 let inv = self.inv_grain_m;
-                let g = self.grain_at(p.x * inv, p.y * inv);
+                let q = match self.grain_axes {
+                    None => p,
+                    Some((c, s)) => DVec2::new(c * p.x + s * p.y, c * p.y - s * p.x),
+                };
+                let g = self.grain_at(q.x * inv, q.y * inv);
                 albedo += 2.0 * prm.grain_amplitude * g * g_att;
             }
         }
