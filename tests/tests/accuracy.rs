@@ -174,3 +174,75 @@ fn accuracy_does_not_depend_on_the_band_azimuth() {
         );
     }
 }
+
+/// A drive along a hillside that fills the view: one round hill 8 m high
+/// and 100 m across, the drive 25 m from its top, square across the bands,
+/// the rover rolling up to 14° with it. No cell sees level ground, so the
+/// vanishing point must be looked for on the plane the rover stands on:
+/// on the level horizon alone a minority of cells agreed on azimuths
+/// 35-45° off, and `vanishing` gave r 0.003, mean error +9.4° (`bands`,
+/// told the azimuth: r 0.97, std 0.76°). Checks `vanishing` against
+/// `bands` on the same frames.
+#[test]
+fn vanishing_point_on_a_hillside_that_fills_the_view() {
+    let (mut sc, _) =
+        sim::scenario::load(&tests::repo_root().join("scenarios/traverse.toml")).expect("scenario");
+    sc.world = worlds::WorldSpec {
+        size_m: [200.0, 200.0],
+        cell_m: 0.25,
+        hills: vec![worlds::Hill {
+            center_m: [100.0, 125.0],
+            semi_axes_m: [50.0, 50.0],
+            height_m: 8.0,
+            rotation_rad: 0.0,
+        }],
+        texture: worlds::TextureParams {
+            meander_amplitude_m: 0.05,
+            meander_wavelength_m: 30.0,
+            ..Default::default()
+        },
+        ..sc.world.clone()
+    };
+    sc.world.tracks.clear();
+    sc.start = sim::scenario::StartPose {
+        x_m: 68.0,
+        y_m: 100.0,
+        heading_rad: 0.0,
+    };
+    sc.drive = Some(sim::scenario::DriveParams {
+        waypoints_m: vec![[100.0, 100.0], [135.0, 100.0]],
+        lookahead_m: 2.5,
+    });
+    sc.vision.striation_azimuth_deg = Some(90.0);
+    let world = worlds::World::new(sc.world.clone()).expect("world");
+    let dir = out_dir("hillside");
+    let (_, s) =
+        sim::report::run_into(&sc, &world, &dir, &Default::default(), false).expect("run succeeds");
+    let get = |est: &str| {
+        let a = &s.accuracy_by_estimator[est];
+        (
+            a.n,
+            a.correlation.expect("r"),
+            a.error_mean_deg.expect("mean"),
+            a.error_std_deg.expect("std"),
+        )
+    };
+    let (nb, rb, mb, sb) = get("bands");
+    let (nv, rv, mv, sv) = get("vanishing");
+    println!("bands: n {nb}, r {rb:.3}, mean {mb:+.2}, std {sb:.2} deg");
+    println!("vanishing: n {nv}, r {rv:.3}, mean {mv:+.2}, std {sv:.2} deg");
+    let truth_min = s.accuracy_by_estimator["bands"]
+        .truth_min_deg
+        .expect("truth");
+    assert!(
+        truth_min <= -12.0,
+        "the drive never rolls far: {truth_min:.1} deg"
+    );
+    assert!(
+        nv * 10 >= nb * 9,
+        "vanishing {nv} estimates against {nb} for bands"
+    );
+    assert!(rv >= 0.8, "vanishing r {rv:.3}");
+    assert!(mv.abs() <= 2.0, "vanishing mean error {mv:+.2} deg");
+    assert!(sv <= 4.0, "vanishing error std {sv:.2} deg");
+}

@@ -48,6 +48,12 @@
 //! by its own uncertainty. Lines whose pixel is not below the horizon (sky,
 //! distant ridges) are not used.
 //!
+//! The premise that some ground in view is level fails on a hillside that
+//! fills the view; there the bands on ground parallel to the rover's own
+//! meet on the vanishing line of the rover's plane.
+//! [`fit_band_azimuth_level_or_rover_plane`] fits under both premises and
+//! keeps the one more lines support.
+//!
 //! Fusion over frames ([`AzimuthTracker`]). Assumed: the bands are fixed in
 //! the world over the tracker's window (a few frames, a few metres of
 //! drive), and the measured heading has white noise of a known standard
@@ -61,7 +67,9 @@
 //! weights. Without fits in the window there is no azimuth.
 //!
 //! Does not: handle two band families or strongly curved bands (one
-//! vanishing point is assumed), use the terrain, or estimate slopes (that is
+//! vanishing point is assumed), ground that curves away from both level and
+//! the rover's plane across the view (a dome seen from its flank: the
+//! better premise still fits only part of it), use the terrain, or estimate slopes (that is
 //! `perspective_slope_known_stripe_rad`, with the fitted azimuth).
 
 use std::collections::VecDeque;
@@ -466,6 +474,47 @@ fn fuse(preds: &[(f64, f64)], k: f64) -> Option<f64> {
     (sw > 0.0).then(|| wrap_pi(med + swd / sw))
 }
 
+/// [`fit_band_azimuth`] under two premises, the better supported one
+/// kept: the bands lie on level ground (the horizon of `level`, the camera
+/// with the measured roll and pitch), or on the plane the rover stands on
+/// (the horizon of `ground`, the same camera with zero roll and pitch: the
+/// vanishing line of that plane). On a hillside that fills the view no
+/// cell is level, and the level premise can find a minority of cells that
+/// agree by chance on a wrong azimuth; the bands on ground parallel to the
+/// rover's own meet on the rover plane's horizon instead. The premise with
+/// more inlying lines wins (a tie goes to level ground, where both agree
+/// when the rover is level). A band direction found on the rover's plane
+/// is carried to the world by the measured attitude (`level`'s rotation
+/// times `ground`'s inverse) and its horizontal part gives the azimuth,
+/// relative to `level`'s horizontal forward as [`fit_band_azimuth`]'s.
+pub fn fit_band_azimuth_level_or_rover_plane(
+    level: &CameraModel,
+    ground: &CameraModel,
+    lines: &[BandLine],
+    params: &VanishingParams,
+) -> Option<AzimuthFit> {
+    let on_level = fit_band_azimuth(level, lines, params);
+    let on_plane = fit_band_azimuth(ground, lines, params).and_then(|f| {
+        let r_g = ground.horizontal_right()?;
+        let f_g = DVec3::Z.cross(r_g);
+        let s_g = f.azimuth_rad.cos() * f_g - f.azimuth_rad.sin() * r_g;
+        let attitude = level.world_from_camera * ground.world_from_camera.transpose();
+        let t = attitude * s_g;
+        let r_h = level.horizontal_right()?;
+        let f_h = DVec3::Z.cross(r_h);
+        let az = (-t.dot(r_h)).atan2(t.dot(f_h));
+        az.is_finite().then(|| AzimuthFit {
+            azimuth_rad: wrap_pi(az),
+            ..f
+        })
+    });
+    match (on_level, on_plane) {
+        (Some(l), Some(g)) if g.inliers > l.inliers => Some(g),
+        (None, g) => g,
+        (l, _) => l,
+    }
+}
+
 /// The image point where bands of relative azimuth `azimuth_rad` vanish on
 /// level ground, pixels; `None` when it lies behind the camera or at
 /// infinity (bands parallel to the image plane).
@@ -812,5 +861,75 @@ mod tests {
             "{}",
             got.to_degrees()
         );
+    }
+
+    #[test]
+    fn a_hillside_under_the_rover_and_in_view_is_fitted_on_its_own_plane() {
+        let params = VanishingParams::default();
+        let ground = cam(0.0, 0.0);
+        let mut n = 0;
+        for (roll_deg, pitch_deg) in [(-14.0f64, 0.0f64), (-8.0, 5.0)] {
+            // The rover stands on the plane the bands lie on: rolled by
+            // `roll_deg` (right side up for a rise to the right) and
+            // pitched by `pitch_deg`; every cell in view is on that plane.
+            let c = cam(roll_deg, pitch_deg);
+            let g = cam(0.0, 0.0);
+            for psi_deg in [60.0f64, 90.0, 120.0] {
+                let psi = psi_deg.to_radians();
+                // The band direction on the rover's plane, from the level
+                // premise's azimuth: the direction within the plane that
+                // `ground` sees at `psi`, carried to the world.
+                let r_g = g.horizontal_right().unwrap();
+                let f_g = DVec3::Z.cross(r_g);
+                let s_g = psi.cos() * f_g - psi.sin() * r_g;
+                let t = c.world_from_camera * g.world_from_camera.transpose() * s_g;
+                let r_h = c.horizontal_right().unwrap();
+                let f_h = DVec3::Z.cross(r_h);
+                let psi_world = wrap_pi((-t.dot(r_h)).atan2(t.dot(f_h)));
+                let ls: Vec<BandLine> = grid_pixels()
+                    .into_iter()
+                    .map(|(row, col, u, v)| BandLine {
+                        u_px: u,
+                        v_px: v,
+                        angle_rad: synth_angle(&c, u, v, 8.0, t),
+                        weight: 0.6 + 0.05 * ((row + col) % 4) as f64,
+                    })
+                    .collect();
+                let level_only = fit_band_azimuth(&c, &ls, &params);
+                let fit = fit_band_azimuth_level_or_rover_plane(&c, &g, &ls, &params)
+                    .expect("a fit on the rover's plane");
+                assert!(
+                    wrap_half(fit.azimuth_rad - psi_world).abs() < 1e-6,
+                    "roll {roll_deg} pitch {pitch_deg} psi {psi_deg}: got {} for {}",
+                    fit.azimuth_rad.to_degrees(),
+                    psi_world.to_degrees()
+                );
+                assert_eq!(fit.inliers, fit.lines_used);
+                // The level premise alone is blind here, or wrong.
+                assert!(
+                    level_only.is_none_or(
+                        |l| wrap_half(l.azimuth_rad - psi_world).abs() > 1f64.to_radians()
+                    ),
+                    "{level_only:?}"
+                );
+                n += 1;
+            }
+        }
+        assert_eq!(n, 6);
+        // A level rover over level ground: both premises are one, and the
+        // level fit is returned as it is.
+        for psi_deg in [45.0f64, 90.0, 135.0] {
+            let ls = lines(&ground, psi_deg.to_radians(), |_, _| 0.0);
+            assert_eq!(
+                fit_band_azimuth_level_or_rover_plane(&ground, &ground, &ls, &params),
+                fit_band_azimuth(&ground, &ls, &params)
+            );
+        }
+        // A rover tilted on a hill's foot that sees level ground ahead:
+        // the level premise holds and is kept.
+        let c = cam(-9.0, 4.0);
+        let ls = lines(&c, 70f64.to_radians(), |_, _| 0.0);
+        let fit = fit_band_azimuth_level_or_rover_plane(&c, &ground, &ls, &params).expect("fit");
+        assert!(wrap_half(fit.azimuth_rad - 70f64.to_radians()).abs() < 1e-6);
     }
 }

@@ -99,8 +99,17 @@ pub(super) fn estimate_rows(
             weight: c.confidence,
         })
         .collect();
-    let fit = vision::vanishing::fit_band_azimuth(
+    let rover_plane = known_camera_model(
+        sc,
+        &AttitudeReading {
+            roll_rad: 0.0,
+            pitch_rad: 0.0,
+            ..*measured
+        },
+    );
+    let fit = vision::vanishing::fit_band_azimuth_level_or_rover_plane(
         &model,
+        &rover_plane,
         &lines,
         &vision::vanishing::VanishingParams::default(),
     );
