@@ -330,8 +330,13 @@ fn simulate_inner(
     let mut stats = RunStats::default();
     let mut cmd = 0.0;
     // The controller's one piece of state: its last output (lock-previous).
+    // Frames come every `steps_per_frame` steps, which `rate_hz` only
+    // approximates when its period is not a whole number of `dt_s`; the
+    // hold counts frames of that actual period (a part in 10⁹ of slack
+    // keeps a whole number of frames whole).
+    let frame_period_s = steps_per_frame as f64 * sc.dt_s;
     let mut memory = match sc.control.hold_max_s {
-        Some(s) => nav::Memory::with_hold_limit((s * sc.control.rate_hz).floor() as usize),
+        Some(s) => nav::Memory::with_hold_limit((s / frame_period_s + 1e-9).floor() as usize),
         None => nav::Memory::default(),
     };
     let mut measured = sensor.read(&state);

@@ -8,7 +8,10 @@
 //! camera's horizontal right vector; the slope is
 //! `atan((h_right − h_left) / (2 · offset_m))`, positive when the terrain
 //! rises to the right. Output: slope (radians) and range to the hit (metres);
-//! `None` when the ray misses or a sample falls off the world.
+//! `None` when the ray misses or a sample falls off the world. A ray that
+//! parry misses is cast once more from a millimetre behind its origin (the
+//! same line): parry3d 0.31 misses every ray from some origins that lie
+//! exactly on a cell boundary.
 
 use glam::DVec3;
 use parry3d::query::{Ray, RayCast};
@@ -38,8 +41,27 @@ impl<'w> GroundTruth<'w> {
             crate::model::terrain::parry_point(self.world, origin),
             crate::model::terrain::parry_dir(dir),
         );
-        let t = self.heightfield.cast_local_ray(&ray, max_t as f32, true)?;
-        Some(origin + dir * f64::from(t))
+        if let Some(t) = self.heightfield.cast_local_ray(&ray, max_t as f32, true) {
+            return Some(origin + dir * f64::from(t));
+        }
+        // parry3d 0.31 misses every ray from some origins that lie exactly
+        // on a cell boundary (one x in about 200 along a drive at 1 m/s, a
+        // whole frame's truth lost each time). The same ray started a
+        // millimetre behind its origin is the same line; its hit, if any,
+        // is the same point.
+        let step = 1e-3 / dir.length();
+        if !step.is_finite() {
+            return None;
+        }
+        let back = origin - dir * step;
+        let ray = Ray::new(
+            crate::model::terrain::parry_point(self.world, back),
+            crate::model::terrain::parry_dir(dir),
+        );
+        let t = self
+            .heightfield
+            .cast_local_ray(&ray, (max_t + step) as f32, true)?;
+        Some(back + dir * f64::from(t))
     }
 
     /// Slope (radians) and range (metres) at the terrain seen through pixel
@@ -58,5 +80,48 @@ impl<'w> GroundTruth<'w> {
             .world
             .height_m(p.x - right_h.x * d, p.y - right_h.y * d)?;
         Some((((hr - hl) / (2.0 * d)).atan(), (p - origin).length()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Along a drive over level snow with one hill far off, the truth ray
+    /// through the bottom middle of the frame hits from every one of 2000
+    /// camera positions 5 cm apart, at the renderer's own hit within a
+    /// centimetre (parry works in f32). Without the retry from behind the
+    /// origin, parry missed from 9 of them (x = 45.5, 54.25, 63, ... m),
+    /// and with them every ray of those frames.
+    #[test]
+    fn truth_rays_hit_from_every_origin_along_a_drive() {
+        let spec = worlds::WorldSpec {
+            size_m: [140.0, 140.0],
+            cell_m: 0.25,
+            hills: vec![worlds::Hill {
+                center_m: [70.0, 110.0],
+                semi_axes_m: [5.0, 5.0],
+                height_m: 2.0,
+                rotation_rad: 0.0,
+            }],
+            ..Default::default()
+        };
+        let world = worlds::World::new(spec).expect("world");
+        let truth = GroundTruth::new(&world, 0.5);
+        let cp = crate::model::camera::CameraParams::default();
+        let mut checked = 0;
+        for k in 0..2000 {
+            let x = 20.0 + k as f64 * 0.05;
+            let cam = Camera::from_rover_pose(&cp, DVec3::new(x, 70.0, 0.0), 0.0, 0.0, 0.0);
+            let (o, d) = cam.ray_through_px(320.0, 400.0);
+            let p = truth
+                .hit(o, d, 1000.0)
+                .unwrap_or_else(|| panic!("no truth hit from x = {x}"));
+            let ours = world.raycast(o, d, 1000.0).expect("the renderer's hit");
+            let q = o + d * ours.t;
+            assert!((p - q).length() < 0.01, "x = {x}: parry {p:?}, ours {q:?}");
+            checked += 1;
+        }
+        assert_eq!(checked, 2000);
     }
 }
