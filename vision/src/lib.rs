@@ -24,8 +24,9 @@
 //! colour image (photographs) and the horizon line from the intrinsics and
 //! the measured attitude ([`Horizon::from_camera`], the closed loop).
 //! After the Hough stage, [`tracks`] (opt-in) drops cells whose line breaks
-//! from its neighbours' (snow tracks), and rut pixels darker than their
-//! surroundings leave the mask. [`estimate`] is `estimate_with` without cues. [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
+//! from its neighbours' (snow tracks) and cells left without three
+//! confirming neighbours, and rut pixels darker than their surroundings
+//! leave the mask. [`estimate`] is `estimate_with` without cues. [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
 //! striated test frames with known angles, [`slope`] converts image angles to
 //! terrain slopes, [`perspective`] and [`vanishing`] do so with the camera's
 //! geometry, and [`consistency`] drops the slopes of a frame that break from

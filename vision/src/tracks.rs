@@ -211,7 +211,9 @@ fn line_angle_diff(a: f64, b: f64) -> f64 {
 
 /// One flag per entry of `cells` (a `rows` × `cols` grid, at most one
 /// estimate per cell): true where the cell's line breaks from its
-/// neighbours' (see the module docs). All false when disabled.
+/// neighbours', or, with `drop_unconfirmed`, where fewer than
+/// `min_neighbours` neighbouring cells pass that test (see the module
+/// docs). All false when disabled.
 pub fn flag_cells(
     cells: &[CellEstimate],
     rows: usize,

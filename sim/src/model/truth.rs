@@ -9,9 +9,9 @@
 //! `atan((h_right − h_left) / (2 · offset_m))`, positive when the terrain
 //! rises to the right. Output: slope (radians) and range to the hit (metres);
 //! `None` when the ray misses or a sample falls off the world. A ray that
-//! parry misses is cast once more from a millimetre behind its origin (the
-//! same line): parry3d 0.31 misses every ray from some origins that lie
-//! exactly on a cell boundary.
+//! parry misses is cast again from a millimetre behind its origin (the same
+//! line) and then from origins a millimetre aside: parry3d 0.31 misses every
+//! ray from some origins that lie exactly on a cell boundary.
 
 use glam::DVec3;
 use parry3d::query::{Ray, RayCast};
@@ -46,22 +46,30 @@ impl<'w> GroundTruth<'w> {
         }
         // parry3d 0.31 misses every ray from some origins that lie exactly
         // on a cell boundary (one x in about 200 along a drive at 1 m/s, a
-        // whole frame's truth lost each time). The same ray started a
-        // millimetre behind its origin is the same line; its hit, if any,
-        // is the same point.
+        // whole frame's truth lost each time). Cast again from a millimetre
+        // behind the origin (the same line: the same hit), and, for a ray
+        // that runs along the boundary and so stays on it, from an origin
+        // moved a millimetre across both grid directions (the hit moves by
+        // as much, nothing at the truth's scale).
         let step = 1e-3 / dir.length();
         if !step.is_finite() {
             return None;
         }
-        let back = origin - dir * step;
-        let ray = Ray::new(
-            crate::model::terrain::parry_point(self.world, back),
-            crate::model::terrain::parry_dir(dir),
-        );
-        let t = self
-            .heightfield
-            .cast_local_ray(&ray, (max_t + step) as f32, true)?;
-        Some(back + dir * f64::from(t))
+        let starts = [
+            origin - dir * step,
+            origin + DVec3::new(1e-3, 1e-3, 0.0),
+            origin - DVec3::new(1e-3, 1e-3, 0.0),
+        ];
+        starts.into_iter().find_map(|start| {
+            let ray = Ray::new(
+                crate::model::terrain::parry_point(self.world, start),
+                crate::model::terrain::parry_dir(dir),
+            );
+            let t = self
+                .heightfield
+                .cast_local_ray(&ray, (max_t + step) as f32, true)?;
+            Some(start + dir * f64::from(t))
+        })
     }
 
     /// Slope (radians) and range (metres) at the terrain seen through pixel
@@ -87,12 +95,14 @@ impl<'w> GroundTruth<'w> {
 mod tests {
     use super::*;
 
-    /// Along a drive over level snow with one hill far off, the truth ray
-    /// through the bottom middle of the frame hits from every one of 2000
-    /// camera positions 5 cm apart, at the renderer's own hit within a
-    /// centimetre (parry works in f32). Without the retry from behind the
-    /// origin, parry missed from 9 of them (x = 45.5, 54.25, 63, ... m),
-    /// and with them every ray of those frames.
+    /// Along drives over level snow with one hill far off, east and north,
+    /// the truth rays through two pixels near the bottom middle of the
+    /// frame hit from every one of 2000 camera positions 5 cm apart on each,
+    /// at the renderer's own hit within a centimetre (parry works in f32).
+    /// Without the retries parry missed from 9 of the eastward positions
+    /// (x = 45.5, 54.25, 63, ... m), and with them every ray of those
+    /// frames; the northward drive runs along x = 63, where the retry from
+    /// behind the origin alone stays on the boundary.
     #[test]
     fn truth_rays_hit_from_every_origin_along_a_drive() {
         let spec = worlds::WorldSpec {
@@ -110,18 +120,28 @@ mod tests {
         let truth = GroundTruth::new(&world, 0.5);
         let cp = crate::model::camera::CameraParams::default();
         let mut checked = 0;
-        for k in 0..2000 {
-            let x = 20.0 + k as f64 * 0.05;
-            let cam = Camera::from_rover_pose(&cp, DVec3::new(x, 70.0, 0.0), 0.0, 0.0, 0.0);
-            let (o, d) = cam.ray_through_px(320.0, 400.0);
-            let p = truth
-                .hit(o, d, 1000.0)
-                .unwrap_or_else(|| panic!("no truth hit from x = {x}"));
-            let ours = world.raycast(o, d, 1000.0).expect("the renderer's hit");
-            let q = o + d * ours.t;
-            assert!((p - q).length() < 0.01, "x = {x}: parry {p:?}, ours {q:?}");
-            checked += 1;
+        // East along y = 70 and north along x = 63 (a boundary parry missed
+        // from), through the middle column and the next one.
+        for (east, heading) in [(true, 0.0), (false, std::f64::consts::FRAC_PI_2)] {
+            for k in 0..2000 {
+                let s = 20.0 + k as f64 * 0.05;
+                let (x, y) = if east { (s, 70.0) } else { (63.0, s) };
+                let cam = Camera::from_rover_pose(&cp, DVec3::new(x, y, 0.0), heading, 0.0, 0.0);
+                for u in [320.0, 321.0] {
+                    let (o, d) = cam.ray_through_px(u, 400.0);
+                    let p = truth
+                        .hit(o, d, 1000.0)
+                        .unwrap_or_else(|| panic!("no truth hit from ({x}, {y}), u {u}"));
+                    let ours = world.raycast(o, d, 1000.0).expect("the renderer's hit");
+                    let q = o + d * ours.t;
+                    assert!(
+                        (p - q).length() < 0.01,
+                        "({x}, {y}): parry {p:?}, ours {q:?}"
+                    );
+                    checked += 1;
+                }
+            }
         }
-        assert_eq!(checked, 2000);
+        assert_eq!(checked, 8000);
     }
 }

@@ -275,7 +275,8 @@ pub enum Estimator {
     Bands,
     /// Camera geometry with the bands' azimuth found in the frame itself:
     /// the vanishing point of the cells' lines on the horizon that the
-    /// measured roll and pitch place (never `striation_azimuth_deg`).
+    /// measured roll and pitch place, or on the horizon of the rover's own
+    /// plane, whichever more lines support (never `striation_azimuth_deg`).
     Vanishing,
     /// Privileged perception, the baseline: every cell below
     /// `skip_top_rows` gets the ground-truth slope (as `truth_deg`) of the
@@ -434,8 +435,9 @@ pub struct ControlParams {
     /// `lock-previous:` (false in `nav/rules/paper.fll`).
     pub lock_previous: Option<bool>,
     /// With `lock_previous`, the longest run of blind frames that holds the
-    /// previous command, seconds (converted to frames at `rate_hz`, rounded
-    /// down); after it the command is the default. `None` (the default): no
+    /// previous command, seconds (converted to frames of the actual frame
+    /// period, `rate_hz` rounded to whole `dt_s` steps, rounded down);
+    /// after it the command is the default. `None` (the default): no
     /// limit, fuzzylite's semantics.
     pub hold_max_s: Option<f64>,
 }
