@@ -2,6 +2,7 @@
 """Writes worlds/presets/corridor.toml, a corridor course for slope-driven trials.
 
 Usage: python3 tools/course.py > worlds/presets/corridor.toml
+       python3 tools/course.py --loop > corridor_loop.toml  (trial 5's loop, tried, not shipped)
 
 The course is a winding corridor between smooth ridges, its floor a shallow
 trough, with a few larger elliptical hills. A ridge is a dense row of small round hills
@@ -11,6 +12,7 @@ The corridor's walls are the centreline offset by CREST_M to either side.
 Only the standard library; the output is plain TOML.
 """
 import math
+import sys
 
 BEAD_R_M = 7.0
 BEAD_STEP_M = 1.25
@@ -32,6 +34,16 @@ BAY_FLOOR_R_M = 5.0
 BAY_BEAD_R_M = 9.0
 BAY_H_M = 2.0
 BAY_NECK_M = 28.0
+# With --loop (tried for trial 5 on 2026-12-20, not the shipped course; see
+# scenarios/corridor/README.md): instead of the bay, an island on the
+# neck's axis LOOP_NEAR_M-LOOP_FAR_M from J, lanes LOOP_LANE_M either side
+# of its crest, joined by a hairpin round its far tip.
+LOOP_NEAR_M = 24.0
+LOOP_FAR_M = 38.0
+LOOP_LANE_M = 7.5
+LOOP_H_M = 1.6
+LOOP_BEAD_R_M = 5.0
+LOOP_WALL_H_M = 1.6
 
 LINES = []
 
@@ -84,21 +96,8 @@ def offset(points, d):
     return out
 
 
-def main():
-    # The route's centreline: entrance (west), a slalom, north of trial 4's
-    # hill, a junction J where it turns south-east (trial 5's pocket goes on
-    # north-west from J), then east along the final stretch.
-    Y = 28.0
-    J = (92.0, Y)
-    down = math.atan2(-10.0, 12.0)  # the bend after J, about -40 deg
-    K = (J[0] + 12.0, J[1] - 10.0)
-    route = [(0, Y), (14, Y), (30, Y + 5), (46, Y), J, K, (180, K[1])]
-    w = CREST_M
-    north = offset(route, w)
-    south = offset(route, -w)
-    # Entrance funnel: the walls start 5 m further out at x = 0.
-    north[0] = (north[0][0], north[0][1] + 5.0)
-    south[0] = (south[0][0], south[0][1] - 5.0)
+def bay_pocket(J, Y, down, w, north):
+    """Trial 5's bay (the shipped course)."""
     # Trial 5's pocket: a neck from J along the bend's line backwards (north
     # west), ending in a round bay of floor radius BAY_R.
     up = down + math.pi
@@ -136,6 +135,58 @@ def main():
     ne = [ne_start] + [p for p in north if p[0] > J[0]]
     LINES.append("# The pocket's north-east wall, the bend's and the final stretch's north wall.")
     ridge(ne)
+
+
+def loop_pocket(J, Y, down, w, north):
+    """Trial 5's loop (--loop): a neck from J along the bend's line
+    backwards (north west), then two lanes round an island (a ridge along
+    the neck's axis) joined by a hairpin round the island's far tip, so the
+    floor never rises ahead. Lane B (the way back) is the neck's own axis,
+    straight into the bend after J; the island's crest is LOOP_LANE_M to its
+    north-east, lane A (trial 5's start, heading away from J) twice that,
+    closed towards J."""
+    up = down + math.pi
+    ux, uy = math.cos(up), math.sin(up)
+    nx, ny = -uy, ux  # left of the axis (south-west)
+
+    def at(s, d):
+        return (J[0] + ux * s + nx * d, J[1] + uy * s + ny * d)
+    s_near, s_far, lane = LOOP_NEAR_M, LOOP_FAR_M, LOOP_LANE_M
+    LINES.append(f"# Trial 5's island: a ridge {s_near}-{s_far} m from J, {lane} m north-east of the neck's axis.")
+    ridge([at(s_near, -lane), at(s_far, -lane)], h=LOOP_H_M, r=LOOP_BEAD_R_M)
+    t_tip = (Y + w - (J[1] + ny * lane)) / uy
+    tip = (J[0] + ux * t_tip + nx * lane, Y + w)
+    north_in = [p for p in north if p[0] < tip[0]] + [tip]
+    rr = 2.0 * lane  # the far end's crest radius round the island's tip
+    arc = [at(s_far + rr * math.sin(k * math.pi / 24), -lane + rr * math.cos(k * math.pi / 24))
+           for k in range(25)]
+    outer = north_in + [at(s_far, lane)] + arc + [
+        at(s_near - 4.0, -3.0 * lane), at(s_near - 4.0, -w), at(0.0, -w)]
+    LINES.append("# The incoming corridor's north wall, lane B's south-west wall, the loop's far end, "
+                 "lane A's north-east wall and closed end, the neck's north-east wall, the bend's and "
+                 "the final stretch's north wall.")
+    ridge(outer + [p for p in north if p[0] > J[0]], h=LOOP_WALL_H_M)
+
+
+def main():
+    # The route's centreline: entrance (west), a slalom, north of trial 4's
+    # hill, a junction J where it turns south-east (trial 5's pocket goes on
+    # north-west from J), then east along the final stretch.
+    Y = 28.0
+    J = (92.0, Y)
+    down = math.atan2(-10.0, 12.0)  # the bend after J, about -40 deg
+    K = (J[0] + 12.0, J[1] - 10.0)
+    route = [(0, Y), (14, Y), (30, Y + 5), (46, Y), J, K, (180, K[1])]
+    w = CREST_M
+    north = offset(route, w)
+    south = offset(route, -w)
+    # Entrance funnel: the walls start 5 m further out at x = 0.
+    north[0] = (north[0][0], north[0][1] + 5.0)
+    south[0] = (south[0][0], south[0][1] - 5.0)
+    if "--loop" in sys.argv[1:]:
+        loop_pocket(J, Y, down, w, north)
+    else:
+        bay_pocket(J, Y, down, w, north)
     x0, x1 = T4_HILL_X_M - T4_HILL_A_M - 2.0, T4_HILL_X_M + T4_HILL_A_M
     LINES.append(f"# The corridor's south wall; trial 4's hill takes its place for x {x0:.0f}-{x1:.0f}.")
     ridge(south, skip=lambda x, y: x0 < x < x1 and y < Y)
