@@ -224,7 +224,8 @@ impl Default for BackdropParams {
 /// Everything that defines a world.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WorldSpec {
-    /// Extent `[x, y]`, metres; rounded to a whole number of cells (see [`World::new`]).
+    /// Extent `[x, y]`, metres; within 1 % of a cell of a whole number of
+    /// cells, and rounded to it (see [`World::new`]).
     pub size_m: [f64; 2],
     /// Vertex spacing, metres.
     pub cell_m: f64,

@@ -60,7 +60,8 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
         set: Vec<Override>,
         /// Run the six trials under every estimator (truth, paper,
-        /// perspective, bands; no recordings) and write DIR/matrix.md,
+        /// perspective, bands, vanishing; any --set vision.estimator is
+        /// replaced; no recordings) and write DIR/matrix.md,
         /// DIR/matrix.csv (one row per trial and behaviour, one column per
         /// estimator) and DIR/map_<estimator>.png.
         #[arg(long)]

@@ -3,9 +3,10 @@
 //! a folder with a `summary.json` always holds a complete run, and the
 //! estimator × behaviour matrix tables of `sim trials --matrix`.
 //!
-//! Failure safety: `summary.json` of an earlier run is removed before
-//! anything else is written ([`begin`]) and the new one is written last,
-//! through a temporary file and a rename ([`write_atomic`]).
+//! Failure safety: `summary.json` of an earlier run, and the figures a run
+//! may not write (`scatter.png`, `frame.png`), are removed before anything
+//! else is written ([`begin`]); the new summary is written last, through a
+//! temporary file and a rename ([`write_atomic`]).
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -20,13 +21,23 @@ use crate::scenario::Scenario;
 
 use super::csv::cannot_write;
 
-/// Removes a stale `summary.json` so an interrupted run never looks complete.
+/// The outputs of an earlier run that a run may leave unwritten:
+/// `summary.json` (an interrupted run), `scatter.png` (no estimates, or
+/// ground truth without spread) and `frame.png` (no frame rendered, e.g. a
+/// rover that tips over at once).
+pub const STALE_OUTPUTS: [&str; 3] = ["summary.json", "scatter.png", "frame.png"];
+
+/// Removes [`STALE_OUTPUTS`] of an earlier run, so an interrupted run never
+/// looks complete and a folder never mixes figures of two runs.
 pub fn begin(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
-    let s = dir.join("summary.json");
-    if s.exists() {
-        std::fs::remove_file(&s).with_context(|| format!("cannot remove stale {}", s.display()))?;
+    for name in STALE_OUTPUTS {
+        let s = dir.join(name);
+        if s.exists() {
+            std::fs::remove_file(&s)
+                .with_context(|| format!("cannot remove stale {}", s.display()))?;
+        }
     }
     Ok(())
 }
@@ -177,4 +188,26 @@ pub fn matrix_tables(
         csv.push('\n');
     }
     (md, csv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn begin_removes_an_earlier_runs_summary_and_figures_only() {
+        let dir = std::env::temp_dir().join(format!("sim-begin-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for name in STALE_OUTPUTS.iter().chain(&["map.png", "notes.txt"]) {
+            std::fs::write(dir.join(name), b"from an earlier run").unwrap();
+        }
+        begin(&dir).unwrap();
+        for name in STALE_OUTPUTS {
+            assert!(!dir.join(name).exists(), "{name} survived");
+        }
+        // Files every run rewrites, and files that are not the run's, stay.
+        assert!(dir.join("map.png").exists() && dir.join("notes.txt").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
