@@ -323,6 +323,15 @@ fn vision_bad_images_are_named_and_the_rest_still_run() {
     assert!(e.contains("blank.png") && e.contains("blank"), "{e}");
     assert!(e.contains("tiny.png") && e.contains("smaller than"), "{e}");
     assert!(e.contains("cut.png"), "{e}");
+    // An image reduced below the grid by --max-pixels: the message says so,
+    // with the image's own size, rather than calling the image too small.
+    let reduced = sim(&["vision", "--max-pixels", "4096", png.to_str().unwrap()]);
+    let re = stderr(&reduced);
+    assert_eq!(reduced.status.code(), Some(1), "{re}");
+    assert!(
+        re.contains("640x480 image, reduced") && re.contains("raise --max-pixels"),
+        "{re}"
+    );
     // The good frame is still estimated; the corrupt JPEG is either refused
     // by name or decoded into a frame of its own, never a panic.
     let out = String::from_utf8(o.stdout).unwrap();

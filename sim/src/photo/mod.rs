@@ -137,14 +137,30 @@ pub fn estimate_file(path: &Path, opts: &VisionOpts, want_stages: bool) -> Resul
     let gray = vision::to_gray(img);
     let (w, h) = gray.dimensions();
     if w < opts.cols as u32 * MIN_CELL_PX || h < opts.rows as u32 * MIN_CELL_PX {
+        let (need_w, need_h) = (
+            opts.cols as u32 * MIN_CELL_PX,
+            opts.rows as u32 * MIN_CELL_PX,
+        );
+        if picture.scale > 1 {
+            bail!(
+                "{}: the {}x{} image, reduced {}x to {w}x{h} pixels to fit --max-pixels {}, \
+                 is smaller than the {}x{} grid needs (at least {need_w}x{need_h}: \
+                 {MIN_CELL_PX} pixels per cell); raise --max-pixels or use a coarser --grid",
+                path.display(),
+                picture.width_px,
+                picture.height_px,
+                picture.scale,
+                opts.max_pixels,
+                opts.rows,
+                opts.cols,
+            );
+        }
         bail!(
-            "{}: {w}x{h} pixels is smaller than the {}x{} grid needs (at least {}x{}: \
+            "{}: {w}x{h} pixels is smaller than the {}x{} grid needs (at least {need_w}x{need_h}: \
              {MIN_CELL_PX} pixels per cell); use a larger image or a coarser --grid",
             path.display(),
             opts.rows,
             opts.cols,
-            opts.cols as u32 * MIN_CELL_PX,
-            opts.rows as u32 * MIN_CELL_PX
         );
     }
     let raw = gray.as_raw();
