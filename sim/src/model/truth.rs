@@ -37,12 +37,16 @@ impl<'w> GroundTruth<'w> {
 
     /// Where the world ray `origin + t·dir` first hits the terrain (parry).
     pub fn hit(&self, origin: DVec3, dir: DVec3, max_t: f64) -> Option<DVec3> {
-        let ray = Ray::new(
-            crate::model::terrain::parry_point(self.world, origin),
-            crate::model::terrain::parry_dir(dir),
-        );
-        if let Some(t) = self.heightfield.cast_local_ray(&ray, max_t as f32, true) {
-            return Some(origin + dir * f64::from(t));
+        let cast = |start: DVec3, max_t: f64| {
+            let ray = Ray::new(
+                crate::model::terrain::parry_point(self.world, start),
+                crate::model::terrain::parry_dir(dir),
+            );
+            let t = self.heightfield.cast_local_ray(&ray, max_t as f32, true)?;
+            Some(start + dir * f64::from(t))
+        };
+        if let Some(p) = cast(origin, max_t) {
+            return Some(p);
         }
         // parry3d 0.31 misses every ray from some origins that lie exactly
         // on a cell boundary (one x in about 200 along a drive at 1 m/s, a
@@ -55,21 +59,13 @@ impl<'w> GroundTruth<'w> {
         if !step.is_finite() {
             return None;
         }
-        let starts = [
+        [
             origin - dir * step,
             origin + DVec3::new(1e-3, 1e-3, 0.0),
             origin - DVec3::new(1e-3, 1e-3, 0.0),
-        ];
-        starts.into_iter().find_map(|start| {
-            let ray = Ray::new(
-                crate::model::terrain::parry_point(self.world, start),
-                crate::model::terrain::parry_dir(dir),
-            );
-            let t = self
-                .heightfield
-                .cast_local_ray(&ray, (max_t + step) as f32, true)?;
-            Some(start + dir * f64::from(t))
-        })
+        ]
+        .into_iter()
+        .find_map(|start| cast(start, max_t + step))
     }
 
     /// Slope (radians) and range (metres) at the terrain seen through pixel
