@@ -446,3 +446,157 @@ fn a_campaign_of_failed_runs_exits_non_zero() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// Every number of every `summary.json` as `(dotted path, number text)`,
+/// read by hand rather than by serde_json, so that the check below does
+/// not share the parser of the code it checks. Arrays are skipped (no
+/// results.csv column comes from one).
+fn json_numbers(text: &str) -> Vec<(String, String)> {
+    fn skip_ws(b: &[u8], i: &mut usize) {
+        while *i < b.len() && b[*i].is_ascii_whitespace() {
+            *i += 1;
+        }
+    }
+    fn string(b: &[u8], i: &mut usize) -> String {
+        assert_eq!(b[*i], b'"');
+        *i += 1;
+        let start = *i;
+        while b[*i] != b'"' {
+            *i += if b[*i] == b'\\' { 2 } else { 1 };
+        }
+        *i += 1;
+        String::from_utf8_lossy(&b[start..*i - 1]).into_owned()
+    }
+    fn value(b: &[u8], i: &mut usize, path: &str, out: &mut Vec<(String, String)>) {
+        skip_ws(b, i);
+        match b[*i] {
+            b'{' => {
+                *i += 1;
+                loop {
+                    skip_ws(b, i);
+                    if b[*i] == b'}' {
+                        *i += 1;
+                        return;
+                    }
+                    let key = string(b, i);
+                    skip_ws(b, i);
+                    assert_eq!(b[*i], b':');
+                    *i += 1;
+                    let p = if path.is_empty() {
+                        key
+                    } else {
+                        format!("{path}.{key}")
+                    };
+                    value(b, i, &p, out);
+                    skip_ws(b, i);
+                    if b[*i] == b',' {
+                        *i += 1;
+                    }
+                }
+            }
+            b'[' => {
+                let mut depth = 0;
+                loop {
+                    match b[*i] {
+                        b'[' => depth += 1,
+                        b']' => {
+                            depth -= 1;
+                            if depth == 0 {
+                                *i += 1;
+                                return;
+                            }
+                        }
+                        b'"' => {
+                            string(b, i);
+                            continue;
+                        }
+                        _ => {}
+                    }
+                    *i += 1;
+                }
+            }
+            b'"' => {
+                string(b, i);
+            }
+            c if c == b'-' || c.is_ascii_digit() => {
+                let start = *i;
+                while *i < b.len()
+                    && matches!(b[*i], b'-' | b'+' | b'.' | b'e' | b'E' | b'0'..=b'9')
+                {
+                    *i += 1;
+                }
+                out.push((
+                    path.to_owned(),
+                    String::from_utf8_lossy(&b[start..*i]).into_owned(),
+                ));
+            }
+            _ => {
+                // true, false, null
+                while *i < b.len() && b[*i].is_ascii_alphabetic() {
+                    *i += 1;
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    let mut i = 0;
+    value(text.as_bytes(), &mut i, "", &mut out);
+    out
+}
+
+/// The merged table carries each run's numbers exactly: every number of
+/// results.csv that comes from a summary is the same f64, bit for bit, as
+/// the summary's own text (both read with Rust's correctly rounded parser).
+/// A JSON reader that rounds the last bit differently from the writer
+/// fails this on a few percent of values.
+#[test]
+fn merged_numbers_are_the_summaries_numbers_bit_for_bit() {
+    const SMALL: &str = "scenario = \"s.toml\"\nseeds = [1, 3]\n[set]\n\"control.rate_hz\" = 2\n\"vision.estimator\" = \"perspective\"\n[grid]\n\"start.x_m\" = [3, 6]\n";
+    let d = setup("exact", SMALL);
+    let out = d.join("out");
+    ok(&[
+        "sweep",
+        d.join("c.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "1",
+    ]);
+    let table = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let id_col = header.iter().position(|h| *h == "id").unwrap();
+    let (mut compared, mut fractional, mut rows) = (0, 0, 0);
+    for line in lines {
+        // No field of this campaign holds a comma (no error messages).
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields.len(), header.len(), "{line}");
+        let summary =
+            std::fs::read_to_string(out.join("runs").join(fields[id_col]).join("summary.json"))
+                .unwrap();
+        for (path, text) in json_numbers(&summary) {
+            let Some(col) = header.iter().position(|h| *h == path) else {
+                continue;
+            };
+            let want: f64 = text.parse().unwrap();
+            let got: f64 = fields[col]
+                .parse()
+                .unwrap_or_else(|e| panic!("{path} = {:?}: {e}", fields[col]));
+            assert_eq!(
+                got.to_bits(),
+                want.to_bits(),
+                "{path}: summary.json has {text}, results.csv {}",
+                fields[col]
+            );
+            compared += 1;
+            fractional += usize::from(want.fract() != 0.0);
+        }
+        rows += 1;
+    }
+    assert_eq!(rows, 6);
+    assert!(
+        fractional >= 100,
+        "only {fractional} fractional numbers compared ({compared} in all)"
+    );
+    eprintln!("{compared} numbers of {rows} runs compared, {fractional} fractional");
+}
