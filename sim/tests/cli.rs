@@ -725,3 +725,58 @@ fn vision_turns_a_photo_upright_by_its_exif_orientation() {
         );
     }
 }
+
+/// Every command that prints to standard output treats a closed pipe
+/// (`sim trials | head -1`) as an error (exit 2, a message saying so), not
+/// a panic, and `sim trials` has written `trials.json` before it prints.
+#[test]
+fn a_closed_stdout_is_an_error_not_a_panic() {
+    let d = tmp("pipe");
+    std::fs::write(d.join("w.toml"), WORLD).unwrap();
+    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    std::fs::write(
+        d.join("c.toml"),
+        "scenario = \"s.toml\"\nseeds = [1, 2]\n[grid]\n\"start.x_m\" = [3, 6]\n",
+    )
+    .unwrap();
+    let (s, spec, trials) = (d.join("s.toml"), d.join("c.toml"), d.join("trials"));
+    let inputs = "0,0,0,0,0,0,0,0,0,0,0,0";
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["fuzzy", "--export", "fll"],
+        vec!["fuzzy", "--inputs", inputs],
+        vec![
+            "run",
+            s.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+            "--no-rrd",
+        ],
+        vec!["sweep", spec.to_str().unwrap(), "--list"],
+        vec![
+            "trials",
+            trials.to_str().unwrap(),
+            "--no-rrd",
+            "--set",
+            "duration_s=1",
+        ],
+    ];
+    for args in &cases {
+        // The read end is closed before sim starts, so its first write fails.
+        let (reader, writer) = std::io::pipe().expect("pipe");
+        drop(reader);
+        let o = Command::new(env!("CARGO_BIN_EXE_sim"))
+            .args(args)
+            .current_dir(repo())
+            .stdout(writer)
+            .output()
+            .expect("run sim");
+        let e = stderr(&o);
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains("standard output"), "{args:?}: {e}");
+    }
+    assert!(
+        trials.join("trials.json").exists(),
+        "sim trials wrote no trials.json before printing"
+    );
+}

@@ -106,9 +106,9 @@ pub(super) fn cmd_bench(scenario: &Path, as_json: bool, reps: usize) -> Result<E
         "real_time_factor": real_time_factor,
     });
     if as_json {
-        println!("{v}");
+        outln!("{v}")?;
     } else {
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?)?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -45,7 +45,7 @@ fn decision_json(d: &nav::Decision) -> serde_json::Value {
 pub(super) fn cmd_fuzzy(inputs: Option<&str>, export: Option<ExportLang>) -> Result<ExitCode> {
     let c = nav::Controller::paper();
     match (inputs, export) {
-        (_, Some(ExportLang::Fll)) => print!("{}", c.to_fll()),
+        (_, Some(ExportLang::Fll)) => super::out(format_args!("{}", c.to_fll()))?,
         (None, None) => bail!("sim fuzzy: give --inputs v1,...,v12 (or -) or --export fll"),
         (Some("-"), None) => {
             let stdin = std::io::stdin();
@@ -64,7 +64,7 @@ pub(super) fn cmd_fuzzy(inputs: Option<&str>, export: Option<ExportLang>) -> Res
         }
         (Some(s), None) => {
             let v = parse_inputs(s, "--inputs")?;
-            println!("{}", decision_json(&c.evaluate(&v)));
+            outln!("{}", decision_json(&c.evaluate(&v)))?;
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -9,8 +9,26 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::{Parser, Subcommand};
+
+/// Writes to standard output and flushes. A closed pipe (`sim trials | head`)
+/// comes back as an error for the command to return, where `println!`
+/// would panic.
+fn out(args: std::fmt::Arguments) -> Result<()> {
+    use std::io::Write as _;
+    let mut o = std::io::stdout().lock();
+    o.write_fmt(args)
+        .and_then(|()| o.flush())
+        .context("cannot write to standard output")
+}
+
+/// `println!` through [`out`]: evaluates to `anyhow::Result<()>`.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::out(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
 
 mod bench;
 mod fuzzy;

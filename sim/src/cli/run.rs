@@ -37,7 +37,7 @@ pub(super) fn cmd_run(a: RunArgs) -> Result<ExitCode> {
         connect: a.connect,
     };
     let (_res, summary) = run_into(&sc, &world, &dir, &sinks, true)?;
-    println!("{}", serde_json::to_string(&summary.to_json())?);
+    outln!("{}", serde_json::to_string(&summary.to_json())?)?;
     eprintln!("outputs in {}", dir.display());
     Ok(ExitCode::SUCCESS)
 }

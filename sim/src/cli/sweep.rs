@@ -82,13 +82,13 @@ pub(super) fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
     let prep = exec::prepare(&spec_path)?;
     if a.list {
         let c = &prep.campaign;
-        println!(
+        outln!(
             "id,point,{}seed",
             c.axes
                 .iter()
                 .map(|x| format!("{},", table::csv_field(&x.key)))
                 .collect::<String>()
-        );
+        )?;
         for (i, r) in c.runs.iter().enumerate() {
             if a.shard.is_none_or(|s| s.holds(i)) {
                 let vals: String = r
@@ -101,7 +101,7 @@ pub(super) fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
                         )
                     })
                     .collect();
-                println!("{},{},{vals}{}", r.id, r.point, r.seed);
+                outln!("{},{},{vals}{}", r.id, r.point, r.seed)?;
             }
         }
         return Ok(ExitCode::SUCCESS);

@@ -119,14 +119,27 @@ pub(super) fn cmd_trials(
         crate::report::figures::map_png(&six.world, &runs, "Trials 1-6 over the course (Fig. 4a)")?;
     crate::report::output::write_atomic(&dir.join("map.png"), &map)?;
     let sim_total: f64 = six.runs.iter().map(|(_, r, _)| r.sim_time_s).sum();
-    println!(
-        "{:<8} {:<12} {:>8} {:>10} {:>10} {:>8} {:>9}",
-        "trial", "outcome", "time_s", "distance_m", "max_roll", "level", "flips/10s"
-    );
     let tracks = six.tracks();
-    let mut table = Vec::new();
+    let checks = crate::report::behaviour::evaluate(&tracks, &six.world);
+    // trials.json first: the table below goes to a pipe that may close.
+    let table: Vec<serde_json::Value> = six.runs.iter().map(|(_, _, s)| s.to_json()).collect();
+    let checks_json: Vec<serde_json::Value> = checks.iter().map(check_json).collect();
+    let text = serde_json::to_string_pretty(&json!({ "trials": table, "behaviours": checks_json }))
+        .context("encode trials")?
+        + "\n";
+    crate::report::output::write_atomic(&dir.join("trials.json"), text.as_bytes())?;
+    outln!(
+        "{:<8} {:<12} {:>8} {:>10} {:>10} {:>8} {:>9}",
+        "trial",
+        "outcome",
+        "time_s",
+        "distance_m",
+        "max_roll",
+        "level",
+        "flips/10s"
+    )?;
     for ((name, _, s), t) in six.runs.iter().zip(&tracks) {
-        println!(
+        outln!(
             "{:<8} {:<12} {:>8.1} {:>10.1} {:>10.1} {:>7.0}% {:>9.2}",
             name,
             s.outcome,
@@ -135,16 +148,17 @@ pub(super) fn cmd_trials(
             s.max_abs_roll_deg,
             100.0 * s.time_on_level_frac,
             crate::report::behaviour::chatter_per_10s(t),
-        );
-        table.push(s.to_json());
+        )?;
     }
-    let checks = crate::report::behaviour::evaluate(&tracks, &six.world);
-    println!(
+    outln!(
         "\n{:<6} {:<48} {:<6} {:>10}  unit",
-        "trial", "behaviour", "", "value"
-    );
+        "trial",
+        "behaviour",
+        "",
+        "value"
+    )?;
     for c in &checks {
-        println!(
+        outln!(
             "{:<6} {:<48} {:<6} {:>10.3}  {} ({})",
             c.trial,
             c.behaviour,
@@ -152,17 +166,12 @@ pub(super) fn cmd_trials(
             c.value,
             c.unit,
             c.threshold
-        );
+        )?;
     }
-    println!(
+    outln!(
         "six trials: {sim_total:.0} s simulated in {wall_s:.1} s wall (real-time factor {:.1})",
         sim_total / wall_s
-    );
-    let checks_json: Vec<serde_json::Value> = checks.iter().map(check_json).collect();
-    let text = serde_json::to_string_pretty(&json!({ "trials": table, "behaviours": checks_json }))
-        .context("encode trials")?
-        + "\n";
-    crate::report::output::write_atomic(&dir.join("trials.json"), text.as_bytes())?;
+    )?;
     eprintln!("map in {}", dir.join("map.png").display());
     Ok(ExitCode::SUCCESS)
 }
@@ -229,15 +238,15 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
     let (md, csv) = crate::report::output::matrix_tables(&estimators.map(|e| e.name()), &columns);
     crate::report::output::write_atomic(&dir.join("matrix.csv"), csv.as_bytes())?;
     crate::report::output::write_atomic(&dir.join("matrix.md"), md.as_bytes())?;
-    print!("{md}");
+    super::out(format_args!("{md}"))?;
     let sim_total: f64 = all
         .iter()
         .flat_map(|s| s.runs.iter().map(|(_, r, _)| r.sim_time_s))
         .sum();
-    println!(
+    outln!(
         "matrix: {} runs, {sim_total:.0} s simulated in {wall_s:.1} s wall",
         all.len() * 6
-    );
+    )?;
     eprintln!("matrix in {}", dir.join("matrix.md").display());
     Ok(ExitCode::SUCCESS)
 }
