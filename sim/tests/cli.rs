@@ -780,3 +780,42 @@ fn a_closed_stdout_is_an_error_not_a_panic() {
         "sim trials wrote no trials.json before printing"
     );
 }
+
+/// A folder reused by a later run: a run refused at its start pose leaves
+/// the earlier complete run untouched (it used to delete its summary and
+/// figures first), and a run without a recording removes the earlier
+/// run's `recording.rrd`, which would otherwise sit beside the new summary.
+#[test]
+fn a_reused_folder_never_mixes_two_runs() {
+    let d = tmp("reuse");
+    std::fs::write(d.join("w.toml"), WORLD).unwrap();
+    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    let (s, out) = (d.join("s.toml"), d.join("out"));
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        sim(&args)
+    };
+    let o = run(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = std::fs::read(out.join("summary.json")).unwrap();
+    assert!(out.join("recording.rrd").exists(), "no recording written");
+    let o = run(&["--no-rrd", "--set", "start.x_m=0.01"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("wheels") && e.contains("s.toml"), "{e}");
+    assert_eq!(
+        std::fs::read(out.join("summary.json")).ok().as_deref(),
+        Some(&summary[..]),
+        "the refused run changed the earlier run's summary"
+    );
+    for f in ["recording.rrd", "map.png", "path.csv", "estimates.csv"] {
+        assert!(out.join(f).exists(), "the refused run removed {f}");
+    }
+    let o = run(&["--no-rrd", "--set", "seed=5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        !out.join("recording.rrd").exists(),
+        "an earlier run's recording sits beside a run without one"
+    );
+}

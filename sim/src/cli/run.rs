@@ -31,7 +31,10 @@ pub(super) fn cmd_run(a: RunArgs) -> Result<ExitCode> {
         rrd: if a.no_rrd {
             None
         } else {
-            Some(a.rrd.unwrap_or_else(|| dir.join("recording.rrd")))
+            Some(
+                a.rrd
+                    .unwrap_or_else(|| dir.join(crate::report::output::RECORDING)),
+            )
         },
         spawn: a.spawn,
         connect: a.connect,

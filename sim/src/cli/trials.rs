@@ -73,7 +73,7 @@ fn run_sets(
         .map(|&(k, sc, world)| {
             let d = dirs[k].join(&sc.name);
             let sinks = Sinks {
-                rrd: (!no_rrd).then(|| d.join("recording.rrd")),
+                rrd: (!no_rrd).then(|| d.join(crate::report::output::RECORDING)),
                 ..Default::default()
             };
             run_into(sc, world, &d, &sinks, false)

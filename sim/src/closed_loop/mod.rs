@@ -283,6 +283,21 @@ pub fn simulate_into(
     simulate_inner(sc, world, tracks, observer, sink, keep, &mut times)
 }
 
+/// The checks [`simulate_into`] makes before its first step (the
+/// controller's slope sets, the start pose on the world), without running:
+/// a caller can refuse a run before it touches its output folder.
+pub fn preflight(sc: &Scenario, world: &worlds::World) -> Result<(), RunError> {
+    nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
+    let start_xy = DVec2::new(sc.start.x_m, sc.start.y_m);
+    rover::place(world, &sc.rover, start_xy, sc.start.heading_rad, 0.0).ok_or(
+        RunError::StartOffWorld {
+            x_m: sc.start.x_m,
+            y_m: sc.start.y_m,
+        },
+    )?;
+    Ok(())
+}
+
 /// [`simulate_into`] adding its wall time, part by part, to `times`.
 fn simulate_inner(
     sc: &Scenario,

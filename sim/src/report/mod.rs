@@ -128,7 +128,15 @@ pub fn run_into(
     sinks: &Sinks,
     progress: bool,
 ) -> Result<(RunResult, summary::Summary)> {
+    // Refuse a run that cannot start before an earlier run's outputs go.
+    closed_loop::preflight(sc, world)
+        .with_context(|| format!("{}: run failed", sc.path.display()))?;
     output::begin(dir)?;
+    if sinks.rrd.as_deref() != Some(dir.join(output::RECORDING).as_path()) {
+        // No recording at the default path this time: an earlier one there
+        // would sit beside this run's summary as if it were this run's.
+        output::remove_if_present(&dir.join(output::RECORDING))?;
+    }
     let mut rec = rrd::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
         recorder,
         error: None,

@@ -27,16 +27,61 @@ use super::csv::cannot_write;
 /// rover that tips over at once).
 pub const STALE_OUTPUTS: [&str; 3] = ["summary.json", "scatter.png", "frame.png"];
 
+/// The recording's name in a run folder (when no other path is given).
+pub const RECORDING: &str = "recording.rrd";
+
 /// Removes [`STALE_OUTPUTS`] of an earlier run, so an interrupted run never
-/// looks complete and a folder never mixes figures of two runs.
+/// looks complete and a folder never mixes figures of two runs, and the
+/// temporary files ([`temp_path`]) that a killed process left behind.
 pub fn begin(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     for name in STALE_OUTPUTS {
-        let s = dir.join(name);
-        if s.exists() {
-            std::fs::remove_file(&s)
-                .with_context(|| format!("cannot remove stale {}", s.display()))?;
+        remove_if_present(&dir.join(name))?;
+    }
+    remove_orphaned_temps(dir)
+}
+
+/// Removes `path` if it exists; the error names it.
+pub fn remove_if_present(path: &Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e).with_context(|| format!("cannot remove stale {}", path.display()))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The process id in a [`temp_path`] name (`.NAME.PID.N.tmp`), if it is one.
+fn temp_owner(file_name: &str) -> Option<u32> {
+    let mid = file_name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let mut parts = mid.rsplitn(3, '.');
+    let n = parts.next()?;
+    let pid = parts.next()?;
+    let name = parts.next()?;
+    (!name.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+        .then(|| pid.parse().ok())
+        .flatten()
+}
+
+/// Removes the [`temp_path`] files in `dir` whose process is gone (a run
+/// killed while it wrote; a recording's can be many megabytes). Files of
+/// live processes (another shard writing) are left alone; where `/proc`
+/// cannot tell, nothing is removed.
+fn remove_orphaned_temps(dir: &Path) -> Result<()> {
+    let proc_fs = Path::new("/proc/self");
+    if !proc_fs.exists() {
+        return Ok(());
+    }
+    let entries =
+        std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))?;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name.to_str().and_then(temp_owner) else {
+            continue;
+        };
+        if pid != std::process::id() && !Path::new("/proc").join(pid.to_string()).exists() {
+            remove_if_present(&e.path())?;
         }
     }
     Ok(())
@@ -208,6 +253,40 @@ mod tests {
         }
         // Files every run rewrites, and files that are not the run's, stay.
         assert!(dir.join("map.png").exists() && dir.join("notes.txt").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn begin_removes_temporaries_of_dead_processes_only() {
+        let dir = std::env::temp_dir().join(format!("sim-begin-tmp-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        // Above Linux's largest pid (2^22), so no process has it.
+        let dead =
+            temp_path(&dir.join("recording.rrd")).with_file_name(".recording.rrd.99999999.0.tmp");
+        let ours = temp_path(&dir.join("summary.json"));
+        let keep = [
+            ".hidden.tmp",
+            ".a.b.tmp",
+            ".x.12.y.tmp",
+            "recording.rrd.1.2.tmp",
+        ];
+        for p in [&dead, &ours] {
+            std::fs::write(p, b"partial").unwrap();
+        }
+        for k in keep {
+            std::fs::write(dir.join(k), b"not ours").unwrap();
+        }
+        begin(&dir).unwrap();
+        if Path::new("/proc/self").exists() {
+            assert!(!dead.exists(), "a dead process's temporary survived");
+        }
+        assert!(ours.exists(), "this process's own temporary was removed");
+        for k in keep {
+            assert!(dir.join(k).exists(), "{k} was removed");
+        }
+        assert_eq!(temp_owner(".recording.rrd.435.0.tmp"), Some(435));
+        assert_eq!(temp_owner(".a.b.tmp"), None);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

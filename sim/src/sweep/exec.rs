@@ -230,7 +230,7 @@ fn run_one(
     let sc = scenario::load(&prep.spec.scenario, &run.overrides(&prep.plan))?;
     let world = worlds.get(&sc)?;
     let sinks = crate::report::rrd::Sinks {
-        rrd: opts.rrd.then(|| dir.join("recording.rrd")),
+        rrd: opts.rrd.then(|| dir.join(crate::report::output::RECORDING)),
         ..Default::default()
     };
     let (_res, summary) = crate::report::run_into(&sc, &world, dir, &sinks, false)?;

@@ -411,16 +411,19 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
         None => path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
+            .filter(|s| s != "." && s != "..")
             .unwrap_or_else(|| "campaign".into()),
         Some(toml::Value::String(s))
             if !s.is_empty()
+                && s != "."
+                && s != ".."
                 && s.chars()
                     .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.')) =>
         {
             s.clone()
         }
         Some(other) => bail!(
-            "{}: `name` must be a non-empty string of letters, digits, `_`, `-`, `.`; got {other}",
+            "{}: `name` must be a non-empty string of letters, digits, `_`, `-`, `.`, and not `.` or `..` (it names the campaign's folder); got {other}",
             f.display()
         ),
     };
@@ -940,6 +943,8 @@ mod tests {
     fn bad_specs_name_the_file_and_key() {
         for (text, must) in [
             ("seeds = [1, 2]\n", "scenario"),
+            (&format!("{HEAD}name = \"..\"\n") as &str, "`name`"),
+            (&format!("{HEAD}name = \".\"\n") as &str, "`name`"),
             ("scenario = \"nope.toml\"\n", "nope.toml"),
             (&format!("{HEAD}bogus = 1\n") as &str, "bogus"),
             (&format!("{HEAD}[grid]\n"), "grid"),
