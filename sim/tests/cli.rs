@@ -819,3 +819,55 @@ fn a_reused_folder_never_mixes_two_runs() {
         "an earlier run's recording sits beside a run without one"
     );
 }
+
+/// JPEGs whose scan data ends before the frame is full are refused even
+/// when they close with an end-of-image marker (the decoder alone fills
+/// the rest with grey and reports nothing): a file cut at half with FF D9
+/// appended, and a header whose height was doubled.
+#[test]
+fn vision_refuses_jpegs_whose_data_runs_short() {
+    let d = tmp("vision-short-jpeg");
+    let frame = d.join("frame.jpg");
+    let o = sim(&[
+        "render",
+        "scenarios/trial1.toml",
+        "--rgb",
+        "-o",
+        frame.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&frame).unwrap();
+    let mut cut = bytes[..bytes.len() / 2].to_vec();
+    cut.extend_from_slice(&[0xFF, 0xD9]);
+    std::fs::write(d.join("cut_closed.jpg"), &cut).unwrap();
+    let sof = bytes
+        .windows(2)
+        .position(|w| w == [0xFF, 0xC0])
+        .expect("a baseline frame header");
+    let mut taller = bytes.clone();
+    let h = u16::from_be_bytes([taller[sof + 5], taller[sof + 6]]);
+    taller[sof + 5..sof + 7].copy_from_slice(&(2 * h).to_be_bytes());
+    std::fs::write(d.join("taller.jpg"), &taller).unwrap();
+    let o = sim(&[
+        "vision",
+        frame.to_str().unwrap(),
+        d.join("cut_closed.jpg").to_str().unwrap(),
+        d.join("taller.jpg").to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    for name in ["cut_closed.jpg", "taller.jpg"] {
+        assert!(
+            e.lines()
+                .any(|l| l.contains(name) && l.contains("truncated or corrupt JPEG")),
+            "{name}: {e}"
+        );
+    }
+    assert!(e.contains("2 of 3 images failed"), "{e}");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("frame.jpg"),
+        "the intact frame was not estimated: {out}"
+    );
+}

@@ -8,6 +8,7 @@
 //! the grid, and blank ones, are errors that name the file. Does not draw or
 //! write files, and knows nothing of the closed loop.
 
+pub mod jpeg_scan;
 pub mod picture;
 
 use std::path::Path;

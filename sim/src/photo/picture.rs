@@ -21,7 +21,10 @@
 //!
 //! Bad files: a file that cannot be read or decoded, a JPEG cut off before
 //! its end-of-image marker (the decoder would fill the missing part with
-//! grey and report no error), a PNG whose rows or checksums run short, and an
+//! grey and report no error), a sequential JPEG whose scan data holds fewer
+//! blocks than its header promises or breaks its Huffman code
+//! ([`super::jpeg_scan`]; a cut file closed with a new end-of-image marker,
+//! a raised height), a PNG whose rows or checksums run short, and an
 //! image of zero pixels are all errors that name the file. An image decoded
 //! whole is turned upright by its EXIF orientation tag (a camera held on
 //! its side); the coordinates then refer to the upright image. PNGs decoded
@@ -165,6 +168,10 @@ fn decode_whole(path: &Path, format: Option<image::ImageFormat>) -> Result<image
         .with_context(|| format!("{shown}: cannot read"))?;
     if format == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(&bytes) {
         bail!("{shown}: truncated JPEG (no end-of-image marker after the last scan)");
+    }
+    if format == Some(image::ImageFormat::Jpeg) {
+        super::jpeg_scan::check(&bytes)
+            .map_err(|e| anyhow::anyhow!("{shown}: truncated or corrupt JPEG: {e}"))?;
     }
     let mut reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
         .with_guessed_format()
