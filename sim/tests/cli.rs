@@ -871,3 +871,51 @@ fn vision_refuses_jpegs_whose_data_runs_short() {
         "the intact frame was not estimated: {out}"
     );
 }
+
+/// A folder reused by another command of the same kind keeps none of the
+/// earlier outputs that the new one does not write: `--stages` with the
+/// paper's mask after the auto mask (which alone writes the cue panels),
+/// and `sim trials` after `sim trials --matrix` (and back).
+#[test]
+fn reused_stage_and_trial_folders_hold_only_the_last_outputs() {
+    let d = tmp("stale-stages");
+    let png = d.join("frame.png");
+    let o = sim(&[
+        "render",
+        "scenarios/trial1.toml",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stages = d.join("stages");
+    let cue = stages.join("2a_cue_brightness_colour.png");
+    for mask in ["auto", "paper"] {
+        let o = sim(&[
+            "vision",
+            png.to_str().unwrap(),
+            "--stages",
+            stages.to_str().unwrap(),
+            "--mask",
+            mask,
+        ]);
+        assert!(o.status.success(), "{mask}: {}", stderr(&o));
+        assert_eq!(cue.exists(), mask == "auto", "{mask}: cue panel");
+        assert!(stages.join("2_mask.png").exists(), "{mask}: mask panel");
+    }
+    let trials = d.join("trials");
+    let t = trials.to_str().unwrap();
+    let short = ["--set", "duration_s=0.5"];
+    for matrix in [true, false, true] {
+        let mut args = vec!["trials", t, "--no-rrd"];
+        args.extend_from_slice(&short);
+        if matrix {
+            args.push("--matrix");
+        }
+        let o = sim(&args);
+        assert!(o.status.success(), "matrix {matrix}: {}", stderr(&o));
+        assert_eq!(trials.join("matrix.md").exists(), matrix);
+        assert_eq!(trials.join("map_bands.png").exists(), matrix);
+        assert_eq!(trials.join("trials.json").exists(), !matrix);
+        assert_eq!(trials.join("map.png").exists(), !matrix);
+    }
+}

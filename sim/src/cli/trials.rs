@@ -109,6 +109,14 @@ pub(super) fn cmd_trials(
         return cmd_matrix(&dir, scenarios, overrides);
     }
     let loaded = load_six(scenarios, overrides)?;
+    // An earlier `--matrix` into this folder left tables and maps that
+    // describe other runs; trials.json, written last, marks a finished set.
+    for f in MATRIX_FILES.iter().chain(&["trials.json"]) {
+        crate::report::output::remove_if_present(&dir.join(f))?;
+    }
+    for e in crate::scenario::Estimator::ALL {
+        crate::report::output::remove_if_present(&dir.join(format!("map_{}.png", e.name())))?;
+    }
     let started = Instant::now();
     let six = run_sets(vec![loaded], std::slice::from_ref(&dir), no_rrd)?
         .pop()
@@ -188,6 +196,9 @@ fn check_json(c: &crate::report::behaviour::Check) -> serde_json::Value {
     })
 }
 
+/// The tables of `sim trials --matrix`.
+const MATRIX_FILES: [&str; 2] = ["matrix.md", "matrix.csv"];
+
 /// `sim trials DIR --matrix`: the six trials under every estimator; writes
 /// DIR/matrix.md, DIR/matrix.csv, DIR/map_<estimator>.png and each run in
 /// DIR/<estimator>/<trial>/ (no recordings).
@@ -205,11 +216,12 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
     // Remove stale tables first: a directory with matrix.md holds a
     // complete matrix.
     crate::report::output::begin(dir)?;
-    for f in ["matrix.md", "matrix.csv"] {
-        let p = dir.join(f);
-        if p.exists() {
-            std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
-        }
+    for f in MATRIX_FILES {
+        crate::report::output::remove_if_present(&dir.join(f))?;
+    }
+    // And the tables of a plain `sim trials` into this folder.
+    for f in ["trials.json", "map.png"] {
+        crate::report::output::remove_if_present(&dir.join(f))?;
     }
     let dirs: Vec<PathBuf> = estimators.iter().map(|e| dir.join(e.name())).collect();
     let started = Instant::now();

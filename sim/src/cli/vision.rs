@@ -191,6 +191,11 @@ fn vision_one(
     if let (Some(d), Some(st)) = (stages, &st) {
         let d = stage_dir(d, n, &stem);
         std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
+        // An earlier image's panels (the cues: written only for the auto
+        // mask) must not sit beside this image's.
+        for f in STAGE_FILES {
+            crate::report::output::remove_if_present(&d.join(f))?;
+        }
         save_image(
             &vision::draw_histogram(&st.histogram, est.mask_thresholds, 512, 256).into(),
             &d.join(HISTOGRAM_PNG),
