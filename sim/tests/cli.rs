@@ -912,7 +912,10 @@ fn reused_stage_and_trial_folders_hold_only_the_last_outputs() {
             args.push("--matrix");
         }
         let o = sim(&args);
-        assert!(o.status.success(), "matrix {matrix}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(o.status.success(), "matrix {matrix}: {e}");
+        // Not on a terminal: no progress bar.
+        assert!(!e.contains("simulated (") && !e.contains('\r'), "{e}");
         assert_eq!(trials.join("matrix.md").exists(), matrix);
         assert_eq!(trials.join("map_bands.png").exists(), matrix);
         assert_eq!(trials.join("trials.json").exists(), !matrix);

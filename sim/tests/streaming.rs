@@ -169,8 +169,14 @@ fn streamed_csv_files_hold_every_row_and_agree_with_the_summary() {
     let (sc, world) = scenario(20.0);
     let dir = std::env::temp_dir().join(format!("sim-streaming-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let (res, summary) =
-        sim::report::run_into(&sc, &world, &dir, &Default::default(), false).expect("run");
+    let (res, summary) = sim::report::run_into(
+        &sc,
+        &world,
+        &dir,
+        &Default::default(),
+        sim::report::Show::Quiet,
+    )
+    .expect("run");
     let path = std::fs::read_to_string(dir.join("path.csv")).unwrap();
     let est = std::fs::read_to_string(dir.join("estimates.csv")).unwrap();
     assert_eq!(path.lines().count() - 1, res.stats.steps);

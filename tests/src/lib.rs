@@ -49,8 +49,8 @@ pub fn run_scenario_with(
         rrd: record.then(|| dir.join("recording.rrd")),
         ..Default::default()
     };
-    let (_, summary) =
-        sim::report::run_into(&sc, &world, dir, &sinks, false).expect("run succeeds");
+    let (_, summary) = sim::report::run_into(&sc, &world, dir, &sinks, sim::report::Show::Quiet)
+        .expect("run succeeds");
     summary
 }
 

@@ -72,8 +72,14 @@ fn known_bands_estimator_is_not_fooled_by_bands_off_the_view() {
     sc.vision.estimator = sim::scenario::Estimator::Bands;
     let world = worlds::World::new(sc.world.clone()).expect("world");
     let dir = out_dir("traverse_bands30");
-    let (_, s) =
-        sim::report::run_into(&sc, &world, &dir, &Default::default(), false).expect("run succeeds");
+    let (_, s) = sim::report::run_into(
+        &sc,
+        &world,
+        &dir,
+        &Default::default(),
+        sim::report::Show::Quiet,
+    )
+    .expect("run succeeds");
     let s = s.to_json();
     check_range(&dir);
     let get = |est: &str, k: &str| {
@@ -142,8 +148,14 @@ fn accuracy_does_not_depend_on_the_band_azimuth() {
         sc.vision.striation_azimuth_deg = Some(azimuth_deg);
         let world = worlds::World::new(sc.world.clone()).expect("world");
         let dir = out_dir(&format!("azimuth-{azimuth_deg}"));
-        let (_, summary) = sim::report::run_into(&sc, &world, &dir, &Default::default(), false)
-            .expect("run succeeds");
+        let (_, summary) = sim::report::run_into(
+            &sc,
+            &world,
+            &dir,
+            &Default::default(),
+            sim::report::Show::Quiet,
+        )
+        .expect("run succeeds");
         let c = Csv::read(&dir.join("estimates.csv"));
         let errors: Vec<f64> = c
             .col("perspective_slope_deg")
@@ -216,8 +228,14 @@ fn vanishing_point_on_a_hillside_that_fills_the_view() {
     sc.vision.striation_azimuth_deg = Some(90.0);
     let world = worlds::World::new(sc.world.clone()).expect("world");
     let dir = out_dir("hillside");
-    let (_, s) =
-        sim::report::run_into(&sc, &world, &dir, &Default::default(), false).expect("run succeeds");
+    let (_, s) = sim::report::run_into(
+        &sc,
+        &world,
+        &dir,
+        &Default::default(),
+        sim::report::Show::Quiet,
+    )
+    .expect("run succeeds");
     let get = |est: &str| {
         let a = &s.accuracy_by_estimator[est];
         (

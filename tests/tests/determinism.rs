@@ -27,7 +27,7 @@ fn run_with(dir: &Path, threads: usize, record: bool, sets: &[&str]) -> (Vec<u8>
         .num_threads(threads)
         .build()
         .unwrap();
-    pool.install(|| sim::report::run_into(&sc, &world, dir, &sinks, false))
+    pool.install(|| sim::report::run_into(&sc, &world, dir, &sinks, sim::report::Show::Quiet))
         .unwrap();
     (
         std::fs::read(dir.join("path.csv")).unwrap(),

@@ -57,8 +57,14 @@ fn traverse_stds(layout: usize, estimator: &str) -> [f64; 4] {
                     "tracks-{layout}-{}",
                     label.replace([' ', ','], "_")
                 ));
-                let (_, s) = sim::report::run_into(&sc, &world, &dir, &Default::default(), false)
-                    .expect("run succeeds");
+                let (_, s) = sim::report::run_into(
+                    &sc,
+                    &world,
+                    &dir,
+                    &Default::default(),
+                    sim::report::Show::Quiet,
+                )
+                .expect("run succeeds");
                 s
             })
             .collect()

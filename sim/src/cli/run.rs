@@ -39,7 +39,7 @@ pub(super) fn cmd_run(a: RunArgs) -> Result<ExitCode> {
         spawn: a.spawn,
         connect: a.connect,
     };
-    let (_res, summary) = run_into(&sc, &world, &dir, &sinks, true)?;
+    let (_res, summary) = run_into(&sc, &world, &dir, &sinks, crate::report::Show::Bar)?;
     outln!("{}", serde_json::to_string(&summary.to_json())?)?;
     eprintln!("outputs in {}", dir.display());
     Ok(ExitCode::SUCCESS)

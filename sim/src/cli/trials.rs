@@ -11,8 +11,8 @@ use serde_json::json;
 
 use crate::closed_loop::{self, RunResult};
 use crate::report::rrd::Sinks;
-use crate::report::run_into;
 use crate::report::summary::Summary;
+use crate::report::{run_into, Show};
 use crate::scenario::{load_with, Override, Scenario};
 
 /// The six trials of one estimator, run.
@@ -68,6 +68,9 @@ fn run_sets(
         .enumerate()
         .flat_map(|(k, six)| six.iter().map(move |(sc, w)| (k, sc, w)))
         .collect();
+    let total_s: f64 = jobs.iter().map(|(_, sc, _)| sc.duration_s.ceil()).sum();
+    let bar = crate::report::shared_bar("trials", total_s);
+    let show = bar.as_ref().map_or(Show::Quiet, Show::Into);
     let results: Vec<Result<(RunResult, Summary)>> = jobs
         .par_iter()
         .map(|&(k, sc, world)| {
@@ -76,9 +79,12 @@ fn run_sets(
                 rrd: (!no_rrd).then(|| d.join(crate::report::output::RECORDING)),
                 ..Default::default()
             };
-            run_into(sc, world, &d, &sinks, false)
+            run_into(sc, world, &d, &sinks, show)
         })
         .collect();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
     let mut out: Vec<SixTrials> = Vec::new();
     let mut results = results.into_iter();
     for six in sets {

@@ -28,9 +28,39 @@ use crate::closed_loop::{self, FrameRecord, Observer, RunResult, StepRow};
 use crate::scenario::Scenario;
 use rrd::{RecordingObserver, Sinks};
 
-/// A progress bar over simulated time, drawn only on a terminal.
-struct Progress {
+/// How a run shows its progress: not at all, on a bar of its own over its
+/// simulated time, or by adding its simulated seconds to a bar that several
+/// runs share (`sim trials`, `sim study`). Bars are drawn only on a terminal.
+#[derive(Clone, Copy, Debug)]
+pub enum Show<'a> {
+    /// No bar.
+    Quiet,
+    /// A bar of the run's own, when stderr is a terminal.
+    Bar,
+    /// Seconds added to this bar.
+    Into(&'a indicatif::ProgressBar),
+}
+
+/// A bar over `total` simulated seconds of several runs, labelled `label`;
+/// `None` when stderr is not a terminal.
+pub fn shared_bar(label: &str, total_s: f64) -> Option<indicatif::ProgressBar> {
+    std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(total_s.ceil() as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{prefix:>8} [{bar:30}] {pos}/{len} s simulated ({elapsed}, eta {eta})",
+        ) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b.set_prefix(label.to_owned());
+        b
+    })
+}
+
+/// A progress bar over simulated time (see [`Show`]).
+pub(crate) struct Progress {
     bar: Option<indicatif::ProgressBar>,
+    /// Whether the bar is shared: the run adds to it rather than sets it.
+    shared: bool,
     last: u64,
 }
 
@@ -46,7 +76,20 @@ impl Progress {
             b.set_prefix(label.to_owned());
             b
         });
-        Self { bar, last: 0 }
+        Self {
+            bar,
+            shared: false,
+            last: 0,
+        }
+    }
+
+    /// Adds the run's whole simulated seconds to `bar`.
+    pub(crate) fn into_shared(bar: &indicatif::ProgressBar) -> Self {
+        Self {
+            bar: Some(bar.clone()),
+            shared: true,
+            last: 0,
+        }
     }
 }
 
@@ -57,9 +100,13 @@ impl Observer for Progress {
     fn on_step(&mut self, row: &StepRow) {
         if let Some(b) = &self.bar {
             let t = row.t_s as u64;
-            if t != self.last {
+            if t > self.last {
+                if self.shared {
+                    b.inc(t - self.last);
+                } else {
+                    b.set_position(t);
+                }
                 self.last = t;
-                b.set_position(t);
             }
         }
     }
@@ -126,7 +173,7 @@ pub fn run_into(
     world: &worlds::World,
     dir: &Path,
     sinks: &Sinks,
-    progress: bool,
+    show: Show<'_>,
 ) -> Result<(RunResult, summary::Summary)> {
     // Refuse a run that cannot start before an earlier run's outputs go.
     closed_loop::preflight(sc, world)
@@ -144,10 +191,10 @@ pub fn run_into(
     if let Some(r) = &rec {
         r.recorder.log_scenario(sc)?;
     }
-    let mut prog = if progress {
-        Some(Progress::new(&sc.name, sc.duration_s))
-    } else {
-        None
+    let mut prog = match show {
+        Show::Quiet => None,
+        Show::Bar => Some(Progress::new(&sc.name, sc.duration_s)),
+        Show::Into(bar) => Some(Progress::into_shared(bar)),
     };
     let mut grab = FrameGrab {
         target_t_s: 0.5 * sc.duration_s,
@@ -172,7 +219,7 @@ pub fn run_into(
         closed_loop::Keep::BOUNDED,
     )
     .with_context(|| format!("{}: run failed", sc.path.display()))?;
-    if let Some(p) = prog.and_then(|p| p.bar) {
+    if let Some(p) = prog.filter(|p| !p.shared).and_then(|p| p.bar) {
         p.finish_and_clear();
     }
     let summary = summary::summary(sc, &res);

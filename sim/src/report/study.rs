@@ -51,10 +51,13 @@ struct Variant {
     scenario: Scenario,
 }
 
-fn run_variant(v: &Variant) -> Result<RunResult> {
+fn run_variant(v: &Variant, bar: Option<&indicatif::ProgressBar>) -> Result<RunResult> {
     let world = worlds::World::new(v.scenario.world.clone()).context("study world")?;
-    closed_loop::simulate(&v.scenario, &world, &mut closed_loop::NoObserver)
-        .with_context(|| format!("study run {}={}", v.factor, v.value))
+    let run = match bar {
+        Some(b) => closed_loop::simulate(&v.scenario, &world, &mut super::Progress::into_shared(b)),
+        None => closed_loop::simulate(&v.scenario, &world, &mut closed_loop::NoObserver),
+    };
+    run.with_context(|| format!("study run {}={}", v.factor, v.value))
 }
 
 /// Rows of a result that have ground truth.
@@ -383,10 +386,15 @@ pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
         v.scenario.vision.striation_azimuth_deg =
             Some(v.scenario.world.texture.stripe_direction_deg);
     }
+    let total_s: f64 = variants.iter().map(|v| v.scenario.duration_s.ceil()).sum();
+    let bar = super::shared_bar("study", total_s);
     let results: Vec<RunResult> = variants
         .par_iter()
-        .map(run_variant)
+        .map(|v| run_variant(v, bar.as_ref()))
         .collect::<Result<_>>()?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
 
     let mut md = String::new();
     let _ = writeln!(

@@ -233,7 +233,8 @@ fn run_one(
         rrd: opts.rrd.then(|| dir.join(crate::report::output::RECORDING)),
         ..Default::default()
     };
-    let (_res, summary) = crate::report::run_into(&sc, &world, dir, &sinks, false)?;
+    let (_res, summary) =
+        crate::report::run_into(&sc, &world, dir, &sinks, crate::report::Show::Quiet)?;
     prune(dir, opts.keep)?;
     Ok(summary.to_json())
 }
