@@ -9,7 +9,7 @@ fn main() -> ExitCode {
     match sim::cli::run() {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("error: {err:#}");
+            eprintln!("error: {}", sim::cli::error_text(&err));
             ExitCode::from(2)
         }
     }

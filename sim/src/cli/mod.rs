@@ -23,6 +23,27 @@ fn out(args: std::fmt::Arguments) -> Result<()> {
         .context("cannot write to standard output")
 }
 
+/// An error and its causes on one line, `context: cause: cause`, as
+/// `{:#}` prints them, but with each line break and run of spaces made one
+/// space, and without a cause whose text the part before it already holds
+/// (image decoders repeat their source in their own message).
+pub fn error_text(err: &anyhow::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for cause in err.chain() {
+        let text = cause
+            .to_string()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
+        let text = text.trim_end_matches(':').trim_end().to_owned();
+        if text.is_empty() || parts.last().is_some_and(|p| p.contains(&text)) {
+            continue;
+        }
+        parts.push(text);
+    }
+    parts.join(": ")
+}
+
 /// `println!` through [`out`]: evaluates to `anyhow::Result<()>`.
 macro_rules! outln {
     ($($arg:tt)*) => {
@@ -296,5 +317,40 @@ pub fn run() -> Result<ExitCode> {
             reps,
         } => cmd_bench(&scenario, json, reps as usize),
         Command::Sweep(a) => cmd_sweep(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_text;
+
+    /// An error whose message repeats its source's, as image's decoder
+    /// errors do.
+    #[derive(Debug)]
+    struct Repeats(std::io::Error);
+    impl std::fmt::Display for Repeats {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            writeln!(f, "Format error decoding Jpeg: {}", self.0)
+        }
+    }
+    impl std::error::Error for Repeats {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn error_text_is_one_line_without_repeated_causes() {
+        let io = std::io::Error::other("Not enough bytes, expected 3144 but found 62");
+        let err =
+            anyhow::Error::new(Repeats(io)).context("a.jpg: not a readable PNG or JPEG image");
+        assert_eq!(
+            error_text(&err),
+            "a.jpg: not a readable PNG or JPEG image: Format error decoding Jpeg: \
+             Not enough bytes, expected 3144 but found 62"
+        );
+        // Distinct causes all stay, in order.
+        let err = anyhow::anyhow!("inner").context("middle").context("outer");
+        assert_eq!(error_text(&err), "outer: middle: inner");
     }
 }

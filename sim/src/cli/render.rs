@@ -28,6 +28,10 @@ pub(super) fn cmd_render(
             bail!("{k} must be a finite number");
         }
     }
+    let limit = crate::scenario::limits::MAX_START_HEADING_DEG;
+    if let Some(hd) = heading_deg.filter(|hd| hd.abs() > limit) {
+        bail!("--heading-deg {hd:e} is larger than {limit:e} in size (a typo, not a heading)");
+    }
     let state = crate::model::rover::place(&world, &sc.rover, glam::DVec2::new(x, y), h, 0.0)
         .with_context(|| {
             format!(

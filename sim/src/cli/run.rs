@@ -16,7 +16,13 @@ pub(super) fn cmd_run(a: RunArgs) -> Result<ExitCode> {
     // A recording only ever goes to a `.rrd` file: a mistyped `--rrd` must
     // not overwrite the scenario, its world or another output.
     if let Some(p) = a.rrd.as_ref().filter(|_| !a.no_rrd) {
-        if p.extension().and_then(|e| e.to_str()) != Some("rrd") || p.is_dir() {
+        if p.is_dir() {
+            bail!(
+                "--rrd {}: is a directory; give the recording's file name, ending in `.rrd` (nothing was run or written)",
+                p.display()
+            );
+        }
+        if p.extension().and_then(|e| e.to_str()) != Some("rrd") {
             bail!(
                 "--rrd {}: the recording's file name must end in `.rrd` (nothing was run or written)",
                 p.display()

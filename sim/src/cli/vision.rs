@@ -51,7 +51,7 @@ pub(super) fn cmd_vision(
             }
             Err(e) => {
                 failed += 1;
-                eprintln!("error: {e:#}");
+                eprintln!("error: {}", super::error_text(&e));
             }
         }
     }

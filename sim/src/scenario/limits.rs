@@ -58,12 +58,25 @@ pub const MIN_CELL_PX: usize = vision::grid::MIN_CELL_PX;
 /// Checks the limits above; errors name `file` and the key(s).
 pub fn check(sc: &Scenario) -> Result<()> {
     let f = sc.path.display();
+    // Huge values in scientific notation, not three hundred digits.
+    let show = |v: f64| {
+        if v.abs() >= 1e7 {
+            format!("{v:e}")
+        } else {
+            format!("{v}")
+        }
+    };
     let steps = sc.duration_s / sc.dt_s;
     if steps > MAX_STEPS {
+        let count = if steps.is_finite() {
+            format!("{steps:.3e} steps")
+        } else {
+            "more steps than a number can hold".to_owned()
+        };
         bail!(
-            "{f}: `duration_s` ({}) / `dt_s` ({}) is {steps:.3e} steps; at most {MAX_STEPS:.0e} are allowed",
-            sc.duration_s,
-            sc.dt_s
+            "{f}: `duration_s` ({}) / `dt_s` ({}) is {count}; at most {MAX_STEPS:.0e} are allowed",
+            show(sc.duration_s),
+            show(sc.dt_s)
         );
     }
     let c = &sc.camera;
@@ -120,14 +133,6 @@ pub fn check(sc: &Scenario) -> Result<()> {
             noise,
         ),
     ];
-    // Huge values in scientific notation, not three hundred digits.
-    let show = |v: f64| {
-        if v.abs() >= 1e7 {
-            format!("{v:e}")
-        } else {
-            format!("{v}")
-        }
-    };
     for (key, v, max, what) in bounds {
         if v > max {
             bail!("{f}: `{key}` ({}) is above {max} ({what})", show(v));
@@ -137,7 +142,9 @@ pub fn check(sc: &Scenario) -> Result<()> {
     let signed: [(&str, f64, f64, &str); 5] = [
         (
             "start.heading_deg",
-            sc.start.heading_rad.to_degrees(),
+            // Back from radians: rounded to a micro-degree, so the message
+            // shows the number that was written (not 1000001.0000000001).
+            (sc.start.heading_rad.to_degrees() * 1e6).round() / 1e6,
             MAX_START_HEADING_DEG,
             "degrees: a typo, not a heading",
         ),

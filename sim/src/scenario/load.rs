@@ -709,6 +709,23 @@ mod tests {
         assert!(Override::parse("seed").is_err());
         assert!(Override::parse("=3").is_err());
         assert!(Override::parse("vision..estimator=3").is_err());
+        // Integers TOML cannot hold are refused as such, not taken as text.
+        for big in [
+            "9223372036854775808",
+            "-9223372036854775809",
+            "18446744073709551616",
+        ] {
+            let e = Override::parse(&format!("seed={big}"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("outside the integers TOML can hold"), "{e}");
+        }
+        let o = Override::parse("seed=9223372036854775807").unwrap();
+        assert_eq!(o.value.as_integer(), Some(i64::MAX));
+        assert_eq!(
+            Override::parse("name=007").unwrap().value.as_str(),
+            Some("007")
+        );
     }
 
     #[test]

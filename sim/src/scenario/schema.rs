@@ -133,6 +133,16 @@ impl Override {
                 .filter(|t| t.len() == 1)
                 .and_then(|mut t| t.remove("v"))
         };
+        let digits = value.strip_prefix(['-', '+']).unwrap_or(value);
+        let out_of_range = digits.len() > 18
+            && digits.bytes().all(|b| b.is_ascii_digit())
+            && value.parse::<i64>().is_err();
+        if parsed.is_none() && out_of_range {
+            bail!(
+                "--set {text:?}: {value} is outside the integers TOML can hold \
+                 (-9223372036854775808 to 9223372036854775807)"
+            );
+        }
         Ok(Override {
             key: key.to_owned(),
             value: parsed.unwrap_or_else(|| toml::Value::String(value.to_owned())),
