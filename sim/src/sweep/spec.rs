@@ -441,11 +441,12 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
         ),
     };
     if !scenario.is_file() {
-        bail!(
-            "{}: `scenario`: {} does not exist",
-            f.display(),
-            scenario.display()
-        );
+        let what = if scenario.is_dir() {
+            "is a directory, not a scenario file"
+        } else {
+            "does not exist"
+        };
+        bail!("{}: `scenario`: {} {what}", f.display(), scenario.display());
     }
 
     let table_of = |key: &str| -> Result<Option<&toml::Table>> {
