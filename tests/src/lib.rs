@@ -54,6 +54,21 @@ pub fn run_scenario_with(
     summary
 }
 
+/// Runs a scenario edited in code on the world its `world` spec builds,
+/// into `dir`, as `sim run --no-rrd` does.
+pub fn run_edited(sc: &sim::scenario::Scenario, dir: &Path) -> sim::report::summary::Summary {
+    let world = worlds::World::new(sc.world.clone()).expect("world");
+    let (_, summary) = sim::report::run_into(
+        sc,
+        &world,
+        dir,
+        &Default::default(),
+        sim::report::Show::Quiet,
+    )
+    .expect("run succeeds");
+    summary
+}
+
 /// A CSV file as columns of numbers (empty fields are NaN).
 pub struct Csv {
     /// Column names in order.

@@ -7,7 +7,7 @@
 //!   as slope (mean error > 4°), the known-bands estimator does not
 //!   (|mean| ≤ 0.5°, std ≤ 2.5°, fit 0.9-1.1).
 
-use tests::{out_dir, run_scenario, Csv};
+use tests::{out_dir, run_edited, run_scenario, Csv};
 
 fn check_range(dir: &std::path::Path) {
     let c = Csv::read(&dir.join("estimates.csv"));
@@ -70,16 +70,8 @@ fn known_bands_estimator_is_not_fooled_by_bands_off_the_view() {
     sc.world.texture.stripe_direction_deg += 30.0;
     sc.vision.striation_azimuth_deg = Some(sc.world.texture.stripe_direction_deg);
     sc.vision.estimator = sim::scenario::Estimator::Bands;
-    let world = worlds::World::new(sc.world.clone()).expect("world");
     let dir = out_dir("traverse_bands30");
-    let (_, s) = sim::report::run_into(
-        &sc,
-        &world,
-        &dir,
-        &Default::default(),
-        sim::report::Show::Quiet,
-    )
-    .expect("run succeeds");
+    let s = run_edited(&sc, &dir);
     let s = s.to_json();
     check_range(&dir);
     let get = |est: &str, k: &str| {
@@ -146,16 +138,8 @@ fn accuracy_does_not_depend_on_the_band_azimuth() {
             lookahead_m: 2.5,
         });
         sc.vision.striation_azimuth_deg = Some(azimuth_deg);
-        let world = worlds::World::new(sc.world.clone()).expect("world");
         let dir = out_dir(&format!("azimuth-{azimuth_deg}"));
-        let (_, summary) = sim::report::run_into(
-            &sc,
-            &world,
-            &dir,
-            &Default::default(),
-            sim::report::Show::Quiet,
-        )
-        .expect("run succeeds");
+        let summary = run_edited(&sc, &dir);
         let c = Csv::read(&dir.join("estimates.csv"));
         let errors: Vec<f64> = c
             .col("perspective_slope_deg")
@@ -226,16 +210,8 @@ fn vanishing_point_on_a_hillside_that_fills_the_view() {
         lookahead_m: 2.5,
     });
     sc.vision.striation_azimuth_deg = Some(90.0);
-    let world = worlds::World::new(sc.world.clone()).expect("world");
     let dir = out_dir("hillside");
-    let (_, s) = sim::report::run_into(
-        &sc,
-        &world,
-        &dir,
-        &Default::default(),
-        sim::report::Show::Quiet,
-    )
-    .expect("run succeeds");
+    let s = run_edited(&sc, &dir);
     let get = |est: &str| {
         let a = &s.accuracy_by_estimator[est];
         (

@@ -16,7 +16,7 @@
 
 use rayon::prelude::*;
 use sim::closed_loop::{FrameRecord, Observer};
-use tests::{out_dir, repo_root};
+use tests::{out_dir, repo_root, run_edited};
 
 /// Error std (deg) and estimate count of `estimator` in a run's summary.
 fn std_of(s: &sim::report::summary::Summary, estimator: &str) -> (f64, u64) {
@@ -48,7 +48,6 @@ fn traverse_stds(layout: usize, estimator: &str) -> [f64; 4] {
                 if !tracks {
                     sc.world.tracks.clear();
                 }
-                let world = worlds::World::new(sc.world.clone()).expect("world");
                 sc.vision.track_detector = detector;
                 // Fills the `bands` column as well; the paper's estimator
                 // (the one the scenario uses) ignores it.
@@ -57,15 +56,7 @@ fn traverse_stds(layout: usize, estimator: &str) -> [f64; 4] {
                     "tracks-{layout}-{}",
                     label.replace([' ', ','], "_")
                 ));
-                let (_, s) = sim::report::run_into(
-                    &sc,
-                    &world,
-                    &dir,
-                    &Default::default(),
-                    sim::report::Show::Quiet,
-                )
-                .expect("run succeeds");
-                s
+                run_edited(&sc, &dir)
             })
             .collect()
     });
