@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use serde_json::json;
 
@@ -19,11 +19,22 @@ use crate::scenario::{load_with, Override, Scenario};
 struct SixTrials {
     /// Per trial: name, result, summary.
     runs: Vec<(String, RunResult, Summary)>,
-    /// The world of trial 1 (all six share it on the shipped course).
-    world: worlds::World,
+    /// Each trial's world, in trial order (all six share one on the
+    /// shipped courses).
+    worlds: Vec<worlds::World>,
 }
 
 impl SixTrials {
+    /// Trial 1's world: the map's and the route's.
+    fn world(&self) -> &worlds::World {
+        &self.worlds[0]
+    }
+
+    /// Every Table I behaviour, trial 4's edge judged on its own world.
+    fn checks(&self) -> Vec<crate::report::behaviour::Check> {
+        crate::report::behaviour::evaluate(&self.tracks(), &self.worlds[3])
+    }
+
     fn tracks(&self) -> Vec<crate::report::behaviour::Track> {
         self.runs
             .iter()
@@ -89,16 +100,16 @@ fn run_sets(
     let mut results = results.into_iter();
     for six in sets {
         let mut runs = Vec::new();
-        let mut world = None;
+        let mut worlds = Vec::new();
         for (sc, w) in six {
             let (r, s) = results.next().context("missing trial result")??;
             runs.push((sc.name.clone(), r, s));
-            world.get_or_insert(w);
+            worlds.push(w);
         }
-        out.push(SixTrials {
-            runs,
-            world: world.context("no trials")?,
-        });
+        if worlds.len() != 6 {
+            bail!("{} trials, not six", worlds.len());
+        }
+        out.push(SixTrials { runs, worlds });
     }
     Ok(out)
 }
@@ -115,6 +126,20 @@ pub(super) fn cmd_trials(
         return cmd_matrix(&dir, scenarios, overrides);
     }
     let loaded = load_six(scenarios, overrides)?;
+    let others: Vec<String> = loaded
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|(_, (_, w))| w.spec() != loaded[0].1.spec())
+        .map(|(i, _)| format!("{}", i + 1))
+        .collect();
+    if !others.is_empty() {
+        eprintln!(
+            "note: trial(s) {} run on another world than trial 1: map.png shows trial 1's, \
+             and \"rejoins the route\" measures against trial 1's path in the same coordinates",
+            others.join(", ")
+        );
+    }
     // An earlier `--matrix` into this folder left tables and maps that
     // describe other runs; trials.json, written last, marks a finished set.
     for f in MATRIX_FILES.iter().chain(&["trials.json"]) {
@@ -129,12 +154,15 @@ pub(super) fn cmd_trials(
         .context("no trials")?;
     let wall_s = started.elapsed().as_secs_f64();
     let runs: Vec<(&str, &RunResult)> = six.runs.iter().map(|(n, r, _)| (n.as_str(), r)).collect();
-    let map =
-        crate::report::figures::map_png(&six.world, &runs, "Trials 1-6 over the course (Fig. 4a)")?;
+    let map = crate::report::figures::map_png(
+        six.world(),
+        &runs,
+        "Trials 1-6 over the course (Fig. 4a)",
+    )?;
     crate::report::output::write_atomic(&dir.join("map.png"), &map)?;
     let sim_total: f64 = six.runs.iter().map(|(_, r, _)| r.sim_time_s).sum();
     let tracks = six.tracks();
-    let checks = crate::report::behaviour::evaluate(&tracks, &six.world);
+    let checks = six.checks();
     // trials.json first: the table below goes to a pipe that may close.
     let table: Vec<serde_json::Value> = six.runs.iter().map(|(_, _, s)| s.to_json()).collect();
     let checks_json: Vec<serde_json::Value> = checks.iter().map(check_json).collect();
@@ -173,11 +201,11 @@ pub(super) fn cmd_trials(
     )?;
     for c in &checks {
         outln!(
-            "{:<6} {:<48} {:<6} {:>10.3}  {} ({})",
+            "{:<6} {:<48} {:<6} {:>10}  {} ({})",
             c.trial,
             c.behaviour,
             if c.pass { "pass" } else { "FAIL" },
-            c.value,
+            c.value_text(3),
             c.unit,
             c.threshold
         )?;
@@ -238,7 +266,7 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
         let runs: Vec<(&str, &RunResult)> =
             six.runs.iter().map(|(n, r, _)| (n.as_str(), r)).collect();
         let map = crate::report::figures::map_png(
-            &six.world,
+            six.world(),
             &runs,
             &format!("Trials 1-6, estimator {}", e.name()),
         )?;
@@ -248,10 +276,7 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
             .iter()
             .map(crate::report::behaviour::chatter_per_10s)
             .collect();
-        columns.push((
-            crate::report::behaviour::evaluate(&tracks, &six.world),
-            chatter,
-        ));
+        columns.push((six.checks(), chatter));
     }
     let (md, csv) = crate::report::output::matrix_tables(&estimators.map(|e| e.name()), &columns);
     crate::report::output::write_atomic(&dir.join("matrix.csv"), csv.as_bytes())?;

@@ -2,8 +2,8 @@
 //!
 //! Input: one [`Track`] per trial (time, position, heading, roll, pitch,
 //! terrain slope under the rover and command, one sample per step, as in
-//! `path.csv`; degrees and metres) and the world (for the side of the edge at
-//! trial 4's start). Output: one [`Check`] per trial and behaviour with its
+//! `path.csv`; degrees and metres) and trial 4's world (for the side of the
+//! edge at its start). Output: one [`Check`] per trial and behaviour with its
 //! key number, the threshold it is held to and how many samples it compared.
 //! The behaviours (after Williams & Howard 2008, Table I and Sec. VI-A):
 //!
@@ -13,11 +13,14 @@
 //! - trial 4 starts on a hilltop at least 1.5 m above the lowest point of its
 //!   path, first turns away from the edge (towards the side where the ground
 //!   ahead is higher), comes down the fall line (median |roll| ≤ 3° while
-//!   |pitch| ≥ 5°) and ends within 2 m of trial 1's route;
+//!   |pitch| ≥ 5°) and rejoins trial 1's route;
 //! - trial 5 makes a U-turn (a heading change of at least 150°) within its
 //!   first 90 s, on the shallow outskirts of a hill (terrain under the rover
-//!   between 1° and 10° for at least a quarter of the turn, never over 15°),
-//!   and ends within 2 m of trial 1's route;
+//!   between 1° and 10° for at least a quarter of the turn, never over 15°;
+//!   without a U-turn this fails too), and rejoins trial 1's route;
+//! - "rejoins the route": the run did not tip over, was more than 2 m from
+//!   trial 1's route at some point, and ends within 2 m of it (a rover that
+//!   never left the route, or never moved, has not rejoined it);
 //! - trial 6 stays level (|roll| ≤ 5°);
 //! - no trial tips over or rolls past 15°.
 //!
@@ -126,6 +129,18 @@ pub struct Check {
     pub threshold: &'static str,
     /// Samples (points, frames) the number was computed from.
     pub n: usize,
+}
+
+impl Check {
+    /// The key number with `decimals` decimals, or `n/a` when there was
+    /// nothing to compute it from (no sample met the behaviour's condition).
+    pub fn value_text(&self, decimals: usize) -> String {
+        if self.value.is_finite() {
+            format!("{:.*}", decimals, self.value)
+        } else {
+            "n/a".to_owned()
+        }
+    }
 }
 
 /// Distance from `p` to the polyline `path`, and whether the nearest point
@@ -256,8 +271,10 @@ pub fn higher_side(world: &worlds::World, x_m: f64, y_m: f64, heading_deg: f64) 
     sum
 }
 
-/// Every behaviour of the six trials (`tracks[i]` is trial `i + 1`).
-pub fn evaluate(tracks: &[Track], world: &worlds::World) -> Vec<Check> {
+/// Every behaviour of the six trials (`tracks[i]` is trial `i + 1`;
+/// `trial4_world` is the world trial 4 ran on).
+pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
+    let world = trial4_world;
     let mut out = Vec::new();
     if tracks.len() < 6 || tracks.iter().any(Track::is_empty) {
         return out;
@@ -353,16 +370,18 @@ pub fn evaluate(tracks: &[Track], world: &worlds::World) -> Vec<Check> {
         threshold: "<= 3",
         n: rolls.len(),
     });
-    for (trial, behaviour) in [(4, "rejoins the route"), (5, "rejoins the route")] {
-        let p = *paths[trial - 1].last().unwrap_or(&[f64::NAN; 2]);
+    for trial in [4, 5] {
+        let path = &paths[trial - 1];
+        let p = *path.last().unwrap_or(&[f64::NAN; 2]);
         let (d, _) = nearest_on_path(p, route);
+        let left_route = path.iter().any(|q| nearest_on_path(*q, route).0 > 2.0);
         out.push(Check {
             trial,
-            behaviour,
-            pass: d <= 2.0,
+            behaviour: "rejoins the route",
+            pass: d <= 2.0 && left_route && !tracks[trial - 1].tipped,
             value: d,
             unit: "m",
-            threshold: "<= 2",
+            threshold: "<= 2, after > 2, not tipped",
             n: route.len(),
         });
     }
@@ -392,7 +411,7 @@ pub fn evaluate(tracks: &[Track], world: &worlds::World) -> Vec<Check> {
     out.push(Check {
         trial: 5,
         behaviour: "on a hill's shallow outskirts during the U-turn",
-        pass: !during.is_empty() && frac >= 0.25 && steepest <= 15.0,
+        pass: turn >= 150.0 && !during.is_empty() && frac >= 0.25 && steepest <= 15.0,
         value: frac,
         unit: "fraction at 1-10 deg",
         threshold: ">= 0.25, max <= 15 deg",
@@ -475,5 +494,47 @@ mod tests {
         // Four sign changes in 5 s (zeros skipped) = 8 per 10 s.
         let c = track(&[0.0; 6], &[8.0, -8.0, 0.0, 8.0, -8.0, 8.0]);
         assert_eq!(chatter_per_10s(&c), 8.0);
+    }
+
+    /// "Rejoins the route" needs a run that left the route and did not tip
+    /// over, and the check on the U-turn's terrain needs a U-turn.
+    #[test]
+    fn rejoining_needs_leaving_and_the_u_turn_terrain_needs_a_u_turn() {
+        let world = worlds::World::new(worlds::WorldSpec::default()).expect("flat world");
+        let on_route = track(&[0.0; 20], &[0.0; 20]);
+        let mut away = on_route.clone();
+        for (k, y) in away.y_m.iter_mut().enumerate() {
+            *y = if (5..12).contains(&k) { 4.0 } else { 0.0 };
+        }
+        let mut shallow = on_route.clone();
+        shallow.terrain_slope_deg = vec![5.0; 20];
+        let get = |checks: &[Check], trial: usize, name: &str| {
+            checks
+                .iter()
+                .find(|c| c.trial == trial && c.behaviour == name)
+                .cloned()
+                .expect("check present")
+        };
+        let mut tracks = vec![on_route.clone(); 6];
+        tracks[4] = shallow.clone();
+        let checks = evaluate(&tracks, &world);
+        // Never left the route (it ends on it, 0 m).
+        let c = get(&checks, 4, "rejoins the route");
+        assert!(!c.pass && c.value == 0.0, "{c:?}");
+        // Shallow ground all along, but no U-turn.
+        let c = get(
+            &checks,
+            5,
+            "on a hill's shallow outskirts during the U-turn",
+        );
+        assert!(!c.pass, "{c:?}");
+        // Leaves and comes back: rejoins; the same run tipped over does not.
+        tracks[3] = away.clone();
+        assert!(get(&evaluate(&tracks, &world), 4, "rejoins the route").pass);
+        tracks[3].tipped = true;
+        assert!(!get(&evaluate(&tracks, &world), 4, "rejoins the route").pass);
+        // A number that could not be computed reads n/a, not NaN.
+        let c = get(&checks, 4, "comes down the fall line");
+        assert!(!c.pass && c.value_text(2) == "n/a", "{c:?}");
     }
 }

@@ -210,7 +210,11 @@ pub fn matrix_tables(
         );
         for (checks, _) in columns {
             let c = &checks[i];
-            let cell = format!("{} {:.2}", if c.pass { "pass" } else { "FAIL" }, c.value);
+            let cell = format!(
+                "{} {}",
+                if c.pass { "pass" } else { "FAIL" },
+                c.value_text(2)
+            );
             let _ = write!(md, " {cell} |");
             let _ = write!(csv, ",{cell}");
         }
