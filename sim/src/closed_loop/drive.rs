@@ -11,6 +11,13 @@ use glam::DVec2;
 
 use crate::model::rover::{self, RoverState};
 
+/// The drive is done when the rover is this close to the last waypoint:
+/// half the look-ahead, at most 1 m (a long look-ahead must not end the
+/// drive metres short of its end).
+pub(crate) fn arrival_radius_m(lookahead_m: f64) -> f64 {
+    (0.5 * lookahead_m).min(1.0)
+}
+
 /// Pure pursuit along a waypoint polyline (Coulter, "Implementation of the
 /// pure pursuit path tracking algorithm", CMU-RI-TR-92-01). Returns the yaw
 /// rate command (rad/s) and whether the last waypoint has been reached.
@@ -28,7 +35,7 @@ pub(super) fn pure_pursuit(
     }
     if *next >= waypoints.len() {
         let last = DVec2::from(waypoints[waypoints.len() - 1]);
-        if (last - p).length() < 0.5 * lookahead_m || waypoints.len() == 1 {
+        if (last - p).length() < arrival_radius_m(lookahead_m) {
             return (0.0, true);
         }
         *next = waypoints.len() - 1;
@@ -112,5 +119,20 @@ mod tests {
         let (rate, done) = pure_pursuit(&at(17.0, 1.0, 0.0), &wps, &mut next, 2.5, 1.0);
         assert!(!done && rate < 0.0, "rate {rate}, done {done}");
         assert_eq!(next, 2);
+    }
+
+    #[test]
+    fn a_single_waypoint_is_driven_to_not_ended_at_the_look_ahead() {
+        // 5 m ahead with an 8 m look-ahead: the rover still drives to it.
+        let mut next = 0;
+        let (rate, done) = pure_pursuit(&at(0.0, 0.0, 0.0), &[[5.0, 0.0]], &mut next, 8.0, 1.0);
+        assert_eq!((rate, done), (0.0, false));
+        // Done within 1 m of it, whatever the look-ahead.
+        let (_, done) = pure_pursuit(&at(3.5, 0.0, 0.0), &[[5.0, 0.0]], &mut next, 8.0, 1.0);
+        assert!(!done);
+        let (_, done) = pure_pursuit(&at(4.1, 0.0, 0.0), &[[5.0, 0.0]], &mut next, 8.0, 1.0);
+        assert!(done);
+        assert_eq!(super::arrival_radius_m(2.0), 1.0);
+        assert_eq!(super::arrival_radius_m(1.0), 0.5);
     }
 }

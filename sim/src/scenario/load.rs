@@ -69,6 +69,9 @@ struct RawDrive {
     lookahead_m: f64,
 }
 
+/// Largest `drive.lookahead_m`, metres.
+const MAX_LOOKAHEAD_M: f64 = 100.0;
+
 fn default_lookahead_m() -> f64 {
     2.0
 }
@@ -477,6 +480,13 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
                 finite(f, &format!("drive.waypoints_m[{i}]"), w[1])?;
             }
             positive(f, "drive.lookahead_m", d.lookahead_m)?;
+            if d.lookahead_m > MAX_LOOKAHEAD_M {
+                bail!(
+                    "{}: `drive.lookahead_m` ({:e}) is above {MAX_LOOKAHEAD_M} m (pure pursuit aims this far ahead)",
+                    f.display(),
+                    d.lookahead_m
+                );
+            }
             Some(DriveParams {
                 waypoints_m: d.waypoints_m,
                 lookahead_m: d.lookahead_m,
