@@ -33,6 +33,11 @@ use glam::{DVec2, DVec3};
 /// Largest vertex count accepted (guards against absurd allocations).
 pub const MAX_VERTICES: usize = 1 << 27;
 
+/// Largest size of a height, metres (hills, heightmap samples): far above
+/// any terrain, and small enough that the `f32` vertex heights keep
+/// millimetres.
+pub const MAX_HEIGHT_M: f64 = 1e4;
+
 /// An elliptical hill with a raised-cosine profile.
 ///
 /// In the hill frame (origin `center_m`, axes rotated by `rotation_rad`
@@ -508,7 +513,10 @@ fn validate_backdrop(b: &BackdropParams) -> Result<(), WorldError> {
 }
 
 /// Number of cells for `size` / `cell`, rounded; error unless within 1% of a cell.
-fn cell_count(axis: usize, size_m: f64, cell_m: f64) -> Result<usize, WorldError> {
+/// Cells along axis `axis` (0 = x) of a world `size_m` long in cells of
+/// `cell_m`: `round(size_m / cell_m)`, which must reproduce `size_m` within
+/// 1 % of a cell (the rule of [`World::new`]).
+pub fn cell_count(axis: usize, size_m: f64, cell_m: f64) -> Result<usize, WorldError> {
     let n = (size_m / cell_m).round();
     if n < 1.0 || (n * cell_m - size_m).abs() > 0.01 * cell_m {
         return Err(WorldError::NotMultipleOfCell {
@@ -550,7 +558,12 @@ impl World {
                     "must be > 0",
                 )?;
             }
-            finite(format!("hills[{i}].height_m"), h.height_m)?;
+            range(
+                &format!("hills[{i}].height_m"),
+                h.height_m,
+                h.height_m.abs() <= MAX_HEIGHT_M,
+                "must be at most 1e4 m in size",
+            )?;
             finite(format!("hills[{i}].rotation_rad"), h.rotation_rad)?;
         }
         validate_texture(&spec.texture)?;
@@ -582,9 +595,11 @@ impl World {
                 });
             }
             for (i, &h) in base.heights_m.iter().enumerate() {
-                finite(
-                    format!("heightmap sample (ix {}, iy {})", i % nx, i / nx),
+                range(
+                    &format!("heightmap sample (ix {}, iy {})", i % nx, i / nx),
                     h,
+                    h.abs() <= MAX_HEIGHT_M,
+                    "must be at most 1e4 m in size",
                 )?;
             }
             heights.copy_from_slice(&base.heights_m);

@@ -72,7 +72,19 @@ pub enum TrackError {
         /// Points given.
         count: usize,
     },
+    /// Every point of the track is the same: it has no length to draw.
+    #[error(
+        "tracks[{index}].points_m: every point is the same; a track needs two different points"
+    )]
+    NoLength {
+        /// Index of the track.
+        index: usize,
+    },
 }
+
+/// Largest size of a track point's coordinate, metres (far beyond any
+/// world; coordinates larger still lose the rut's width to rounding).
+pub const MAX_TRACK_COORD_M: f64 = 1e7;
 
 /// Handle of a track that can grow ([`Tracks::begin`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -156,10 +168,13 @@ impl Tracks {
                     check(
                         format!("tracks[{i}].points_m[{k}][{c}]"),
                         v,
-                        true,
-                        "must be finite",
+                        v.abs() <= MAX_TRACK_COORD_M,
+                        "must be finite and at most 1e7 m in size",
                     )?;
                 }
+            }
+            if s.points_m.iter().all(|p| *p == s.points_m[0]) {
+                return Err(TrackError::NoLength { index: i });
             }
             let id = t.begin_checked(i, s.width_m, s.gauge_m, s.darkness)?;
             for p in &s.points_m {
@@ -449,8 +464,18 @@ mod tests {
         assert!(e.contains("at least 2"), "{e}");
         let e = bad(TrackSpec {
             points_m: vec![[1.0, 1.0], [f64::INFINITY, 2.0]],
-            ..good
+            ..good.clone()
         });
         assert!(e.contains("tracks[0].points_m[1][0]"), "{e}");
+        let e = bad(TrackSpec {
+            points_m: vec![[1.0, 1.0], [2.0, 1e20]],
+            ..good.clone()
+        });
+        assert!(e.contains("tracks[0].points_m[1][1]"), "{e}");
+        let e = bad(TrackSpec {
+            points_m: vec![[3.0, 1.0]; 3],
+            ..good
+        });
+        assert!(e.contains("every point is the same"), "{e}");
     }
 }

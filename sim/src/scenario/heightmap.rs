@@ -31,6 +31,15 @@ pub(super) fn load_heightmap(
             f.display()
         );
     }
+    if lo.abs().max(hi.abs()) > worlds::MAX_HEIGHT_M {
+        bail!(
+            "{}: `heightmap.height_range_m` [{}, {}] reaches beyond {} m in size",
+            f.display(),
+            super::Shown(lo),
+            super::Shown(hi),
+            worlds::MAX_HEIGHT_M
+        );
+    }
     let base = f.parent().unwrap_or_else(|| Path::new("."));
     let img_path = base.join(&hm.path);
     if !img_path.is_file() {
@@ -41,7 +50,7 @@ pub(super) fn load_heightmap(
             super::load::not_a_file(&img_path)
         );
     }
-    let img = image::ImageReader::open(&img_path)
+    let reader = image::ImageReader::open(&img_path)
         .and_then(|r| r.with_guessed_format())
         .with_context(|| {
             format!(
@@ -49,15 +58,31 @@ pub(super) fn load_heightmap(
                 f.display(),
                 img_path.display()
             )
-        })?
-        .decode()
-        .with_context(|| {
-            format!(
-                "{}: `heightmap.path`: cannot decode {}",
-                f.display(),
-                img_path.display()
-            )
         })?;
+    let nx = (size_m[0] / cell_m).round() as usize + 1;
+    let ny = (size_m[1] / cell_m).round() as usize + 1;
+    // The size from the header first: an image of the wrong size is
+    // refused before it is decoded (the grid's size is bounded by the
+    // world's vertex limit, so the decoder's default memory limit holds it).
+    let (w, h) = image::ImageReader::open(&img_path)
+        .and_then(|r| r.with_guessed_format())
+        .ok()
+        .and_then(|r| r.into_dimensions().ok())
+        .map_or((0, 0), |(w, h)| (w as usize, h as usize));
+    if (w, h) != (0, 0) && (w != nx || h != ny) {
+        bail!(
+            "{}: `heightmap.path`: {} is {w}x{h} pixels but `size_m` / `cell_m` need {nx}x{ny} samples",
+            f.display(),
+            img_path.display()
+        );
+    }
+    let img = reader.decode().with_context(|| {
+        format!(
+            "{}: `heightmap.path`: cannot decode {}",
+            f.display(),
+            img_path.display()
+        )
+    })?;
     let gray = match img {
         image::DynamicImage::ImageLuma16(g) => g,
         other => bail!(
@@ -67,8 +92,6 @@ pub(super) fn load_heightmap(
             other.color()
         ),
     };
-    let nx = (size_m[0] / cell_m).round() as usize + 1;
-    let ny = (size_m[1] / cell_m).round() as usize + 1;
     let (w, h) = (gray.width() as usize, gray.height() as usize);
     if w != nx || h != ny {
         bail!(

@@ -58,14 +58,7 @@ pub const MIN_CELL_PX: usize = vision::grid::MIN_CELL_PX;
 /// Checks the limits above; errors name `file` and the key(s).
 pub fn check(sc: &Scenario) -> Result<()> {
     let f = sc.path.display();
-    // Huge values in scientific notation, not three hundred digits.
-    let show = |v: f64| {
-        if v.abs() >= 1e7 {
-            format!("{v:e}")
-        } else {
-            format!("{v}")
-        }
-    };
+    let show = |v: f64| super::Shown(v).to_string();
     let steps = sc.duration_s / sc.dt_s;
     if steps > MAX_STEPS {
         let count = if steps.is_finite() {

@@ -207,7 +207,11 @@ fn positive(file: &Path, key: &str, value: f64) -> Result<f64> {
     if finite(file, key, value)? > 0.0 {
         Ok(value)
     } else {
-        bail!("{}: `{key}` must be positive, got {value}", file.display())
+        bail!(
+            "{}: `{key}` must be positive, got {}",
+            file.display(),
+            super::Shown(value)
+        )
     }
 }
 
@@ -217,8 +221,9 @@ fn non_negative(file: &Path, key: &str, value: f64) -> Result<f64> {
         Ok(value)
     } else {
         bail!(
-            "{}: `{key}` must not be negative, got {value}",
-            file.display()
+            "{}: `{key}` must not be negative, got {}",
+            file.display(),
+            super::Shown(value)
         )
     }
 }
@@ -323,8 +328,10 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
     let dt_s = positive(f, "dt_s", raw.dt_s.unwrap_or(0.05))?;
     if dt_s > duration_s {
         bail!(
-            "{}: `dt_s` ({dt_s}) is longer than `duration_s` ({duration_s})",
-            f.display()
+            "{}: `dt_s` ({}) is longer than `duration_s` ({})",
+            f.display(),
+            super::Shown(dt_s),
+            super::Shown(duration_s)
         );
     }
     let start = StartPose {
@@ -348,9 +355,31 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
     positive(f, "rover.yaw_accel_deg_s2", r.yaw_accel_deg_s2)?;
     positive(f, "rover.wheelbase_m", r.wheelbase_m)?;
     positive(f, "rover.track_m", r.track_m)?;
-    positive(f, "rover.tip_roll_deg", r.tip_roll_deg)?;
-    positive(f, "rover.tip_pitch_deg", r.tip_pitch_deg)?;
-    positive(f, "rover.rut_width_m", r.rut_width_m)?;
+    for (key, v) in [
+        ("rover.tip_roll_deg", r.tip_roll_deg),
+        ("rover.tip_pitch_deg", r.tip_pitch_deg),
+    ] {
+        if positive(f, key, v)? > 90.0 {
+            bail!(
+                "{}: `{key}` ({}) is above 90 deg: the rover could never tip over",
+                f.display(),
+                super::Shown(v)
+            );
+        }
+    }
+    // The ruts the rover leaves: the limits of a world's `[[tracks]]`.
+    for (key, v) in [
+        ("rover.rut_width_m", r.rut_width_m),
+        ("rover.track_m", r.track_m),
+    ] {
+        if positive(f, key, v)? > 100.0 {
+            bail!(
+                "{}: `{key}` ({}) is above 100 m",
+                f.display(),
+                super::Shown(v)
+            );
+        }
+    }
     if !(0.0..=1.0).contains(&finite(f, "rover.rut_darkness", r.rut_darkness)?) {
         bail!(
             "{}: `rover.rut_darkness` must be in [0, 1], got {}",
@@ -440,9 +469,10 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
     positive(f, "control.rate_hz", raw.control.rate_hz)?;
     if 1.0 / raw.control.rate_hz < dt_s {
         bail!(
-            "{}: `control.rate_hz` ({}) is faster than the simulation step `dt_s` ({dt_s})",
+            "{}: `control.rate_hz` ({}) is faster than the simulation step `dt_s` ({})",
             f.display(),
-            raw.control.rate_hz
+            super::Shown(raw.control.rate_hz),
+            super::Shown(dt_s)
         );
     }
     positive(f, "truth.offset_m", raw.truth.offset_m)?;
@@ -529,6 +559,20 @@ pub fn load_world(path: &Path) -> Result<worlds::WorldSpec> {
             f.display()
         );
     }
+    // Before the heightmap, whose size follows from these.
+    let mut vertices = 1usize;
+    for (axis, size) in [sx, sy].into_iter().enumerate() {
+        let n =
+            worlds::cell_count(axis, size, cell).map_err(|e| anyhow!("{}: {e}", f.display()))?;
+        vertices = vertices.saturating_mul(n + 1);
+    }
+    if vertices > worlds::MAX_VERTICES {
+        bail!(
+            "{}: `size_m` [{sx}, {sy}] in cells of `cell_m` {cell} has {vertices} vertices, more than the {} a world may have (e.g. 11585 x 11585 cells)",
+            f.display(),
+            worlds::MAX_VERTICES
+        );
+    }
     let mut hills = Vec::with_capacity(raw.hills.len());
     for (i, h) in raw.hills.iter().enumerate() {
         let k = |name: &str| format!("hills[{i}].{name}");
@@ -536,7 +580,15 @@ pub fn load_world(path: &Path) -> Result<worlds::WorldSpec> {
         finite(f, &k("center_m"), h.center_m[1])?;
         positive(f, &k("semi_axes_m"), h.semi_axes_m[0])?;
         positive(f, &k("semi_axes_m"), h.semi_axes_m[1])?;
-        finite(f, &k("height_m"), h.height_m)?;
+        if finite(f, &k("height_m"), h.height_m)?.abs() > worlds::MAX_HEIGHT_M {
+            bail!(
+                "{}: `{}` ({}) is more than {} m in size",
+                f.display(),
+                k("height_m"),
+                super::Shown(h.height_m),
+                worlds::MAX_HEIGHT_M
+            );
+        }
         finite(f, &k("rotation_deg"), h.rotation_deg)?;
         hills.push(worlds::Hill {
             center_m: h.center_m,
@@ -615,6 +667,48 @@ mod tests {
     }
 
     const SC: &str = "world = \"w.toml\"\nduration_s = 10\nseed = 3\n[start]\nx_m = 1\ny_m = 5\nheading_deg = 0\n";
+
+    /// Limits found by probing with values no run means: each refused at
+    /// load with the file and key named, before anything is built.
+    #[test]
+    fn out_of_range_values_name_their_key() {
+        for (extra, key) in [
+            ("[rover]\ntip_roll_deg = 100\n", "rover.tip_roll_deg"),
+            ("[rover]\ntip_pitch_deg = 91\n", "rover.tip_pitch_deg"),
+            ("[rover]\nrut_width_m = 150\n", "rover.rut_width_m"),
+            (
+                "[drive]\nwaypoints_m = [[5.0, 5.0]]\nlookahead_m = 1e300\n",
+                "drive.lookahead_m",
+            ),
+            ("[control]\nrate_hz = 1e300\n", "(1e300)"),
+        ] {
+            let e = err_of(WORLD, &format!("{SC}{extra}"));
+            assert!(e.contains("s.toml") && e.contains(key), "{extra}: {e}");
+        }
+        for (world, key) in [
+            (
+                WORLD.replace("height_m = 1.0", "height_m = 1e300"),
+                "hills[0].height_m",
+            ),
+            (
+                WORLD.replace("cell_m = 0.5", "cell_m = 0.3"),
+                "size_m[0] = 20 m is not a whole number of cells",
+            ),
+            (
+                format!("{WORLD}[heightmap]\npath = \"h.png\"\nheight_range_m = [-1e300, 1e300]\n"),
+                "heightmap.height_range_m",
+            ),
+            (
+                WORLD
+                    .replace("size_m = [20.0, 10.0]", "size_m = [4096.0, 4096.0]")
+                    .replace("cell_m = 0.5", "cell_m = 0.25"),
+                "vertices",
+            ),
+        ] {
+            let e = err_of(&world, SC);
+            assert!(e.contains("w.toml") && e.contains(key), "{key}: {e}");
+        }
+    }
 
     #[test]
     fn errors_name_file_and_key() {

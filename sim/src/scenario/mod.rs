@@ -15,4 +15,20 @@ pub mod load;
 pub mod schema;
 
 pub use load::{check_overrides, load, load_scenario, load_scenario_with, load_with, load_world};
+
+/// A number as an error message shows it: as written for ordinary sizes,
+/// in scientific notation when huge or tiny (`1e308`, not 309 digits).
+#[derive(Clone, Copy, Debug)]
+pub struct Shown(pub f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&v.abs()) {
+            write!(f, "{v:e}")
+        } else {
+            write!(f, "{v}")
+        }
+    }
+}
 pub use schema::*;
