@@ -922,3 +922,34 @@ fn reused_stage_and_trial_folders_hold_only_the_last_outputs() {
         assert_eq!(trials.join("map.png").exists(), !matrix);
     }
 }
+
+/// `sim study` on a base that gives no vision estimates (the `truth`
+/// estimator) says so, naming the scenario, and leaves no folder behind.
+#[test]
+fn study_without_estimates_says_why() {
+    let d = tmp("study-truth");
+    std::fs::write(d.join("w.toml"), WORLD).unwrap();
+    std::fs::write(
+        d.join("s.toml"),
+        format!("{SCENARIO}[camera]\nwidth_px = 160\nheight_px = 120\n[vision]\nestimator = \"truth\"\n"),
+    )
+    .unwrap();
+    let out = d.join("study");
+    let s = d.join("s.toml");
+    let s = s.to_str().unwrap();
+    let o = sim(&[
+        "study",
+        out.to_str().unwrap(),
+        "--scenario",
+        s,
+        "--winding",
+        s,
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("s.toml") && e.contains("no slope estimates") && e.contains("`truth`"),
+        "{e}"
+    );
+    assert!(!out.exists(), "left {}", out.display());
+}

@@ -5,7 +5,10 @@
 //! estimate on truth (`estimate ≈ fit_slope · truth + fit_intercept`), and the
 //! mean and standard deviation (population, n) of `estimate − truth`.
 //! Undefined values (too few points, zero variance) are `None`, written as
-//! JSON `null`, never NaN.
+//! JSON `null`, never NaN. The correlation and the fit are also `None` when
+//! the truth barely varies (standard deviation below
+//! [`MIN_TRUTH_SPREAD_DEG`]): against a near-constant truth they measure
+//! only the estimates' noise (a fit slope of −41598 on truths 0.001° apart).
 
 use serde::{Deserialize, Serialize};
 
@@ -30,6 +33,10 @@ pub struct Accuracy {
     /// Largest truth, degrees.
     pub truth_max_deg: Option<f64>,
 }
+
+/// Smallest standard deviation of the truth, degrees, for which the
+/// correlation and the fit are given.
+pub const MIN_TRUTH_SPREAD_DEG: f64 = 0.05;
 
 /// Computes [`Accuracy`] over `(truth_deg, estimate_deg)` pairs, in one
 /// pass with [`AccuracyAcc`].
@@ -113,7 +120,8 @@ impl AccuracyAcc {
                 truth_max_deg: None,
             };
         }
-        let (correlation, fit_slope, fit_intercept_deg) = if n >= 2 && self.s_tt > 0.0 {
+        let spread = n >= 2 && (self.s_tt / nf).sqrt() >= MIN_TRUTH_SPREAD_DEG;
+        let (correlation, fit_slope, fit_intercept_deg) = if spread && self.s_tt > 0.0 {
             let slope = self.s_te / self.s_tt;
             let r = if self.s_ee > 0.0 {
                 some(self.s_te / (self.s_tt * self.s_ee).sqrt())
@@ -177,6 +185,30 @@ mod tests {
         let dm = v.iter().map(|p| p.1 - p.0).sum::<f64>() / nf;
         let dv = v.iter().map(|p| (p.1 - p.0 - dm).powi(2)).sum::<f64>() / nf;
         (ste / (stt * see).sqrt(), ste / stt, dm, dv.sqrt())
+    }
+
+    #[test]
+    fn no_fit_against_a_truth_that_barely_varies() {
+        // Truth within 0.001 deg, estimates with a degree of noise.
+        let a = accuracy((0..500).map(|i| {
+            let t = 1.432 + 1e-6 * f64::from(i);
+            (t, t + if i % 2 == 0 { 1.0 } else { -1.0 })
+        }));
+        assert_eq!(
+            (a.correlation, a.fit_slope, a.fit_intercept_deg),
+            (None, None, None)
+        );
+        assert!(a.error_std_deg.is_some() && a.truth_max_deg.is_some());
+        // Just above the spread limit the fit is given.
+        let b = accuracy((0..500).map(|i| {
+            let t = if i % 2 == 0 {
+                0.0
+            } else {
+                2.2 * MIN_TRUTH_SPREAD_DEG
+            };
+            (t, t)
+        }));
+        assert!((b.fit_slope.unwrap() - 1.0).abs() < 1e-9, "{b:?}");
     }
 
     #[test]

@@ -19,7 +19,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 
 use crate::closed_loop::stats::Accuracy;
@@ -337,7 +337,23 @@ fn heading_study(
 pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
     let (base, _) = crate::scenario::load(scenario)?;
     let (wind, _) = crate::scenario::load(winding)?;
+    let existed = dir.exists();
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let written = write_study(&base, &wind, (scenario, winding), dir);
+    if written.is_err() && !existed {
+        // Leave no empty folder behind a study that wrote nothing.
+        let _ = std::fs::remove_dir(dir);
+    }
+    written
+}
+
+/// [`run_study`] into an existing `dir`.
+fn write_study(
+    base: &Scenario,
+    wind: &Scenario,
+    (scenario, winding): (&Path, &Path),
+    dir: &Path,
+) -> Result<()> {
     let mut variants = vec![Variant {
         factor: "base",
         value: 0.0,
@@ -394,6 +410,22 @@ pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
         .collect::<Result<_>>()?;
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    // Every table and plot needs estimates with ground truth; a base that
+    // gives none (the `truth` estimator, a rover that tips at once, an
+    // untextured world) would fail at the first plot with no reason given.
+    for (v, res) in variants.iter().zip(&results) {
+        if accs(&truthful(res)).iter().all(|a| a.n == 0) {
+            bail!(
+                "{}: study run {} = {} gave no slope estimates with ground truth                  (estimator `{}`, outcome `{}`, {} frames): the study needs a vision                  estimator on a run that sees textured ground",
+                v.scenario.path.display(),
+                v.factor,
+                v.value,
+                v.scenario.vision.estimator.name(),
+                res.outcome.as_str(),
+                res.frames
+            );
+        }
     }
 
     let mut md = String::new();
