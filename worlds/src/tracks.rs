@@ -11,7 +11,10 @@
 //! between its two end cuts: square at the track's ends, along the bisector
 //! of the two directions at a joint (a mitre join, so a straight track split
 //! into segments is the same as one segment, and the outer side of a bend
-//! has no gap). For a point in a segment's strip at perpendicular distance
+//! has no gap). At a turn sharper than 90°, or one whose mitre would reach
+//! past either segment's end across the strip, both segments end square
+//! (the strips overlap on the inside; the outside of the bend has a wedge
+//! gap). For a point in a segment's strip at perpendicular distance
 //! `d` from its line the rut coordinate is `x = d − gauge/2` and the rut
 //! cover is a box `|x| ≤ width/2` filtered by the footprint:
 //! `S((x + w/2)/r) − S((x − w/2)/r)` with `S` a smoothstep ramp over
@@ -254,16 +257,23 @@ impl Tracks {
         let dir = d / len;
         let mut n_start = dir;
         if let Some(k) = prev {
-            // Mitre: both segments end on the bisector of their directions
-            // (a reversal has none; the previous direction cuts square).
-            let m = self.segments[k].dir + dir;
-            let m = if m.length() > 1e-9 {
-                m.normalize()
-            } else {
-                self.segments[k].dir
-            };
-            self.segments[k].n_end = m;
-            n_start = m;
+            // Mitre: both segments end on the bisector of their directions,
+            // where the bisector crosses the whole strip within both
+            // segments: a turn of θ moves the cut by `reach · tan(θ/2)`
+            // along the strip at its edge. A sharper turn (a hairpin, where
+            // the bisector runs nearly along the segments and would cut
+            // away a side of each) ends both segments square instead.
+            let prev_seg = &self.segments[k];
+            let cos_turn = prev_seg.dir.dot(dir);
+            let m = prev_seg.dir + dir;
+            let shorter = (prev_seg.b - prev_seg.a).length().min(len);
+            // tan(θ/2) = sin θ / (1 + cos θ).
+            let tan_half = prev_seg.dir.perp_dot(dir).abs() / (1.0 + cos_turn);
+            if cos_turn >= 0.0 && m.length() > 1e-9 && reach * tan_half <= shorter {
+                let m = m.normalize();
+                self.segments[k].n_end = m;
+                n_start = m;
+            }
         }
         let seg = Segment {
             a,
@@ -368,6 +378,42 @@ mod tests {
             }],
         )
         .unwrap()
+    }
+
+    /// A hairpin turn renders as its two legs do as separate tracks (the
+    /// mitre of a near reversal ran along the legs and cut away their
+    /// inner ruts), and a gentle bend as its straight parts with no gap.
+    #[test]
+    fn a_hairpin_is_its_two_legs() {
+        let spec = |points_m: Vec<[f64; 2]>| TrackSpec {
+            points_m,
+            width_m: 0.3,
+            gauge_m: 1.2,
+            darkness: 0.8,
+        };
+        let (a, b, c) = ([5.0, 10.0], [15.0, 10.5], [5.0, 11.0]);
+        let hairpin = Tracks::from_specs([20.0, 20.0], &[spec(vec![a, b, c])]).unwrap();
+        let legs = Tracks::from_specs([20.0, 20.0], &[spec(vec![a, b]), spec(vec![b, c])]).unwrap();
+        let mut dark = 0;
+        for i in 0..400 {
+            for j in 0..100 {
+                let p = DVec2::new(3.0 + 0.04 * f64::from(i), 8.0 + 0.05 * f64::from(j));
+                let (h, l) = (hairpin.albedo_factor(p, 0.01), legs.albedo_factor(p, 0.01));
+                assert_eq!(h, l, "at {p}");
+                dark += usize::from(h < 0.5);
+            }
+        }
+        assert!(dark > 1000, "only {dark} dark samples");
+        // A 20° bend: the rut continues across the joint on both sides.
+        let bend = Tracks::from_specs(
+            [20.0, 20.0],
+            &[spec(vec![[2.0, 10.0], [10.0, 10.0], [17.0, 12.55]])],
+        )
+        .unwrap();
+        for side in [-0.6, 0.6] {
+            let at_joint = bend.albedo_factor(DVec2::new(10.0, 10.0 + side), 0.01);
+            assert!(at_joint < 0.5, "side {side}: {at_joint}");
+        }
     }
 
     #[test]
