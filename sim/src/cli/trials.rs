@@ -133,6 +133,19 @@ pub(super) fn cmd_trials(
         .filter(|(_, (_, w))| w.spec() != loaded[0].1.spec())
         .map(|(i, _)| format!("{}", i + 1))
         .collect();
+    let scripted: Vec<String> = loaded
+        .iter()
+        .enumerate()
+        .filter(|(_, (sc, _))| sc.drive.is_some())
+        .map(|(i, _)| format!("{}", i + 1))
+        .collect();
+    if !scripted.is_empty() {
+        eprintln!(
+            "note: trial(s) {} follow a scripted [drive], not the controller: their behaviours \
+             measure the script",
+            scripted.join(", ")
+        );
+    }
     if !others.is_empty() {
         eprintln!(
             "note: trial(s) {} run on another world than trial 1: map.png shows trial 1's, \
