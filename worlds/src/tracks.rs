@@ -258,9 +258,9 @@ impl Tracks {
         let mut n_start = dir;
         if let Some(k) = prev {
             // Mitre: both segments end on the bisector of their directions,
-            // where the bisector crosses the whole strip within both
-            // segments: a turn of θ moves the cut by `reach · tan(θ/2)`
-            // along the strip at its edge. A sharper turn (a hairpin, where
+            // where the bisector crosses the ruts within both segments: a
+            // turn of θ moves the cut by `strip · tan(θ/2)` along the strip
+            // at the outer rut's edge. A sharper turn (a hairpin, where
             // the bisector runs nearly along the segments and would cut
             // away a side of each) ends both segments square instead.
             let prev_seg = &self.segments[k];
@@ -269,7 +269,8 @@ impl Tracks {
             let shorter = (prev_seg.b - prev_seg.a).length().min(len);
             // tan(θ/2) = sin θ / (1 + cos θ).
             let tan_half = prev_seg.dir.perp_dot(dir).abs() / (1.0 + cos_turn);
-            if cos_turn >= 0.0 && m.length() > 1e-9 && reach * tan_half <= shorter {
+            let strip = track.half_gauge_m + track.half_width_m;
+            if cos_turn >= 0.0 && m.length() > 1e-9 && strip * tan_half <= shorter {
                 let m = m.normalize();
                 self.segments[k].n_end = m;
                 n_start = m;

@@ -11,9 +11,10 @@ use glam::DVec2;
 
 use crate::model::rover::{self, RoverState};
 
-/// The drive is done when the rover is this close to the last waypoint:
-/// half the look-ahead, at most 1 m (a long look-ahead must not end the
-/// drive metres short of its end).
+/// The drive is done when the rover is this close to the last waypoint
+/// (half the look-ahead, at most 1 m: a long look-ahead must not end the
+/// drive metres short of its end), or has it inside the look-ahead and
+/// behind it.
 pub(crate) fn arrival_radius_m(lookahead_m: f64) -> f64 {
     (0.5 * lookahead_m).min(1.0)
 }
@@ -35,7 +36,11 @@ pub(super) fn pure_pursuit(
     }
     if *next >= waypoints.len() {
         let last = DVec2::from(waypoints[waypoints.len() - 1]);
-        if (last - p).length() < arrival_radius_m(lookahead_m) {
+        let to_last = last - p;
+        // Arrived, or passed it within the look-ahead: a waypoint inside
+        // the rover's turning circle would otherwise be circled for ever.
+        let (fwd, _) = rover::heading_axes(s.heading_rad);
+        if to_last.length() < arrival_radius_m(lookahead_m) || to_last.dot(fwd) <= 0.0 {
             return (0.0, true);
         }
         *next = waypoints.len() - 1;
@@ -134,5 +139,16 @@ mod tests {
         assert!(done);
         assert_eq!(super::arrival_radius_m(2.0), 1.0);
         assert_eq!(super::arrival_radius_m(1.0), 0.5);
+    }
+
+    #[test]
+    fn a_waypoint_inside_the_turning_circle_ends_the_drive_once_passed() {
+        // 1.5 m abeam on the left, inside the look-ahead, not yet passed.
+        let mut next = 0;
+        let (_, done) = pure_pursuit(&at(0.0, 0.0, 0.0), &[[0.5, 1.5]], &mut next, 2.0, 1.0);
+        assert!(!done);
+        // The same waypoint now behind the rover: done, no orbit.
+        let (_, done) = pure_pursuit(&at(1.0, 0.0, 0.0), &[[0.5, 1.5]], &mut next, 2.0, 1.0);
+        assert!(done);
     }
 }

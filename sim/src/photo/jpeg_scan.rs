@@ -19,7 +19,9 @@
 //! the scan, which must then hold all its MCUs.
 //!
 //! Deliberately not done: no coefficients, no pixels (the decoder's job);
-//! progressive, lossless and arithmetic-coded frames are not checked (their
+//! scans that use a table the file does not define (Motion-JPEG frames,
+//! which rely on the standard tables of Annex K), progressive, lossless
+//! and arithmetic-coded frames are not checked (their
 //! scans refine earlier ones, and counting them needs the whole coefficient
 //! state), so for them only the end-of-image test of the caller applies.
 
@@ -172,6 +174,7 @@ impl<'a> Bits<'a> {
 
     /// Drops `k ≤ 16` bits; `None` when the scan's data holds fewer.
     fn skip(&mut self, k: u32) -> Option<()> {
+        debug_assert!(k <= 16, "skip of {k} bits");
         if self.n < k {
             self.fill();
             if self.n < k {
@@ -241,6 +244,10 @@ fn block(bits: &mut Bits<'_>, dc: &Huffman, ac: &Huffman) -> Result<bool, ()> {
     let Some(s) = bits.decode(dc)? else {
         return Ok(false);
     };
+    // A DC difference has at most 15 bits (12-bit samples; 11 for 8-bit).
+    if s > 15 {
+        return Err(());
+    }
     if bits.skip(u32::from(s)).is_none() {
         return Ok(false);
     }
@@ -378,8 +385,14 @@ pub fn check(bytes: &[u8]) -> Result<(), ScanError> {
                         .find(|c| c.id == cid)
                         .ok_or(ScanError::Segment("SOS"))?;
                     let (d, a) = (usize::from(t >> 4), usize::from(t & 15));
-                    let (Some(Some(d)), Some(Some(a))) = (dc.get(d), ac.get(a)) else {
+                    if d > 3 || a > 3 {
                         return Err(ScanError::Segment("SOS"));
+                    }
+                    let (Some(d), Some(a)) = (&dc[d], &ac[a]) else {
+                        // No table given: Motion-JPEG frames leave out the
+                        // standard tables of T.81 Annex K, which decoders
+                        // supply. Not checked here.
+                        return Ok(());
                     };
                     tables.push((d.clone(), a.clone()));
                     members.push(c);
@@ -496,5 +509,43 @@ mod tests {
     fn not_a_jpeg_and_an_empty_stream_pass_to_the_decoder() {
         assert_eq!(check(b"\x89PNG"), Ok(()));
         assert_eq!(check(&[0xFF, 0xD8, 0xFF, 0xD9]), Ok(()));
+    }
+
+    /// A 33 × 17 PIL JPEG, 4:2:0, restart marker every 2 MCUs (6 MCUs in
+    /// all): accepted as it is, refused when damaged.
+    const RST: &[u8] = include_bytes!("../../tests/jpeg/rst_420_33x17.jpg");
+    const SOS: usize = 0x267;
+
+    #[test]
+    fn a_file_with_restart_intervals_passes_and_its_damage_does_not() {
+        assert_eq!(check(RST), Ok(()));
+        // Cut inside the scan and closed again with an end-of-image marker.
+        for cut in [SOS + 40, (SOS + RST.len()) / 2, RST.len() - 12] {
+            let mut short = RST[..cut].to_vec();
+            short.extend_from_slice(&[0xFF, 0xD9]);
+            assert!(check(&short).is_err(), "cut at {cut}");
+        }
+        // A restart marker written over the first interval's data.
+        let mut early = RST.to_vec();
+        early[SOS + 20..SOS + 22].copy_from_slice(&[0xFF, 0xD5]);
+        assert!(check(&early).is_err());
+        // A DC table whose symbols claim 64-bit differences: corrupt, and
+        // no overlong shift.
+        let mut wide = RST.to_vec();
+        let dht = 0xb1;
+        let values = dht + 4 + 1 + 16;
+        for v in &mut wide[values..dht + 2 + 31] {
+            *v = 64;
+        }
+        assert!(matches!(check(&wide), Err(ScanError::BadCode { .. })));
+    }
+
+    #[test]
+    fn a_motion_jpeg_frame_without_tables_is_left_to_the_decoder() {
+        // The four DHT segments removed: the scan names tables the file
+        // does not define, as Motion-JPEG frames do.
+        let mut mjpeg = RST[..0xb1].to_vec();
+        mjpeg.extend_from_slice(&RST[0x261..]);
+        assert_eq!(check(&mjpeg), Ok(()));
     }
 }

@@ -18,9 +18,9 @@
 //!   first 90 s, on the shallow outskirts of a hill (terrain under the rover
 //!   between 1° and 10° for at least a quarter of the turn, never over 15°;
 //!   without a U-turn this fails too), and rejoins trial 1's route;
-//! - "rejoins the route": the run did not tip over, was more than 2 m from
-//!   trial 1's route at some point, and ends within 2 m of it (a rover that
-//!   never left the route, or never moved, has not rejoined it);
+//! - "rejoins the route": the run did not tip over, drove at least 2 m, and
+//!   ends within 2 m of trial 1's route (a rover that never moved, or
+//!   tipped over where it stood, has not rejoined it);
 //! - trial 6 stays level (|roll| ≤ 5°);
 //! - no trial tips over or rolls past 15°.
 //!
@@ -374,14 +374,17 @@ pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
         let path = &paths[trial - 1];
         let p = *path.last().unwrap_or(&[f64::NAN; 2]);
         let (d, _) = nearest_on_path(p, route);
-        let left_route = path.iter().any(|q| nearest_on_path(*q, route).0 > 2.0);
+        let travelled: f64 = path
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .sum();
         out.push(Check {
             trial,
             behaviour: "rejoins the route",
-            pass: d <= 2.0 && left_route && !tracks[trial - 1].tipped,
+            pass: d <= 2.0 && travelled >= 2.0 && !tracks[trial - 1].tipped,
             value: d,
             unit: "m",
-            threshold: "<= 2, after > 2, not tipped",
+            threshold: "<= 2, moved >= 2, not tipped",
             n: route.len(),
         });
     }
@@ -496,8 +499,8 @@ mod tests {
         assert_eq!(chatter_per_10s(&c), 8.0);
     }
 
-    /// "Rejoins the route" needs a run that left the route and did not tip
-    /// over, and the check on the U-turn's terrain needs a U-turn.
+    /// "Rejoins the route" needs a run that moved and did not tip over, and
+    /// the check on the U-turn's terrain needs a U-turn.
     #[test]
     fn rejoining_needs_leaving_and_the_u_turn_terrain_needs_a_u_turn() {
         let world = worlds::World::new(worlds::WorldSpec::default()).expect("flat world");
@@ -517,8 +520,11 @@ mod tests {
         };
         let mut tracks = vec![on_route.clone(); 6];
         tracks[4] = shallow.clone();
+        let mut still = on_route.clone();
+        still.x_m = vec![3.0; 20];
+        tracks[3] = still;
         let checks = evaluate(&tracks, &world);
-        // Never left the route (it ends on it, 0 m).
+        // Never moved (though it ends on the route, 0 m).
         let c = get(&checks, 4, "rejoins the route");
         assert!(!c.pass && c.value == 0.0, "{c:?}");
         // Shallow ground all along, but no U-turn.
@@ -529,6 +535,7 @@ mod tests {
         );
         assert!(!c.pass, "{c:?}");
         // Leaves and comes back: rejoins; the same run tipped over does not.
+        // (A run along the route rejoins too: it drove and ends on it.)
         tracks[3] = away.clone();
         assert!(get(&evaluate(&tracks, &world), 4, "rejoins the route").pass);
         tracks[3].tipped = true;

@@ -660,7 +660,10 @@ mod tests {
     }
 
     fn err_of(world: &str, scenario: &str) -> String {
-        let d = tmpdir(&format!("{:x}", world.len() * 31 + scenario.len()));
+        // A folder of its own per call: tests run in parallel.
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let d = tmpdir(&format!("err-{n}"));
         write(&d, "w.toml", world);
         let s = write(&d, "s.toml", scenario);
         format!("{:#}", load_scenario(&s).unwrap_err())
