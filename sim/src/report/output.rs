@@ -52,6 +52,10 @@ pub fn remove_if_present(path: &Path) -> Result<()> {
     }
 }
 
+/// How long a dead process's temporary file must have gone unwritten
+/// before a run removes it.
+const ORPHAN_AGE: std::time::Duration = std::time::Duration::from_secs(60);
+
 /// The process id in a [`temp_path`] name (`.NAME.PID.N.tmp`), if it is one.
 fn temp_owner(file_name: &str) -> Option<u32> {
     let mid = file_name.strip_prefix('.')?.strip_suffix(".tmp")?;
@@ -65,9 +69,11 @@ fn temp_owner(file_name: &str) -> Option<u32> {
 }
 
 /// Removes the [`temp_path`] files in `dir` whose process is gone (a run
-/// killed while it wrote; a recording's can be many megabytes). Files of
-/// live processes (another shard writing) are left alone; where `/proc`
-/// cannot tell, nothing is removed.
+/// killed while it wrote; a recording's can be many megabytes) and that
+/// nothing has written to for [`ORPHAN_AGE`]. Files of live processes
+/// (another shard writing) are left alone; where `/proc` cannot tell,
+/// nothing is removed. The age also covers a writer in another PID
+/// namespace sharing the folder, whose process `/proc` does not list.
 fn remove_orphaned_temps(dir: &Path) -> Result<()> {
     let proc_fs = Path::new("/proc/self");
     if !proc_fs.exists() {
@@ -80,7 +86,13 @@ fn remove_orphaned_temps(dir: &Path) -> Result<()> {
         let Some(pid) = name.to_str().and_then(temp_owner) else {
             continue;
         };
-        if pid != std::process::id() && !Path::new("/proc").join(pid.to_string()).exists() {
+        let idle = e
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|age| age >= ORPHAN_AGE);
+        if idle && pid != std::process::id() && !Path::new("/proc").join(pid.to_string()).exists() {
             remove_if_present(&e.path())?;
         }
     }
@@ -275,9 +287,20 @@ mod tests {
             ".x.12.y.tmp",
             "recording.rrd.1.2.tmp",
         ];
-        for p in [&dead, &ours] {
+        let fresh = dir.join(".path.csv.99999998.0.tmp");
+        for p in [&dead, &ours, &fresh] {
             std::fs::write(p, b"partial").unwrap();
         }
+        // The dead process's file was last written two minutes ago; the
+        // other dead one just now (its writer may live in another PID
+        // namespace).
+        let two_minutes_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(120);
+        std::fs::File::options()
+            .write(true)
+            .open(&dead)
+            .unwrap()
+            .set_modified(two_minutes_ago)
+            .unwrap();
         for k in keep {
             std::fs::write(dir.join(k), b"not ours").unwrap();
         }
@@ -286,6 +309,7 @@ mod tests {
             assert!(!dead.exists(), "a dead process's temporary survived");
         }
         assert!(ours.exists(), "this process's own temporary was removed");
+        assert!(fresh.exists(), "a temporary written just now was removed");
         for k in keep {
             assert!(dir.join(k).exists(), "{k} was removed");
         }
