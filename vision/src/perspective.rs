@@ -127,6 +127,22 @@ impl CameraModel {
         let r = self.world_from_camera * DVec3::X;
         DVec3::new(r.x, r.y, 0.0).try_normalize()
     }
+
+    /// The camera's horizontal forward and right unit vectors `(f_h, r_h)`,
+    /// world frame (`f_h = up × r_h`); `None` as for
+    /// [`CameraModel::horizontal_right`].
+    pub fn horizontal_axes(&self) -> Option<(DVec3, DVec3)> {
+        let r_h = self.horizontal_right()?;
+        Some((DVec3::Z.cross(r_h), r_h))
+    }
+
+    /// The horizontal world direction `s(ψ) = cos ψ · f_h − sin ψ · r_h` of
+    /// bands at azimuth `ψ = azimuth_rad` from the horizontal forward,
+    /// counter-clockwise seen from above.
+    pub fn band_direction(&self, azimuth_rad: f64) -> Option<DVec3> {
+        let (f_h, r_h) = self.horizontal_axes()?;
+        Some(azimuth_rad.cos() * f_h - azimuth_rad.sin() * r_h)
+    }
 }
 
 /// Parameters of [`perspective_slope_rad`].
@@ -252,10 +268,8 @@ pub fn perspective_slope_known_stripe_forward_rad(
     if !stripe_azimuth_rad.is_finite() || !forward_slope_rad.is_finite() {
         return None;
     }
-    let r_h = cam.horizontal_right()?;
-    // Horizontal forward = up × right.
-    let f_h = DVec3::Z.cross(r_h);
-    let s = stripe_azimuth_rad.cos() * f_h + stripe_azimuth_rad.sin() * (-r_h);
+    let (f_h, r_h) = cam.horizontal_axes()?;
+    let s = cam.band_direction(stripe_azimuth_rad)?;
     let cross = r_h.dot(s);
     if cross.abs() < params.min_abs_stripe_cross {
         return None;

@@ -496,8 +496,8 @@ pub fn fit_band_azimuth_level_or_rover_plane(
     let on_level = fit_band_azimuth(level, lines, params);
     let on_plane = fit_band_azimuth(ground, lines, params).and_then(|f| {
         let attitude = level.world_from_camera * ground.world_from_camera.transpose();
-        let t = attitude * band_direction(ground, f.azimuth_rad)?;
-        let (f_h, r_h) = horizontal_axes(level)?;
+        let t = attitude * ground.band_direction(f.azimuth_rad)?;
+        let (f_h, r_h) = level.horizontal_axes()?;
         let az = (-t.dot(r_h)).atan2(t.dot(f_h));
         az.is_finite().then(|| AzimuthFit {
             azimuth_rad: wrap_pi(az),
@@ -511,25 +511,11 @@ pub fn fit_band_azimuth_level_or_rover_plane(
     }
 }
 
-/// The camera's horizontal forward and right unit vectors, world frame
-/// (forward = up × right); `None` for a camera looking straight up or down.
-fn horizontal_axes(cam: &CameraModel) -> Option<(DVec3, DVec3)> {
-    let r_h = cam.horizontal_right()?;
-    Some((DVec3::Z.cross(r_h), r_h))
-}
-
-/// The horizontal world direction `s(ψ) = cos ψ · f_h − sin ψ · r_h` of
-/// bands at relative azimuth `azimuth_rad` (the module's model).
-fn band_direction(cam: &CameraModel, azimuth_rad: f64) -> Option<DVec3> {
-    let (f_h, r_h) = horizontal_axes(cam)?;
-    Some(azimuth_rad.cos() * f_h - azimuth_rad.sin() * r_h)
-}
-
 /// The image point where bands of relative azimuth `azimuth_rad` vanish on
 /// level ground, pixels; `None` when it lies behind the camera or at
 /// infinity (bands parallel to the image plane).
 pub fn vanishing_point_px(cam: &CameraModel, azimuth_rad: f64) -> Option<(f64, f64)> {
-    let d = cam.world_from_camera.transpose() * band_direction(cam, azimuth_rad)?;
+    let d = cam.world_from_camera.transpose() * cam.band_direction(azimuth_rad)?;
     // Either direction of the undirected bands may face the camera.
     let d = if d.z < 0.0 { -d } else { d };
     (d.z > 1e-9).then(|| cam.project_camera_point(d)).flatten()
