@@ -459,6 +459,24 @@ fn fuzzy_inputs_and_export() {
     let bad = sim(&["fuzzy", "--inputs", "1,2,3"]);
     assert!(!bad.status.success());
     assert!(stderr(&bad).contains("12"));
+    // `nan` of either sign, and an empty field, are one and the same
+    // missing input.
+    let outs: Vec<Vec<u8>> = ["nan", "-nan", "NaN", ""]
+        .iter()
+        .map(|m| {
+            let o = sim(&[
+                "fuzzy",
+                "--inputs",
+                &format!("{m},0,10,15,0,0,10,15,0,0,10,15"),
+            ]);
+            assert!(o.status.success(), "{m:?}: {}", stderr(&o));
+            o.stdout
+        })
+        .collect();
+    assert!(
+        outs.windows(2).all(|w| w[0] == w[1]),
+        "missing inputs differ"
+    );
     let fll = sim(&["fuzzy", "--export", "fll"]);
     assert!(fll.status.success());
     let text = String::from_utf8(fll.stdout).unwrap();

@@ -19,7 +19,8 @@ fn parse_inputs(line: &str, where_: &str) -> Result<[Option<f64>; 12]> {
     }
     let mut out = [None; 12];
     for (i, f) in fields.iter().enumerate() {
-        if f.is_empty() || f.eq_ignore_ascii_case("nan") {
+        let unsigned = f.strip_prefix(['-', '+']).unwrap_or(f);
+        if f.is_empty() || unsigned.eq_ignore_ascii_case("nan") {
             continue;
         }
         let v: f64 = f

@@ -170,9 +170,13 @@ enum Command {
     #[command(group = clap::ArgGroup::new("use").required(true).args(["inputs", "export"]))]
     Fuzzy {
         /// Twelve comma-separated slopes in degrees (far row first, left to
-        /// right), or `-` to read one row per line from stdin (successive
-        /// frames: a row on which no rule fires holds the previous output).
-        /// An empty field or `nan` is a missing input.
+        /// right), or `-` to read one row per line from stdin, one output
+        /// line per non-blank row (successive frames: on a row where no rule
+        /// fires the output is the rule base's default, 0, since
+        /// `nav/rules/paper.fll` has `lock-previous: false`; the output
+        /// carries over only in a closed loop with `control.lock_previous`).
+        /// An empty field or `nan` (either sign) is a missing input; a rule
+        /// that needs a missing input does not fire.
         #[arg(long, allow_hyphen_values = true, conflicts_with = "export")]
         inputs: Option<String>,
         /// Print the controller in this language.
@@ -193,7 +197,8 @@ enum Command {
     /// Run a campaign (grid and random sweeps over scenario keys, sharded,
     /// resumable), or merge one: `sim sweep SPEC.toml`, `sim sweep merge DIR`.
     Sweep(sweep::SweepArgs),
-    /// Per-frame and per-step timings (medians), as JSON with --json.
+    /// Per-frame and per-step timings (medians) as indented JSON; one line
+    /// of JSON with --json.
     Bench {
         /// Print JSON.
         #[arg(long)]

@@ -38,10 +38,11 @@ pub fn estimates_header() -> String {
 /// `range_m` follows the column of `ESTIMATORS[RANGE_AFTER]`.
 const RANGE_AFTER: usize = 1;
 
-/// A CSV number: finite values as shortest round-trip, others empty.
+/// A CSV number: finite values as shortest round-trip (negative zero as
+/// `0`: `x + 0.0` is `+0` for both zeros and `x` otherwise), others empty.
 fn num(out: &mut String, x: f64) {
     if x.is_finite() {
-        let _ = write!(out, "{x}");
+        let _ = write!(out, "{}", x + 0.0);
     }
 }
 
@@ -218,7 +219,14 @@ impl RowSink for CsvStreams {
 
 #[cfg(test)]
 mod tests {
-    use super::estimates_header;
+    use super::{estimates_header, nums_line};
+
+    #[test]
+    fn numbers_are_written_without_negative_zero_or_non_finite_text() {
+        let mut s = String::new();
+        nums_line(&mut s, &[-0.0, 0.0, -1.5, f64::NAN, f64::INFINITY, 2.5]);
+        assert_eq!(s, "0,0,-1.5,,,2.5\n");
+    }
 
     #[test]
     fn the_estimates_header_is_the_documented_interface() {
