@@ -286,7 +286,7 @@ fn shards_jobs_resume_and_gnu_parallel_merge_byte_identical() {
 
 #[test]
 fn bad_specs_and_shards_are_refused_before_anything_is_written() {
-    let cases: [(&str, String, &[&str], &[&str]); 11] = [
+    let cases: [(&str, String, &[&str], &[&str]); 14] = [
         ("unknown-top", format!("{SPEC}bogus = 1\n"), &[], &["c.toml", "bogus"]),
         ("unknown-key", SPEC.replace("\"vision.estimator\"", "\"vision.bogus\""), &[], &["c.toml", "vision.bogus"]),
         ("wrong-type", SPEC.replace("[3, 6, 40]", "[\"far\", 6]"), &[], &["c.toml", "start.x_m"]),
@@ -298,6 +298,10 @@ fn bad_specs_and_shards_are_refused_before_anything_is_written() {
         ("bad-metric-field", SPEC.replace("plot = [\"success\", \"distance_m\"]", "plot = [\"success\", \"bad..name\"]"), &[], &["c.toml", "bad..name"]),
         ("success-typo", SPEC.replace("outcome == completed", "outcome == complted"), &[], &["c.toml", "report.success", "complted"]),
         ("success-operator", SPEC.replace("outcome == completed", "outcome === completed"), &[], &["c.toml", "report.success", "==="]),
+        // Well-formed names that no summary.json has: refused before the runs.
+        ("unknown-metric", SPEC.replace("\"accuracy.error_std_deg\"]", "\"accuracy.error_sdt_deg\"]"), &[], &["c.toml", "`report`", "accuracy.error_sdt_deg"]),
+        ("unknown-plot", SPEC.replace("plot = [\"success\", \"distance_m\"]", "plot = [\"success\", \"distance\"]"), &[], &["c.toml", "`report`", "`distance`"]),
+        ("unknown-success-field", SPEC.replace("distance_m > 2", "final_pose.z_m > 2"), &[], &["c.toml", "report.success", "final_pose.z_m"]),
     ];
     for (tag, spec, extra, must) in &cases {
         let d = setup(tag, spec);

@@ -102,6 +102,38 @@ impl Summary {
     }
 }
 
+impl Summary {
+    /// A summary with every field `summary.json` can have (numbers zero,
+    /// accuracy blocks empty, `final_pose` present): the field names a
+    /// campaign's report may ask for, known before any run.
+    pub fn template() -> Summary {
+        let empty = stats::accuracy(std::iter::empty());
+        Summary {
+            accuracy: empty,
+            accuracy_by_estimator: ESTIMATORS
+                .iter()
+                .map(|&(name, _)| (name.to_owned(), empty))
+                .collect(),
+            distance_m: 0.0,
+            estimator: String::new(),
+            final_pose: Some(FinalPose {
+                heading_deg: 0.0,
+                x_m: 0.0,
+                y_m: 0.0,
+            }),
+            frames: 0,
+            max_abs_pitch_deg: 0.0,
+            max_abs_roll_deg: 0.0,
+            outcome: String::new(),
+            overrides: Vec::new(),
+            scenario: String::new(),
+            seed: 0,
+            sim_time_s: 0.0,
+            time_on_level_frac: 0.0,
+        }
+    }
+}
+
 /// The summary of a run, as written to `summary.json`: from the run's
 /// statistics over every row, however many rows it kept.
 pub fn summary(sc: &Scenario, res: &RunResult) -> Summary {

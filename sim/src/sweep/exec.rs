@@ -117,9 +117,38 @@ fn world_files(spec: &Spec) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
+/// Refuses, before anything runs, a `[report]` that names a field no
+/// `summary.json` has (it would fail only at the merge, after every run).
+fn check_report_fields(spec: &Spec) -> Result<()> {
+    let known = crate::report::summary::Summary::template().to_json();
+    let fields = spec
+        .report
+        .metrics
+        .iter()
+        .chain(spec.report.plot.iter().filter(|p| *p != "success"))
+        .map(|m| ("report", m.clone()))
+        .chain(
+            spec.conditions()
+                .into_iter()
+                .map(|c| ("report.success", c.field)),
+        );
+    for (key, field) in fields {
+        if !spec::has_path(&known, &field) {
+            bail!(
+                "{}: `{key}`: `{field}` is not a field of summary.json (for example \
+                 `distance_m`, `accuracy.error_std_deg`, `accuracy_by_estimator.bands.n`, \
+                 `final_pose.y_m`)",
+                spec.path.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Reads the spec, expands its plan and checks every point's overrides.
 pub fn prepare(spec_path: &Path) -> Result<Prepared> {
     let spec = spec::load(spec_path)?;
+    check_report_fields(&spec)?;
     let plan = plan::expand(&spec, base_seed(&spec)?)?;
     let mut seen = std::collections::HashSet::new();
     for r in &plan.runs {
