@@ -36,6 +36,15 @@ const WORLD: &str = "size_m = [30.0, 20.0]\ncell_m = 0.25\n[[hills]]\ncenter_m =
 const SCENARIO: &str =
     "world = \"w.toml\"\nduration_s = 2\nseed = 1\n[start]\nx_m = 3\ny_m = 10\nheading_deg = 0\n";
 
+/// A fresh folder holding the small world (`w.toml`) and the scenario
+/// (`s.toml`) of [`WORLD`] and [`SCENARIO`].
+fn scenario_dir(tag: &str) -> PathBuf {
+    let d = tmp(tag);
+    std::fs::write(d.join("w.toml"), WORLD).unwrap();
+    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    d
+}
+
 /// Runs a scenario made of `world` and `scenario` texts; returns the output
 /// and the run directory.
 fn run_texts(tag: &str, world: &str, scenario: &str) -> (Output, PathBuf) {
@@ -749,9 +758,7 @@ fn vision_turns_a_photo_upright_by_its_exif_orientation() {
 /// a panic, and `sim trials` has written `trials.json` before it prints.
 #[test]
 fn a_closed_stdout_is_an_error_not_a_panic() {
-    let d = tmp("pipe");
-    std::fs::write(d.join("w.toml"), WORLD).unwrap();
-    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    let d = scenario_dir("pipe");
     std::fs::write(
         d.join("c.toml"),
         "scenario = \"s.toml\"\nseeds = [1, 2]\n[grid]\n\"start.x_m\" = [3, 6]\n",
@@ -805,9 +812,7 @@ fn a_closed_stdout_is_an_error_not_a_panic() {
 /// run's `recording.rrd`, which would otherwise sit beside the new summary.
 #[test]
 fn a_reused_folder_never_mixes_two_runs() {
-    let d = tmp("reuse");
-    std::fs::write(d.join("w.toml"), WORLD).unwrap();
-    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    let d = scenario_dir("reuse");
     let (s, out) = (d.join("s.toml"), d.join("out"));
     let run = |extra: &[&str]| {
         let mut args = vec!["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
@@ -945,8 +950,7 @@ fn reused_stage_and_trial_folders_hold_only_the_last_outputs() {
 /// estimator) says so, naming the scenario, and leaves no folder behind.
 #[test]
 fn study_without_estimates_says_why() {
-    let d = tmp("study-truth");
-    std::fs::write(d.join("w.toml"), WORLD).unwrap();
+    let d = scenario_dir("study-truth");
     std::fs::write(
         d.join("s.toml"),
         format!("{SCENARIO}[camera]\nwidth_px = 160\nheight_px = 120\n[vision]\nestimator = \"truth\"\n"),
