@@ -45,6 +45,22 @@ fn scenario_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// Renders trial 1's start frame into `path` (RGB for `.jpg`), as a user
+/// makes a test image; panics if `sim render` fails.
+fn render_frame(path: &Path) {
+    let mut args = vec![
+        "render",
+        "scenarios/trial1.toml",
+        "-o",
+        path.to_str().unwrap(),
+    ];
+    if path.extension().is_some_and(|e| e == "jpg") {
+        args.push("--rgb");
+    }
+    let o = sim(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// Runs a scenario made of `world` and `scenario` texts; returns the output
 /// and the run directory.
 fn run_texts(tag: &str, world: &str, scenario: &str) -> (Output, PathBuf) {
@@ -238,13 +254,7 @@ fn heightmap_must_be_16_bit_and_match_size() {
 fn vision_json_and_bad_files() {
     let d = tmp("vision");
     let frame = d.join("frame.png");
-    let o = sim(&[
-        "render",
-        "scenarios/trial1.toml",
-        "-o",
-        frame.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    render_frame(&frame);
     std::fs::write(d.join("empty.png"), b"").unwrap();
     std::fs::write(d.join("text.jpg"), b"not an image").unwrap();
     let o = sim(&[
@@ -283,14 +293,7 @@ fn vision_json_and_bad_files() {
 fn vision_bad_images_are_named_and_the_rest_still_run() {
     let d = tmp("vision-bad");
     let frame = d.join("frame.jpg");
-    let o = sim(&[
-        "render",
-        "scenarios/trial1.toml",
-        "--rgb",
-        "-o",
-        frame.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    render_frame(&frame);
     let bytes = std::fs::read(&frame).unwrap();
     // Cut at 60 %: the decoder alone would fill the rest with grey.
     std::fs::write(d.join("cut.jpg"), &bytes[..bytes.len() * 6 / 10]).unwrap();
@@ -306,13 +309,7 @@ fn vision_bad_images_are_named_and_the_rest_still_run() {
         .save(d.join("tiny.png"))
         .unwrap();
     let png = d.join("frame.png");
-    let o = sim(&[
-        "render",
-        "scenarios/trial1.toml",
-        "-o",
-        png.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    render_frame(&png);
     let pbytes = std::fs::read(&png).unwrap();
     std::fs::write(d.join("cut.png"), &pbytes[..pbytes.len() / 2]).unwrap();
     let names = ["cut.jpg", "corrupt.jpg", "blank.png", "tiny.png", "cut.png"];
@@ -368,13 +365,7 @@ fn vision_bad_images_are_named_and_the_rest_still_run() {
 fn vision_options_and_overlay_into_a_new_folder() {
     let d = tmp("vision-opts");
     let frame = d.join("frame.png");
-    let o = sim(&[
-        "render",
-        "scenarios/trial1.toml",
-        "-o",
-        frame.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    render_frame(&frame);
     let f = frame.to_str().unwrap();
     let json = |args: &[&str]| -> serde_json::Value {
         let mut a = vec!["vision", "--json", f];
@@ -851,14 +842,7 @@ fn a_reused_folder_never_mixes_two_runs() {
 fn vision_refuses_jpegs_whose_data_runs_short() {
     let d = tmp("vision-short-jpeg");
     let frame = d.join("frame.jpg");
-    let o = sim(&[
-        "render",
-        "scenarios/trial1.toml",
-        "--rgb",
-        "-o",
-        frame.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    render_frame(&frame);
     let bytes = std::fs::read(&frame).unwrap();
     let mut cut = bytes[..bytes.len() / 2].to_vec();
     cut.extend_from_slice(&[0xFF, 0xD9]);
@@ -903,13 +887,7 @@ fn vision_refuses_jpegs_whose_data_runs_short() {
 fn reused_stage_and_trial_folders_hold_only_the_last_outputs() {
     let d = tmp("stale-stages");
     let png = d.join("frame.png");
-    let o = sim(&[
-        "render",
-        "scenarios/trial1.toml",
-        "-o",
-        png.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    render_frame(&png);
     let stages = d.join("stages");
     let cue = stages.join("2a_cue_brightness_colour.png");
     for mask in ["auto", "paper"] {
