@@ -30,9 +30,13 @@ impl SixTrials {
         &self.worlds[0]
     }
 
-    /// Every Table I behaviour, trial 4's edge judged on its own world.
-    fn checks(&self) -> Vec<crate::report::behaviour::Check> {
-        crate::report::behaviour::evaluate(&self.tracks(), &self.worlds[3])
+    /// Every Table I behaviour of `tracks` (this set's [`SixTrials::tracks`]),
+    /// trial 4's edge judged on its own world.
+    fn checks(
+        &self,
+        tracks: &[crate::report::behaviour::Track],
+    ) -> Vec<crate::report::behaviour::Check> {
+        crate::report::behaviour::evaluate(tracks, &self.worlds[3])
     }
 
     fn tracks(&self) -> Vec<crate::report::behaviour::Track> {
@@ -126,41 +130,30 @@ pub(super) fn cmd_trials(
         return cmd_matrix(&dir, scenarios, overrides);
     }
     let loaded = load_six(scenarios, overrides)?;
-    let others: Vec<String> = loaded
-        .iter()
-        .enumerate()
-        .skip(1)
-        .filter(|(_, (_, w))| w.spec() != loaded[0].1.spec())
-        .map(|(i, _)| format!("{}", i + 1))
-        .collect();
-    let scripted: Vec<String> = loaded
-        .iter()
-        .enumerate()
-        .filter(|(_, (sc, _))| sc.drive.is_some())
-        .map(|(i, _)| format!("{}", i + 1))
-        .collect();
+    // Trial numbers (1-6) whose scenario and world match `pick`.
+    let trials_where = |pick: &dyn Fn(&Scenario, &worlds::World) -> bool| -> String {
+        let numbers: Vec<String> = (1..=loaded.len())
+            .zip(&loaded)
+            .filter(|(_, (sc, w))| pick(sc, w))
+            .map(|(i, _)| i.to_string())
+            .collect();
+        numbers.join(", ")
+    };
+    let scripted = trials_where(&|sc, _| sc.drive.is_some());
     if !scripted.is_empty() {
         eprintln!(
-            "note: trial(s) {} follow a scripted [drive], not the controller: their behaviours \
-             measure the script",
-            scripted.join(", ")
+            "note: trial(s) {scripted} follow a scripted [drive], not the controller: their \
+             behaviours measure the script"
         );
     }
+    let others = trials_where(&|_, w| w.spec() != loaded[0].1.spec());
     if !others.is_empty() {
         eprintln!(
-            "note: trial(s) {} run on another world than trial 1: map.png shows trial 1's, \
-             and \"rejoins the route\" measures against trial 1's path in the same coordinates",
-            others.join(", ")
+            "note: trial(s) {others} run on another world than trial 1: map.png shows trial 1's, \
+             and \"rejoins the route\" measures against trial 1's path in the same coordinates"
         );
     }
-    // An earlier `--matrix` into this folder left tables and maps that
-    // describe other runs; trials.json, written last, marks a finished set.
-    for f in MATRIX_FILES.iter().chain(&["trials.json"]) {
-        crate::report::output::remove_if_present(&dir.join(f))?;
-    }
-    for e in crate::scenario::Estimator::ALL {
-        crate::report::output::remove_if_present(&dir.join(format!("map_{}.png", e.name())))?;
-    }
+    remove_trial_tables(&dir)?;
     let started = Instant::now();
     let six = run_sets(vec![loaded], std::slice::from_ref(&dir), no_rrd)?
         .pop()
@@ -175,7 +168,7 @@ pub(super) fn cmd_trials(
     crate::report::output::write_atomic(&dir.join("map.png"), &map)?;
     let sim_total: f64 = six.runs.iter().map(|(_, r, _)| r.sim_time_s).sum();
     let tracks = six.tracks();
-    let checks = six.checks();
+    let checks = six.checks(&tracks);
     // trials.json first: the table below goes to a pipe that may close.
     let table: Vec<serde_json::Value> = six.runs.iter().map(|(_, _, s)| s.to_json()).collect();
     let checks_json: Vec<serde_json::Value> = checks.iter().map(check_json).collect();
@@ -243,8 +236,19 @@ fn check_json(c: &crate::report::behaviour::Check) -> serde_json::Value {
     })
 }
 
-/// The tables of `sim trials --matrix`.
-const MATRIX_FILES: [&str; 2] = ["matrix.md", "matrix.csv"];
+/// Removes the tables and maps of an earlier `sim trials` or `sim trials
+/// --matrix` in `dir` (each mode writes its own afterwards): a folder never
+/// mixes the two, and `trials.json` or `matrix.md`, written last, marks a
+/// finished set.
+fn remove_trial_tables(dir: &Path) -> Result<()> {
+    for f in ["trials.json", "map.png", "matrix.md", "matrix.csv"] {
+        crate::report::output::remove_if_present(&dir.join(f))?;
+    }
+    for e in crate::scenario::Estimator::ALL {
+        crate::report::output::remove_if_present(&dir.join(format!("map_{}.png", e.name())))?;
+    }
+    Ok(())
+}
 
 /// `sim trials DIR --matrix`: the six trials under every estimator; writes
 /// DIR/matrix.md, DIR/matrix.csv, DIR/map_<estimator>.png and each run in
@@ -260,16 +264,8 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
         });
         sets.push(load_six(scenarios, &ovs)?);
     }
-    // Remove stale tables first: a directory with matrix.md holds a
-    // complete matrix.
     crate::report::output::begin(dir)?;
-    for f in MATRIX_FILES {
-        crate::report::output::remove_if_present(&dir.join(f))?;
-    }
-    // And the tables of a plain `sim trials` into this folder.
-    for f in ["trials.json", "map.png"] {
-        crate::report::output::remove_if_present(&dir.join(f))?;
-    }
+    remove_trial_tables(dir)?;
     let dirs: Vec<PathBuf> = estimators.iter().map(|e| dir.join(e.name())).collect();
     let started = Instant::now();
     let all = run_sets(sets, &dirs, true)?;
@@ -289,7 +285,7 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
             .iter()
             .map(crate::report::behaviour::chatter_per_10s)
             .collect();
-        columns.push((six.checks(), chatter));
+        columns.push((six.checks(&tracks), chatter));
     }
     let (md, csv) = crate::report::output::matrix_tables(&estimators.map(|e| e.name()), &columns);
     crate::report::output::write_atomic(&dir.join("matrix.csv"), csv.as_bytes())?;

@@ -287,15 +287,26 @@ pub fn simulate_into(
 /// controller's slope sets, the start pose on the world), without running:
 /// a caller can refuse a run before it touches its output folder.
 pub fn preflight(sc: &Scenario, world: &worlds::World) -> Result<(), RunError> {
-    nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
+    start(sc, world).map(|_| ())
+}
+
+/// A run's controller and the rover placed at its start pose.
+fn start(
+    sc: &Scenario,
+    world: &worlds::World,
+) -> Result<(nav::Controller, rover::RoverState), RunError> {
+    let mut controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
+    if let Some(on) = sc.control.lock_previous {
+        controller = controller.with_lock_previous(on);
+    }
     let start_xy = DVec2::new(sc.start.x_m, sc.start.y_m);
-    rover::place(world, &sc.rover, start_xy, sc.start.heading_rad, 0.0).ok_or(
+    let state = rover::place(world, &sc.rover, start_xy, sc.start.heading_rad, 0.0).ok_or(
         RunError::StartOffWorld {
             x_m: sc.start.x_m,
             y_m: sc.start.y_m,
         },
     )?;
-    Ok(())
+    Ok((controller, state))
 }
 
 /// [`simulate_into`] adding its wall time, part by part, to `times`.
@@ -309,22 +320,12 @@ fn simulate_inner(
     times: &mut StepTimes,
 ) -> Result<RunResult, RunError> {
     let t_start = Instant::now();
-    let mut controller = nav::Controller::paper().with_slope_sets(&sc.control.slope_sets())?;
-    if let Some(on) = sc.control.lock_previous {
-        controller = controller.with_lock_previous(on);
-    }
+    let (controller, mut state) = start(sc, world)?;
     let vparams = estimator_params(sc);
     let truth = GroundTruth::new(world, sc.truth.offset_m);
     let mut sensor = AttitudeSensor::new(sc.sensor, sc.seed);
     let mut tracker = vanishing_tracker(sc);
 
-    let start_xy = DVec2::new(sc.start.x_m, sc.start.y_m);
-    let mut state = rover::place(world, &sc.rover, start_xy, sc.start.heading_rad, 0.0).ok_or(
-        RunError::StartOffWorld {
-            x_m: sc.start.x_m,
-            y_m: sc.start.y_m,
-        },
-    )?;
     let truth_mode = sc.vision.estimator == Estimator::Truth;
     let mut own_track = if sc.rover.leaves_tracks {
         let id = tracks.begin(

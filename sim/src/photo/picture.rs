@@ -166,10 +166,10 @@ fn decode_whole(path: &Path, format: Option<image::ImageFormat>) -> Result<image
     let mut bytes = Vec::with_capacity(len as usize);
     f.read_to_end(&mut bytes)
         .with_context(|| format!("{shown}: cannot read"))?;
-    if format == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(&bytes) {
-        bail!("{shown}: truncated JPEG (no end-of-image marker after the last scan)");
-    }
     if format == Some(image::ImageFormat::Jpeg) {
+        if !jpeg_is_complete(&bytes) {
+            bail!("{shown}: truncated JPEG (no end-of-image marker after the last scan)");
+        }
         super::jpeg_scan::check(&bytes)
             .map_err(|e| anyhow::anyhow!("{shown}: truncated or corrupt JPEG: {e}"))?;
     }

@@ -274,7 +274,6 @@ pub fn higher_side(world: &worlds::World, x_m: f64, y_m: f64, heading_deg: f64) 
 /// Every behaviour of the six trials (`tracks[i]` is trial `i + 1`;
 /// `trial4_world` is the world trial 4 ran on).
 pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
-    let world = trial4_world;
     let mut out = Vec::new();
     if tracks.len() < 6 || tracks.iter().any(Track::is_empty) {
         return out;
@@ -336,7 +335,7 @@ pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
         threshold: ">= 1.5",
         n: t4.len(),
     });
-    let side = higher_side(world, t4.x_m[0], t4.y_m[0], t4.heading_deg[0]);
+    let side = higher_side(trial4_world, t4.x_m[0], t4.y_m[0], t4.heading_deg[0]);
     let h = t4.unwrapped_heading_deg();
     let first = h.iter().map(|x| x - h[0]).find(|d| d.abs() >= 10.0);
     let away = match first {
@@ -502,7 +501,7 @@ mod tests {
     /// "Rejoins the route" needs a run that moved and did not tip over, and
     /// the check on the U-turn's terrain needs a U-turn.
     #[test]
-    fn rejoining_needs_leaving_and_the_u_turn_terrain_needs_a_u_turn() {
+    fn rejoining_needs_a_run_that_moved_and_the_u_turn_terrain_needs_a_u_turn() {
         let world = worlds::World::new(worlds::WorldSpec::default()).expect("flat world");
         let on_route = track(&[0.0; 20], &[0.0; 20]);
         let mut away = on_route.clone();

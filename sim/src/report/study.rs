@@ -417,7 +417,9 @@ fn write_study(
     for (v, res) in variants.iter().zip(&results) {
         if accs(&truthful(res)).iter().all(|a| a.n == 0) {
             bail!(
-                "{}: study run {} = {} gave no slope estimates with ground truth                  (estimator `{}`, outcome `{}`, {} frames): the study needs a vision                  estimator on a run that sees textured ground",
+                "{}: study run {} = {} gave no slope estimates with ground truth \
+                 (estimator `{}`, outcome `{}`, {} frames): the study needs a vision \
+                 estimator on a run that sees textured ground",
                 v.scenario.path.display(),
                 v.factor,
                 v.value,

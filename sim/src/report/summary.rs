@@ -89,20 +89,6 @@ pub struct OverrideRecord {
 }
 
 impl Summary {
-    /// The summary as JSON, keys sorted.
-    pub fn to_json(&self) -> serde_json::Value {
-        serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
-    }
-
-    /// The text of `summary.json`: pretty JSON and a final newline.
-    pub fn to_pretty(&self) -> String {
-        let mut text = serde_json::to_string_pretty(&self.to_json()).unwrap_or_default();
-        text.push('\n');
-        text
-    }
-}
-
-impl Summary {
     /// A summary with every field `summary.json` can have (numbers zero,
     /// accuracy blocks empty, `final_pose` present): the field names a
     /// campaign's report may ask for, known before any run.
@@ -131,6 +117,18 @@ impl Summary {
             sim_time_s: 0.0,
             time_on_level_frac: 0.0,
         }
+    }
+
+    /// The summary as JSON, keys sorted.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
+    }
+
+    /// The text of `summary.json`: pretty JSON and a final newline.
+    pub fn to_pretty(&self) -> String {
+        let mut text = serde_json::to_string_pretty(&self.to_json()).unwrap_or_default();
+        text.push('\n');
+        text
     }
 }
 

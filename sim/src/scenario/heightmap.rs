@@ -11,6 +11,7 @@
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
+use image::ImageDecoder as _;
 
 use super::load::{finite, RawHeightmap};
 
@@ -61,28 +62,27 @@ pub(super) fn load_heightmap(
         })?;
     let nx = (size_m[0] / cell_m).round() as usize + 1;
     let ny = (size_m[1] / cell_m).round() as usize + 1;
-    // The size from the header first: an image of the wrong size is
-    // refused before it is decoded (the grid's size is bounded by the
-    // world's vertex limit, so the decoder's default memory limit holds it).
-    let (w, h) = image::ImageReader::open(&img_path)
-        .and_then(|r| r.with_guessed_format())
-        .ok()
-        .and_then(|r| r.into_dimensions().ok())
-        .map_or((0, 0), |(w, h)| (w as usize, h as usize));
-    if (w, h) != (0, 0) && (w != nx || h != ny) {
+    let cannot_decode = || {
+        format!(
+            "{}: `heightmap.path`: cannot decode {}",
+            f.display(),
+            img_path.display()
+        )
+    };
+    let decoder = reader.into_decoder().with_context(cannot_decode)?;
+    // The size from the header: an image of the wrong size is refused
+    // before it is decoded (the grid's size is bounded by the world's
+    // vertex limit, so the decoder's default memory limit holds it).
+    let (w, h) = decoder.dimensions();
+    let (w, h) = (w as usize, h as usize);
+    if w != nx || h != ny {
         bail!(
             "{}: `heightmap.path`: {} is {w}x{h} pixels but `size_m` / `cell_m` need {nx}x{ny} samples",
             f.display(),
             img_path.display()
         );
     }
-    let img = reader.decode().with_context(|| {
-        format!(
-            "{}: `heightmap.path`: cannot decode {}",
-            f.display(),
-            img_path.display()
-        )
-    })?;
+    let img = image::DynamicImage::from_decoder(decoder).with_context(cannot_decode)?;
     let gray = match img {
         image::DynamicImage::ImageLuma16(g) => g,
         other => bail!(
@@ -92,14 +92,6 @@ pub(super) fn load_heightmap(
             other.color()
         ),
     };
-    let (w, h) = (gray.width() as usize, gray.height() as usize);
-    if w != nx || h != ny {
-        bail!(
-            "{}: `heightmap.path`: {} is {w}x{h} pixels but `size_m` / `cell_m` need {nx}x{ny} samples",
-            f.display(),
-            img_path.display()
-        );
-    }
     let mut heights_m = vec![0.0; nx * ny];
     for iy in 0..ny {
         let row = ny - 1 - iy; // image row 0 is north (largest y)

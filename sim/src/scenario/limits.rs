@@ -11,6 +11,11 @@
 //!   is a typo, not an experiment;
 //! - `rover.speed_m_s` at most [`MAX_SPEED_M_S`] (a fast snowmobile is
 //!   ~30 m/s) and `rover.max_yaw_rate_deg_s` at most [`MAX_YAW_RATE_DEG_S`];
+//!   `rover.tip_roll_deg` and `rover.tip_pitch_deg` at most [`MAX_TIP_DEG`]
+//!   (beyond, the rover could never tip over); `rover.rut_width_m` and
+//!   `rover.track_m` at most [`MAX_RUT_M`] (the limits of a world's
+//!   `[[tracks]]`, which the rover's own ruts join); `drive.lookahead_m` at
+//!   most [`MAX_LOOKAHEAD_M`];
 //! - a camera that can see the ground: on level ground the lowest image row
 //!   must look below the horizon (`camera.pitch_down_deg` + half the vertical
 //!   field of view > 0) and the camera must not look past straight down;
@@ -37,6 +42,12 @@ pub const MAX_STEPS: f64 = 1e8;
 pub const MAX_SPEED_M_S: f64 = 50.0;
 /// Largest yaw rate limit, deg/s.
 pub const MAX_YAW_RATE_DEG_S: f64 = 720.0;
+/// Largest tip-over roll or pitch, degrees.
+pub const MAX_TIP_DEG: f64 = 90.0;
+/// Largest rut width and wheel track of the rover, metres.
+pub const MAX_RUT_M: f64 = 100.0;
+/// Largest look-ahead of the scripted drive, metres.
+pub const MAX_LOOKAHEAD_M: f64 = 100.0;
 /// Largest camera mount height, metres.
 pub const MAX_CAMERA_HEIGHT_M: f64 = 100.0;
 /// Largest pixel noise standard deviation, gray levels.
@@ -92,8 +103,30 @@ pub fn check(sc: &Scenario) -> Result<()> {
     // Upper bounds: key, value, largest allowed, what passing it means.
     let s = &sc.sensor;
     let noise = "the noise would swamp any attitude";
-    let bounds: [(&str, f64, f64, &str); 7] = [
+    let never_tips = "deg: the rover could never tip over";
+    let lookahead_m = sc.drive.as_ref().map_or(0.0, |d| d.lookahead_m);
+    let bounds: [(&str, f64, f64, &str); 12] = [
         ("rover.speed_m_s", sc.rover.speed_m_s, MAX_SPEED_M_S, "m/s"),
+        (
+            "rover.tip_roll_deg",
+            sc.rover.tip_roll_deg,
+            MAX_TIP_DEG,
+            never_tips,
+        ),
+        (
+            "rover.tip_pitch_deg",
+            sc.rover.tip_pitch_deg,
+            MAX_TIP_DEG,
+            never_tips,
+        ),
+        ("rover.rut_width_m", sc.rover.rut_width_m, MAX_RUT_M, "m"),
+        ("rover.track_m", sc.rover.track_m, MAX_RUT_M, "m"),
+        (
+            "drive.lookahead_m",
+            lookahead_m,
+            MAX_LOOKAHEAD_M,
+            "m: pure pursuit aims this far ahead",
+        ),
         (
             "rover.max_yaw_rate_deg_s",
             sc.rover.max_yaw_rate_deg_s,

@@ -69,9 +69,6 @@ struct RawDrive {
     lookahead_m: f64,
 }
 
-/// Largest `drive.lookahead_m`, metres.
-const MAX_LOOKAHEAD_M: f64 = 100.0;
-
 fn default_lookahead_m() -> f64 {
     2.0
 }
@@ -355,31 +352,9 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
     positive(f, "rover.yaw_accel_deg_s2", r.yaw_accel_deg_s2)?;
     positive(f, "rover.wheelbase_m", r.wheelbase_m)?;
     positive(f, "rover.track_m", r.track_m)?;
-    for (key, v) in [
-        ("rover.tip_roll_deg", r.tip_roll_deg),
-        ("rover.tip_pitch_deg", r.tip_pitch_deg),
-    ] {
-        if positive(f, key, v)? > 90.0 {
-            bail!(
-                "{}: `{key}` ({}) is above 90 deg: the rover could never tip over",
-                f.display(),
-                super::Shown(v)
-            );
-        }
-    }
-    // The ruts the rover leaves: the limits of a world's `[[tracks]]`.
-    for (key, v) in [
-        ("rover.rut_width_m", r.rut_width_m),
-        ("rover.track_m", r.track_m),
-    ] {
-        if positive(f, key, v)? > 100.0 {
-            bail!(
-                "{}: `{key}` ({}) is above 100 m",
-                f.display(),
-                super::Shown(v)
-            );
-        }
-    }
+    positive(f, "rover.tip_roll_deg", r.tip_roll_deg)?;
+    positive(f, "rover.tip_pitch_deg", r.tip_pitch_deg)?;
+    positive(f, "rover.rut_width_m", r.rut_width_m)?;
     if !(0.0..=1.0).contains(&finite(f, "rover.rut_darkness", r.rut_darkness)?) {
         bail!(
             "{}: `rover.rut_darkness` must be in [0, 1], got {}",
@@ -510,13 +485,6 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
                 finite(f, &format!("drive.waypoints_m[{i}]"), w[1])?;
             }
             positive(f, "drive.lookahead_m", d.lookahead_m)?;
-            if d.lookahead_m > MAX_LOOKAHEAD_M {
-                bail!(
-                    "{}: `drive.lookahead_m` ({:e}) is above {MAX_LOOKAHEAD_M} m (pure pursuit aims this far ahead)",
-                    f.display(),
-                    d.lookahead_m
-                );
-            }
             Some(DriveParams {
                 waypoints_m: d.waypoints_m,
                 lookahead_m: d.lookahead_m,
