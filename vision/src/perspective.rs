@@ -287,6 +287,52 @@ pub fn perspective_slope_known_stripe_forward_rad(
     )
 }
 
+/// A band line read as the trace of bands along a known direction `s`:
+/// the terrain's slope along `s` (see [`perspective_slope_along_stripe`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AlongStripe {
+    /// The slope γ along `s`, radians, + = rising along `s` (within the
+    /// search range [`PerspectiveParams::max_abs_slope_rad`]).
+    pub slope_rad: f64,
+    /// False where the reading is unreliable although it exists: near the
+    /// bands' vanishing point, or where an image-angle error is amplified
+    /// more than [`PerspectiveParams::max_angle_gain`] (the checks of
+    /// [`perspective_slope_known_stripe_rad`]).
+    pub reliable: bool,
+}
+
+/// The slope γ of the terrain ALONG the bands' own horizontal direction `s`
+/// (azimuth `stripe_azimuth_rad` from the horizontal forward, as in
+/// [`perspective_slope_known_stripe_rad`]), which is what a band's image
+/// line fixes on its own: a band on terrain with horizontal gradient `g`
+/// runs along `s + (g·s) z`, so with `tan γ = g·s`,
+/// `d(γ) ∝ cos γ · s + sin γ · z`, the closed form of the module doc with
+/// `a = Rᵀ s`, `b = Rᵀ z`. No assumption about the slope across the bands
+/// is made, so nothing leaks in; the slope across the view needs a second
+/// constraint (a second band family, see [`crate::crossed`], or an assumed
+/// slope ahead). `None` when the geometry is degenerate or |γ| exceeds the
+/// search range; bands along the view are not refused as such (their lines
+/// still tell `g·s`).
+pub fn perspective_slope_along_stripe(
+    cam: &CameraModel,
+    u_px: f64,
+    v_px: f64,
+    image_angle_rad: f64,
+    stripe_azimuth_rad: f64,
+    params: &PerspectiveParams,
+) -> Option<AlongStripe> {
+    if !stripe_azimuth_rad.is_finite() {
+        return None;
+    }
+    let s = cam.band_direction(stripe_azimuth_rad)?;
+    let solve = |gain| solve_slope_rad(cam, u_px, v_px, image_angle_rad, s, DVec3::Z, gain, params);
+    let slope_rad = solve(None)?;
+    Some(AlongStripe {
+        slope_rad,
+        reliable: solve(Some(params.max_angle_gain)).is_some(),
+    })
+}
+
 /// Solves `p cos α + q sin α = 0` for a band running along
 /// `cos α · a_world + sin α · b_world` seen at (u, v) with the given angle.
 /// With `max_gain`, also rejects pixels where an image-angle error is

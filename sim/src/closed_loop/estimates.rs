@@ -121,6 +121,40 @@ pub(super) fn estimate_rows(
     } else {
         0.0
     };
+    // With two known band families, every line's lateral slope from both
+    // (the slope ahead is then measured, not assumed).
+    let crossed: Option<Vec<Option<f64>>> = match (
+        sc.vision.striation_azimuth_deg,
+        sc.vision.second_striation_azimuth_deg,
+    ) {
+        (Some(az0), Some(az1)) => {
+            let lines: Vec<vision::crossed::FamilyLine> = est
+                .cells
+                .iter()
+                .filter(|c| c.row >= sc.vision.skip_top_rows)
+                .map(|c| vision::crossed::FamilyLine {
+                    row: c.row,
+                    col: c.col,
+                    u_px: c.u_px,
+                    v_px: c.v_px,
+                    angle_rad: c.angle_rad,
+                })
+                .collect();
+            Some(vision::crossed::crossed_slopes_rad(
+                &model,
+                &lines,
+                [
+                    az0.to_radians() - measured.heading_rad,
+                    az1.to_radians() - measured.heading_rad,
+                ],
+                vision::crossed::rover_plane_gradient(measured.roll_rad, measured.pitch_rad),
+                forward_slope_rad,
+                &pparams,
+                &vision::crossed::CrossedParams::default(),
+            ))
+        }
+        _ => None,
+    };
     let vanishing_world_az = vanishing_az
         .map(|a| (a + measured.heading_rad).rem_euclid(std::f64::consts::PI))
         .unwrap_or(f64::NAN);
@@ -128,7 +162,8 @@ pub(super) fn estimate_rows(
         .cells
         .iter()
         .filter(|c| c.row >= sc.vision.skip_top_rows)
-        .map(|c| {
+        .enumerate()
+        .map(|(i, c)| {
             let paper = vision::paper_slope_rad(c.angle_rad, measured.roll_rad);
             let persp = vision::perspective::perspective_slope_rad(
                 &model,
@@ -150,11 +185,14 @@ pub(super) fn estimate_rows(
                     &pparams,
                 )
             };
-            let bands = sc
-                .vision
-                .striation_azimuth_deg
-                .and_then(|az_deg| under_bands(az_deg.to_radians() - measured.heading_rad))
-                .unwrap_or(f64::NAN);
+            let bands = match &crossed {
+                Some(slopes) => slopes[i],
+                None => sc
+                    .vision
+                    .striation_azimuth_deg
+                    .and_then(|az_deg| under_bands(az_deg.to_radians() - measured.heading_rad)),
+            }
+            .unwrap_or(f64::NAN);
             let vanishing = vanishing_az.and_then(under_bands).unwrap_or(f64::NAN);
             let t = Instant::now();
             let (truth_rad, range_m) = truth

@@ -434,6 +434,24 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
             f.display()
         );
     }
+    if let Some(az2) = v.second_striation_azimuth_deg {
+        finite(f, "vision.second_striation_azimuth_deg", az2)?;
+        let Some(az) = v.striation_azimuth_deg else {
+            bail!(
+                "{}: `vision.second_striation_azimuth_deg` needs `vision.striation_azimuth_deg`",
+                f.display()
+            );
+        };
+        let apart = (az2 - az).rem_euclid(180.0);
+        if apart.min(180.0 - apart) < 20.0 {
+            bail!(
+                "{}: `vision.second_striation_azimuth_deg` must be at least 20 degrees from `vision.striation_azimuth_deg` (mod 180), got {} and {}",
+                f.display(),
+                super::Shown(az2),
+                super::Shown(az)
+            );
+        }
+    }
     if v.vanishing_window_frames == 0 || v.vanishing_window_frames > 1000 {
         bail!(
             "{}: `vision.vanishing_window_frames` must be in 1..=1000, got {}",
@@ -705,6 +723,24 @@ mod tests {
             SC,
         );
         assert!(e.contains("nope.png"), "{e}");
+        let e = err_of(
+            WORLD,
+            &format!("{SC}[vision]\nsecond_striation_azimuth_deg = 0.0\n"),
+        );
+        assert!(
+            e.contains("s.toml") && e.contains("needs `vision.striation_azimuth_deg`"),
+            "{e}"
+        );
+        let e = err_of(
+            WORLD,
+            &format!("{SC}[vision]\nstriation_azimuth_deg = 90.0\nsecond_striation_azimuth_deg = 265.0\n"),
+        );
+        assert!(
+            e.contains("s.toml")
+                && e.contains("vision.second_striation_azimuth_deg")
+                && e.contains("at least 20 degrees"),
+            "{e}"
+        );
         let e = err_of(WORLD, &format!("{SC}[vision]\nestimator = \"bands\"\n"));
         assert!(
             e.contains("s.toml") && e.contains("vision.striation_azimuth_deg"),

@@ -367,6 +367,14 @@ pub struct VisionConfig {
     /// of assuming the bands run across the view; `None` (the default): no
     /// `bands` estimates.
     pub striation_azimuth_deg: Option<f64>,
+    /// Known world azimuth of a second band family, degrees counter-clockwise
+    /// from east (old sastrugi crossing the new ones; the world's
+    /// `texture.second_stripe_direction_deg`). With it the `bands` estimator
+    /// reads each line as one of the two families and solves the terrain's
+    /// whole gradient from both (`vision::crossed`), instead of assuming the
+    /// slope ahead; at least 20° from `striation_azimuth_deg` (mod 180°).
+    /// `None` (the default): one family.
+    pub second_striation_azimuth_deg: Option<f64>,
     /// Frames over which the `vanishing` estimator fuses its fitted band
     /// azimuth, carried between frames by the measured heading (1 = each
     /// frame on its own).
@@ -412,6 +420,7 @@ impl Default for VisionConfig {
             min_confidence: Some(0.5),
             skip_top_rows: 1,
             striation_azimuth_deg: None,
+            second_striation_azimuth_deg: None,
             vanishing_window_frames: 5,
             neighbour_threshold: vision::ConsistencyParams::default().threshold,
             neighbour_noise_deg: vision::ConsistencyParams::default().noise_rad.to_degrees(),
