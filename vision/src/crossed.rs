@@ -22,16 +22,20 @@
 //! components of `g`:
 //!
 //! 1. **Family.** Each line is read as each family (γ₀, γ₁) and given the
-//!    family whose reading is nearer to what the rover's own plane predicts
-//!    there (`atan(g_rover·s)`): a line of the other family usually needs a
-//!    slope far from the rover's to look like this one. A line is dropped
-//!    when its two readings are within `ambiguity_margin_rad` of each other
-//!    in that sense (the two families' images run nearly together there),
-//!    when the nearer one is more than `max_prior_deviation_rad` off, or
-//!    when the chosen reading is unreliable (near that family's vanishing
-//!    point, [`AlongStripe::reliable`]). The rule fails where the rover's
-//!    plane is a poor guess at the ground in view (the rover on a flank,
-//!    looking at level ground): the line is then given the wrong family.
+//!    family whose reading is nearer to what a prior plane predicts there
+//!    (`atan(g_prior·s)`): a line of the other family usually needs a slope
+//!    far from the prior's to look like this one. The prior is level ground
+//!    or the rover's own plane, whichever has more lines within
+//!    `prior_radius` cells with a reading within `prior_tolerance_rad` of
+//!    its prediction (a rover on a flank may look at level ground, or at the
+//!    flank it stands on; the `vanishing` estimator chooses between the same
+//!    two planes). A line is dropped when its two readings are within
+//!    `ambiguity_margin_rad` of each other in that sense (the two families'
+//!    images run nearly together there), when the nearer one is more than
+//!    `max_prior_deviation_rad` off, or when the chosen reading is
+//!    unreliable (near that family's vanishing point,
+//!    [`AlongStripe::reliable`]). Where neither plane is a fair guess at
+//!    the ground in view, lines are given the wrong family.
 //! 2. **Gradient.** For a line of family X, the other family's `tan γ` is
 //!    the median over the lines of that family within `neighbour_radius`
 //!    grid cells (Chebyshev distance, nearest ring first); `g` solves the
@@ -79,17 +83,24 @@ pub struct CrossedParams {
     /// other family are looked for, nearest ring first (default 2).
     pub neighbour_radius: usize,
     /// A line whose two readings are within this of each other in their
-    /// distance from the rover plane's prediction is dropped as ambiguous,
+    /// distance from the prior plane's prediction is dropped as ambiguous,
     /// radians (default 10°; at 2° one line in twelve of a one-family world
     /// was taken for the other family).
     pub ambiguity_margin_rad: f64,
     /// A line is given a family only when its reading as that family is
-    /// within this of the rover plane's prediction, radians (default 15°).
+    /// within this of the prior plane's prediction, radians (default 15°).
     pub max_prior_deviation_rad: f64,
     /// Smallest angle between the two families (mod π) for which the 2 × 2
     /// system is solved, radians (default 20°); closer families are treated
     /// as one (the one-family estimator of the first).
     pub min_family_angle_rad: f64,
+    /// The prior plane of a line is level ground or the rover's own plane,
+    /// whichever has more lines within `prior_radius` cells (Chebyshev) with
+    /// a reading within this of its prediction, radians (default 2°).
+    pub prior_tolerance_rad: f64,
+    /// See `prior_tolerance_rad` (default 1: the 3 × 3 cells around the
+    /// line).
+    pub prior_radius: usize,
 }
 
 impl Default for CrossedParams {
@@ -99,6 +110,8 @@ impl Default for CrossedParams {
             ambiguity_margin_rad: 10f64.to_radians(),
             max_prior_deviation_rad: 15f64.to_radians(),
             min_family_angle_rad: 20f64.to_radians(),
+            prior_tolerance_rad: 2f64.to_radians(),
+            prior_radius: 1,
         }
     }
 }
@@ -152,31 +165,62 @@ pub fn crossed_slopes_rad(
     if det.is_nan() || det.abs() < params.min_family_angle_rad.sin() {
         return lines.iter().map(one_family).collect();
     }
-    // Step 1: each line's family and its tan γ along that family.
-    let assigned: Vec<Option<(usize, f64)>> = lines
+    // Every line read as each family.
+    let readings: Vec<[Option<AlongStripe>; 2]> = lines
         .iter()
         .map(|l| {
-            // The line read as family k, and how far that reading is from
-            // the rover plane's prediction.
-            let read = |k: usize| {
-                let r = perspective_slope_along_stripe(
+            [0, 1].map(|k| {
+                perspective_slope_along_stripe(
                     cam,
                     l.u_px,
                     l.v_px,
                     l.angle_rad,
                     azimuths_rad[k],
                     pparams,
-                )?;
-                Some((r, (r.slope_rad - rover_gradient.dot(s[k]).atan()).abs()))
+                )
+            })
+        })
+        .collect();
+    // Step 1: per line, the prior plane (level or the rover's) that
+    // explains more lines around it; then the line's family and its tan γ
+    // along that family.
+    let fits = |j: usize, g: DVec3| {
+        (0..2).any(|k| {
+            readings[j][k].is_some_and(|r| {
+                (r.slope_rad - g.dot(s[k]).atan()).abs() <= params.prior_tolerance_rad
+            })
+        })
+    };
+    let assigned: Vec<Option<(usize, f64)>> = readings
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let l = &lines[i];
+            let count = |g: DVec3| {
+                (0..lines.len())
+                    .filter(|&j| {
+                        let m = &lines[j];
+                        m.row.abs_diff(l.row).max(m.col.abs_diff(l.col)) <= params.prior_radius
+                            && fits(j, g)
+                    })
+                    .count()
             };
-            let e = |r: Option<(AlongStripe, f64)>| r.map_or(f64::INFINITY, |(_, e)| e);
-            let (r0, r1) = (read(0), read(1));
-            let (x, e_x, e_y) = if e(r0) <= e(r1) {
-                (0, e(r0), e(r1))
+            let prior = if count(DVec3::ZERO) > count(rover_gradient) {
+                DVec3::ZERO
             } else {
-                (1, e(r1), e(r0))
+                rover_gradient
             };
-            let (r, _) = [r0, r1][x]?;
+            let e = |k: usize| {
+                r[k].map_or(f64::INFINITY, |r| {
+                    (r.slope_rad - prior.dot(s[k]).atan()).abs()
+                })
+            };
+            let (x, e_x, e_y) = if e(0) <= e(1) {
+                (0, e(0), e(1))
+            } else {
+                (1, e(1), e(0))
+            };
+            let r = r[x]?;
             (r.reliable
                 && e_x <= params.max_prior_deviation_rad
                 && e_y - e_x >= params.ambiguity_margin_rad)
@@ -373,6 +417,33 @@ mod tests {
         for a in got {
             assert!((a.to_degrees() - 10.0).abs() < 1e-6, "{}", a.to_degrees());
         }
+    }
+
+    #[test]
+    fn a_rover_on_a_flank_looking_at_level_ground_takes_the_level_prior() {
+        let cam = cam();
+        let (f_h, r_h) = cam.horizontal_axes().unwrap();
+        let az = [110f64.to_radians(), 20f64.to_radians()];
+        let lines = lines_on_plane(&cam, az, DVec3::ZERO);
+        let rover = 14f64.to_radians().tan() * f_h - 12f64.to_radians().tan() * r_h;
+        let out = crossed_slopes_rad(
+            &cam,
+            &lines,
+            az,
+            rover,
+            0.0,
+            &PerspectiveParams::default(),
+            &CrossedParams::default(),
+        );
+        let got: Vec<f64> = out.iter().flatten().copied().collect();
+        let exact = got.iter().filter(|a| a.abs() < 1e-6).count();
+        assert!(
+            got.len() >= 24 && exact * 10 >= got.len() * 9,
+            "{exact} of {} exact of {} lines: {:?}",
+            got.len(),
+            lines.len(),
+            got.iter().map(|a| a.to_degrees()).collect::<Vec<_>>()
+        );
     }
 
     #[test]
