@@ -27,7 +27,8 @@
 //!    far from the prior's to look like this one. The prior is level ground
 //!    or the rover's own plane, whichever has more lines within
 //!    `prior_radius` cells with a reading within `prior_tolerance_rad` of
-//!    its prediction (a rover on a flank may look at level ground, or at the
+//!    its prediction, a tie going to the rover's plane (a rover on a flank
+//!    may look at level ground, or at the
 //!    flank it stands on; the `vanishing` estimator chooses between the same
 //!    two planes). A line is dropped when its two readings are within
 //!    `ambiguity_margin_rad` of each other in that sense (the two families'
@@ -60,6 +61,7 @@ use crate::perspective::{
     CameraModel, PerspectiveParams,
 };
 use glam::{DMat3, DVec3};
+use std::f64::consts::FRAC_PI_2;
 
 /// One cell's line, as the estimator measured it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,8 +97,10 @@ pub struct CrossedParams {
     /// as one (the one-family estimator of the first).
     pub min_family_angle_rad: f64,
     /// The prior plane of a line is level ground or the rover's own plane,
-    /// whichever has more lines within `prior_radius` cells (Chebyshev) with
-    /// a reading within this of its prediction, radians (default 2°).
+    /// whichever has more lines within `prior_radius` cells (Chebyshev; the
+    /// line itself included) with a reading, reliable or not, within this
+    /// of its prediction, radians (default 2°); a tie goes to the rover's
+    /// plane.
     pub prior_tolerance_rad: f64,
     /// See `prior_tolerance_rad` (default 1: the 3 × 3 cells around the
     /// line).
@@ -132,7 +136,8 @@ pub fn rover_plane_gradient(roll_rad: f64, pitch_rad: f64) -> DVec3 {
 /// The lateral slope of every line (see the module doc), in the order of
 /// `lines`. `azimuths_rad` are the two families' azimuths from the measured
 /// heading; `rover_gradient` is [`rover_plane_gradient`] of the measured
-/// attitude; `forward_slope_rad` is the slope ahead assumed by the fallback.
+/// attitude (a non-finite one counts as level); `forward_slope_rad` is the
+/// slope ahead assumed by the fallback.
 pub fn crossed_slopes_rad(
     cam: &CameraModel,
     lines: &[FamilyLine],
@@ -162,7 +167,9 @@ pub fn crossed_slopes_rad(
     };
     let s = [s0, s1];
     let det = s0.x * s1.y - s0.y * s1.x;
-    if det.is_nan() || det.abs() < params.min_family_angle_rad.sin() {
+    // (A hair below the limit, so that families exactly at it, which the
+    // caller may have checked in degrees, are not refused by rounding.)
+    if det.is_nan() || det.abs() < params.min_family_angle_rad.min(FRAC_PI_2).sin() - 1e-9 {
         return lines.iter().map(one_family).collect();
     }
     // Every line read as each family.
@@ -184,28 +191,42 @@ pub fn crossed_slopes_rad(
     // Step 1: per line, the prior plane (level or the rover's) that
     // explains more lines around it; then the line's family and its tan γ
     // along that family.
-    let fits = |j: usize, g: DVec3| {
-        (0..2).any(|k| {
-            readings[j][k].is_some_and(|r| {
-                (r.slope_rad - g.dot(s[k]).atan()).abs() <= params.prior_tolerance_rad
-            })
-        })
+    // Which lines (any reading, reliable or not) fit each prior plane.
+    let rover_gradient = if rover_gradient.is_finite() {
+        rover_gradient
+    } else {
+        DVec3::ZERO
     };
+    let fits = |g: DVec3| -> Vec<bool> {
+        readings
+            .iter()
+            .map(|r| {
+                (0..2).any(|k| {
+                    r[k].is_some_and(|r| {
+                        (r.slope_rad - g.dot(s[k]).atan()).abs() <= params.prior_tolerance_rad
+                    })
+                })
+            })
+            .collect()
+    };
+    let (fits_level, fits_rover) = (fits(DVec3::ZERO), fits(rover_gradient));
     let assigned: Vec<Option<(usize, f64)>> = readings
         .iter()
         .enumerate()
         .map(|(i, r)| {
             let l = &lines[i];
-            let count = |g: DVec3| {
+            // The line itself and its neighbours within `prior_radius`.
+            let count = |fit: &[bool]| {
                 (0..lines.len())
                     .filter(|&j| {
                         let m = &lines[j];
                         m.row.abs_diff(l.row).max(m.col.abs_diff(l.col)) <= params.prior_radius
-                            && fits(j, g)
+                            && fit[j]
                     })
                     .count()
             };
-            let prior = if count(DVec3::ZERO) > count(rover_gradient) {
+            // A tie goes to the rover's plane.
+            let prior = if count(&fits_level) > count(&fits_rover) {
                 DVec3::ZERO
             } else {
                 rover_gradient
@@ -290,10 +311,10 @@ mod tests {
         let a = (-dv).atan2(du);
         // mod π into (-π/2, π/2]
         let mut a = a;
-        while a > std::f64::consts::FRAC_PI_2 {
+        while a > FRAC_PI_2 {
             a -= std::f64::consts::PI;
         }
-        while a <= -std::f64::consts::FRAC_PI_2 {
+        while a <= -FRAC_PI_2 {
             a += std::f64::consts::PI;
         }
         a
@@ -460,16 +481,74 @@ mod tests {
     fn parallel_families_fall_back_to_one() {
         let cam = cam();
         let az = [100f64.to_radians(), 95f64.to_radians()];
-        let lines = lines_on_plane(&cam, az, DVec3::ZERO);
-        let out = crossed_slopes_rad(
-            &cam,
-            &lines,
-            az,
-            DVec3::ZERO,
-            0.0,
-            &PerspectiveParams::default(),
-            &CrossedParams::default(),
-        );
+        let (f_h, r_h) = cam.horizontal_axes().unwrap();
+        let g = 6f64.to_radians().tan() * r_h + 4f64.to_radians().tan() * f_h;
+        let lines = lines_on_plane(&cam, az, g);
+        let pp = PerspectiveParams::default();
+        let out = crossed_slopes_rad(&cam, &lines, az, g, 0.03, &pp, &CrossedParams::default());
         assert_eq!(out.len(), lines.len());
+        let mut some = 0;
+        for (l, a) in lines.iter().zip(&out) {
+            let one = perspective_slope_known_stripe_forward_rad(
+                &cam,
+                l.u_px,
+                l.v_px,
+                l.angle_rad,
+                az[0],
+                0.03,
+                &pp,
+            );
+            assert_eq!(*a, one, "row {} col {}", l.row, l.col);
+            some += usize::from(a.is_some());
+        }
+        assert!(some >= 16, "{some} of {}", lines.len());
+    }
+
+    #[test]
+    fn a_rolled_and_pitched_rover_on_its_own_plane() {
+        // The camera and the prior both from the measured attitude; lines on
+        // the plane the rover stands on, bands 35-60° from across the view.
+        let mut checked = 0;
+        for (roll_deg, pitch_deg) in [(8.0f64, -6.0f64), (-10.0, 9.0), (5.0, 12.0)] {
+            let (roll, pitch) = (roll_deg.to_radians(), pitch_deg.to_radians());
+            let cam = CameraModel::from_attitude(
+                554.0,
+                554.0,
+                320.0,
+                240.0,
+                11f64.to_radians(),
+                roll,
+                pitch,
+            );
+            let g = rover_plane_gradient(roll, pitch);
+            let (f_h, r_h) = cam.horizontal_axes().unwrap();
+            let want = g.dot(r_h).atan();
+            // The fallback's slope ahead, as the rover's plane has it.
+            let ahead = g.dot(f_h).atan();
+            for az0_deg in [35.0f64, -60.0] {
+                let az = [(90.0 + az0_deg).to_radians(), az0_deg.to_radians()];
+                let lines = lines_on_plane(&cam, az, g);
+                let out = crossed_slopes_rad(
+                    &cam,
+                    &lines,
+                    az,
+                    g,
+                    ahead,
+                    &PerspectiveParams::default(),
+                    &CrossedParams::default(),
+                );
+                let got: Vec<f64> = out.iter().flatten().copied().collect();
+                let exact = got.iter().filter(|a| (**a - want).abs() < 1e-6).count();
+                assert!(
+                    got.len() >= 12 && exact * 10 >= got.len() * 9,
+                    "roll {roll_deg} pitch {pitch_deg} bands {az0_deg}: {exact} of {} within 1e-6 of {}°: {:?}",
+                    got.len(),
+                    want.to_degrees(),
+                    got.iter().map(|a| a.to_degrees()).collect::<Vec<_>>()
+                );
+                checked += exact;
+            }
+        }
+        assert!(checked >= 80, "{checked}");
     }
 }

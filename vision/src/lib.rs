@@ -29,7 +29,8 @@
 //! leave the mask. [`estimate`] is `estimate_with` without cues. [`overlay`] draws results (Fig. 2b, 2e), [`synth`] makes synthetic
 //! striated test frames with known angles, [`slope`] converts image angles to
 //! terrain slopes, [`perspective`] and [`vanishing`] do so with the camera's
-//! geometry, [`crossed`] with two band families of known azimuths, and [`consistency`] drops the slopes of a frame that break from
+//! geometry, [`crossed`] with two band families of known azimuths, and
+//! [`consistency`] drops the slopes of a frame that break from
 //! their neighbours' (the median test on the grid of slopes).
 //!
 //! ```

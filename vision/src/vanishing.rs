@@ -66,8 +66,11 @@
 //! by one hillside), and the rest are averaged with inverse-variance
 //! weights. Without fits in the window there is no azimuth.
 //!
-//! Does not: handle two band families or strongly curved bands (one
-//! vanishing point is assumed), ground that curves away from both level and
+//! Two band families ([`fit_two_band_azimuths_level_or_rover_plane`]): a
+//! second vanishing point is fitted on the lines the first leaves
+//! unexplained; there is no fusion over frames for it.
+//!
+//! Does not: handle more than two band families or strongly curved bands, ground that curves away from both level and
 //! the rover's plane across the view (a dome seen from its flank: the
 //! better premise still fits only part of it), use the terrain, or estimate slopes (that is
 //! `perspective_slope_known_stripe_rad`, with the fitted azimuth).
@@ -494,21 +497,86 @@ pub fn fit_band_azimuth_level_or_rover_plane(
     params: &VanishingParams,
 ) -> Option<AzimuthFit> {
     let on_level = fit_band_azimuth(level, lines, params);
-    let on_plane = fit_band_azimuth(ground, lines, params).and_then(|f| {
-        let attitude = level.world_from_camera * ground.world_from_camera.transpose();
-        let t = attitude * ground.band_direction(f.azimuth_rad)?;
-        let (f_h, r_h) = level.horizontal_axes()?;
-        let az = (-t.dot(r_h)).atan2(t.dot(f_h));
-        az.is_finite().then(|| AzimuthFit {
-            azimuth_rad: wrap_pi(az),
-            ..f
-        })
-    });
+    let on_plane = fit_band_azimuth(ground, lines, params).and_then(|f| to_level(level, ground, f));
     match (on_level, on_plane) {
         (Some(l), Some(g)) if g.inliers > l.inliers => Some(g),
         (None, g) => g,
         (l, _) => l,
     }
+}
+
+/// A fit made on `ground`'s horizon, as an azimuth relative to `level`'s
+/// horizontal forward (see [`fit_band_azimuth_level_or_rover_plane`]).
+fn to_level(level: &CameraModel, ground: &CameraModel, f: AzimuthFit) -> Option<AzimuthFit> {
+    let attitude = level.world_from_camera * ground.world_from_camera.transpose();
+    let t = attitude * ground.band_direction(f.azimuth_rad)?;
+    let (f_h, r_h) = level.horizontal_axes()?;
+    let az = (-t.dot(r_h)).atan2(t.dot(f_h));
+    az.is_finite().then(|| AzimuthFit {
+        azimuth_rad: wrap_pi(az),
+        ..f
+    })
+}
+
+/// Two band families (old and new sastrugi): the first family's azimuth as
+/// [`fit_band_azimuth`] finds it, then a second fit on the lines that the
+/// first does not explain (angular residual at or above
+/// `inlier_tol_rad`), kept when it lies at least `min_separation_rad` from
+/// the first (mod π) and meets the same tests on those lines (sequential
+/// RANSAC, as for several vanishing points: e.g. J.-P. Tardif, "Non-iterative
+/// approach for fast and accurate vanishing point detection", ICCV 2009,
+/// which discusses its limits). Under both premises of
+/// [`fit_band_azimuth_level_or_rover_plane`]; the premise whose two fits
+/// have more inlying lines wins (a tie goes to level ground). Output in
+/// `level`'s frame, `[first, second]`; the second is `None` when only one
+/// family is found, both are `None` when none is.
+pub fn fit_two_band_azimuths_level_or_rover_plane(
+    level: &CameraModel,
+    ground: &CameraModel,
+    lines: &[BandLine],
+    min_separation_rad: f64,
+    params: &VanishingParams,
+) -> [Option<AzimuthFit>; 2] {
+    let two = |cam: &CameraModel| {
+        let Some(first) = fit_band_azimuth(cam, lines, params) else {
+            return [None, None];
+        };
+        let rest = lines_off_azimuth(cam, lines, first.azimuth_rad, params);
+        let second = fit_band_azimuth(cam, &rest, params)
+            .filter(|f| wrap_half(f.azimuth_rad - first.azimuth_rad).abs() >= min_separation_rad);
+        [Some(first), second]
+    };
+    let inliers =
+        |f: &[Option<AzimuthFit>; 2]| f.iter().flatten().map(|f| f.inliers).sum::<usize>();
+    let on_level = two(level);
+    let on_plane = two(ground).map(|f| f.and_then(|f| to_level(level, ground, f)));
+    if on_plane[0].is_some() && inliers(&on_plane) > inliers(&on_level) {
+        on_plane
+    } else {
+        on_level
+    }
+}
+
+/// The lines below the horizon whose angular residual at azimuth `psi`
+/// (relative to `cam`'s horizontal forward) is at least `inlier_tol_rad`.
+fn lines_off_azimuth(
+    cam: &CameraModel,
+    lines: &[BandLine],
+    psi: f64,
+    params: &VanishingParams,
+) -> Vec<BandLine> {
+    let (s, c) = psi.sin_cos();
+    let sin_tol = params.inlier_tol_rad.sin();
+    lines
+        .iter()
+        .filter(|l| {
+            coefficients(cam, std::slice::from_ref(l), params)
+                .first()
+                .and_then(|k| k.residual(c, s))
+                .is_some_and(|(x, _)| x.abs() >= sin_tol)
+        })
+        .copied()
+        .collect()
 }
 
 /// The image point where bands of relative azimuth `azimuth_rad` vanish on
@@ -619,6 +687,58 @@ mod tests {
             }
         }
         assert_eq!(n, 21);
+    }
+
+    #[test]
+    fn two_families_give_two_vanishing_points_and_one_gives_one() {
+        let params = VanishingParams::default();
+        let sep = 20f64.to_radians();
+        let mut n = 0;
+        for (roll, pitch) in [(0.0, 0.0), (6.0, -4.0)] {
+            let c = cam(roll, pitch);
+            let rover_plane = cam(0.0, 0.0);
+            for (a_deg, b_deg) in [(90.0f64, 45.0f64), (110.0, 20.0), (60.0, 150.0)] {
+                let (a, b) = (a_deg.to_radians(), b_deg.to_radians());
+                // Checkerboard of the two families over the grid.
+                let la = lines(&c, a, |_, _| 0.0);
+                let lb = lines(&c, b, |_, _| 0.0);
+                let mixed: Vec<BandLine> = la
+                    .iter()
+                    .zip(&lb)
+                    .enumerate()
+                    .map(|(i, (x, y))| if i % 2 == 0 { *x } else { *y })
+                    .collect();
+                let [first, second] = fit_two_band_azimuths_level_or_rover_plane(
+                    &c,
+                    &rover_plane,
+                    &mixed,
+                    sep,
+                    &params,
+                );
+                let (first, second) = (first.expect("first"), second.expect("second"));
+                let found = [first.azimuth_rad, second.azimuth_rad];
+                // Within 0.05°: where the other family's image runs within
+                // the inlier tolerance of a band's, it pulls the refit a
+                // little.
+                for want in [a, b] {
+                    assert!(
+                        found
+                            .iter()
+                            .any(|f| wrap_half(f - want).abs() < 0.05f64.to_radians()),
+                        "roll {roll} pitch {pitch} families {a_deg}/{b_deg}: found {:?}",
+                        found.map(f64::to_degrees)
+                    );
+                }
+                // One family alone: no second vanishing point.
+                let [one, none] =
+                    fit_two_band_azimuths_level_or_rover_plane(&c, &rover_plane, &la, sep, &params);
+                let one = one.expect("one");
+                assert!(wrap_half(one.azimuth_rad - a).abs() < 1e-6, "{one:?}");
+                assert!(none.is_none(), "{none:?}");
+                n += 1;
+            }
+        }
+        assert_eq!(n, 6);
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! From a frame's cell lines to slopes, for every estimator at once: the
 //! paper's (image angle minus measured roll), the perspective-corrected one,
-//! the known-bands one and the vanishing-point one, each estimate with its
+//! the known-bands one and the vanishing-point one (each with one band
+//! family, or with two: `vision::crossed`), each estimate with its
 //! ground truth; and the `truth` estimator's rows (privileged perception:
 //! the parry ground truth at every cell centre). Also the controller's input
 //! grid from a frame's rows, and the vision parameters of a scenario.
@@ -107,13 +108,34 @@ pub(super) fn estimate_rows(
             ..*measured
         },
     );
-    let fit = vision::vanishing::fit_band_azimuth_level_or_rover_plane(
-        &model,
-        &rover_plane,
-        &lines,
-        &vision::vanishing::VanishingParams::default(),
-    );
-    let vanishing_az = tracker.update(fit.as_ref(), measured.heading_rad);
+    let vparams = vision::vanishing::VanishingParams::default();
+    // With two families, both vanishing points per frame (no fusion over
+    // frames); the first family alone when the frame shows one.
+    let (fit, second_az) = if sc.vision.vanishing_families == 2 {
+        let [first, second] = vision::vanishing::fit_two_band_azimuths_level_or_rover_plane(
+            &model,
+            &rover_plane,
+            &lines,
+            vision::crossed::CrossedParams::default().min_family_angle_rad,
+            &vparams,
+        );
+        (first, second.map(|f| f.azimuth_rad))
+    } else {
+        (
+            vision::vanishing::fit_band_azimuth_level_or_rover_plane(
+                &model,
+                &rover_plane,
+                &lines,
+                &vparams,
+            ),
+            None,
+        )
+    };
+    let vanishing_az = if sc.vision.vanishing_families == 2 {
+        fit.map(|f| f.azimuth_rad)
+    } else {
+        tracker.update(fit.as_ref(), measured.heading_rad)
+    };
     // The slope along the heading that the band estimators assume (their
     // lines cannot tell it): the rover's own, nose up = rising ahead.
     let forward_slope_rad = if sc.vision.forward_slope_from_pitch {
@@ -121,40 +143,45 @@ pub(super) fn estimate_rows(
     } else {
         0.0
     };
-    // With two known band families, every line's lateral slope from both
-    // (the slope ahead is then measured, not assumed).
+    // With two band families, every line's lateral slope from both (the
+    // slope ahead is then measured, not assumed); azimuths relative to the
+    // heading.
+    let family_lines: Vec<vision::crossed::FamilyLine> = est
+        .cells
+        .iter()
+        .filter(|c| c.row >= sc.vision.skip_top_rows)
+        .map(|c| vision::crossed::FamilyLine {
+            row: c.row,
+            col: c.col,
+            u_px: c.u_px,
+            v_px: c.v_px,
+            angle_rad: c.angle_rad,
+        })
+        .collect();
+    let two_families = |azimuths_rad: [f64; 2]| {
+        vision::crossed::crossed_slopes_rad(
+            &model,
+            &family_lines,
+            azimuths_rad,
+            vision::crossed::rover_plane_gradient(measured.roll_rad, measured.pitch_rad),
+            forward_slope_rad,
+            &pparams,
+            &vision::crossed::CrossedParams::default(),
+        )
+    };
     let crossed: Option<Vec<Option<f64>>> = match (
         sc.vision.striation_azimuth_deg,
         sc.vision.second_striation_azimuth_deg,
     ) {
-        (Some(az0), Some(az1)) => {
-            let lines: Vec<vision::crossed::FamilyLine> = est
-                .cells
-                .iter()
-                .filter(|c| c.row >= sc.vision.skip_top_rows)
-                .map(|c| vision::crossed::FamilyLine {
-                    row: c.row,
-                    col: c.col,
-                    u_px: c.u_px,
-                    v_px: c.v_px,
-                    angle_rad: c.angle_rad,
-                })
-                .collect();
-            Some(vision::crossed::crossed_slopes_rad(
-                &model,
-                &lines,
-                [
-                    az0.to_radians() - measured.heading_rad,
-                    az1.to_radians() - measured.heading_rad,
-                ],
-                vision::crossed::rover_plane_gradient(measured.roll_rad, measured.pitch_rad),
-                forward_slope_rad,
-                &pparams,
-                &vision::crossed::CrossedParams::default(),
-            ))
-        }
+        (Some(az0), Some(az1)) => Some(two_families([
+            az0.to_radians() - measured.heading_rad,
+            az1.to_radians() - measured.heading_rad,
+        ])),
         _ => None,
     };
+    let vanishing_crossed: Option<Vec<Option<f64>>> = vanishing_az
+        .zip(second_az)
+        .map(|(a, b)| two_families([a, b]));
     let vanishing_world_az = vanishing_az
         .map(|a| (a + measured.heading_rad).rem_euclid(std::f64::consts::PI))
         .unwrap_or(f64::NAN);
@@ -193,7 +220,11 @@ pub(super) fn estimate_rows(
                     .and_then(|az_deg| under_bands(az_deg.to_radians() - measured.heading_rad)),
             }
             .unwrap_or(f64::NAN);
-            let vanishing = vanishing_az.and_then(under_bands).unwrap_or(f64::NAN);
+            let vanishing = match &vanishing_crossed {
+                Some(slopes) => slopes[i],
+                None => vanishing_az.and_then(under_bands),
+            }
+            .unwrap_or(f64::NAN);
             let t = Instant::now();
             let (truth_rad, range_m) = truth
                 .slope_at_pixel(camera, c.u_px, c.v_px)

@@ -443,14 +443,25 @@ pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenari
             );
         };
         let apart = (az2 - az).rem_euclid(180.0);
-        if apart.min(180.0 - apart) < 20.0 {
+        let min_deg = vision::crossed::CrossedParams::default()
+            .min_family_angle_rad
+            .to_degrees();
+        if apart.min(180.0 - apart) < min_deg {
             bail!(
-                "{}: `vision.second_striation_azimuth_deg` must be at least 20 degrees from `vision.striation_azimuth_deg` (mod 180), got {} and {}",
+                "{}: `vision.second_striation_azimuth_deg` must be at least {} degrees from `vision.striation_azimuth_deg` (mod 180), got {} and {}",
                 f.display(),
+                super::Shown(min_deg),
                 super::Shown(az2),
                 super::Shown(az)
             );
         }
+    }
+    if !(1..=2).contains(&v.vanishing_families) {
+        bail!(
+            "{}: `vision.vanishing_families` must be 1 or 2, got {}",
+            f.display(),
+            v.vanishing_families
+        );
     }
     if v.vanishing_window_frames == 0 || v.vanishing_window_frames > 1000 {
         bail!(

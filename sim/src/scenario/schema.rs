@@ -371,10 +371,18 @@ pub struct VisionConfig {
     /// from east (old sastrugi crossing the new ones; the world's
     /// `texture.second_stripe_direction_deg`). With it the `bands` estimator
     /// reads each line as one of the two families and solves the terrain's
-    /// whole gradient from both (`vision::crossed`), instead of assuming the
-    /// slope ahead; at least 20° from `striation_azimuth_deg` (mod 180°).
+    /// whole gradient from both (`vision::crossed`) where lines of both are
+    /// near, instead of assuming the slope ahead; at least 20° from `striation_azimuth_deg` (mod 180°).
     /// `None` (the default): one family.
     pub second_striation_azimuth_deg: Option<f64>,
+    /// Band families the `vanishing` estimator looks for in each frame: 1
+    /// (the default) or 2. With 2 it fits a second vanishing point on the
+    /// lines the first leaves unexplained
+    /// (`vision::vanishing::fit_two_band_azimuths_level_or_rover_plane`) and,
+    /// when both are found, solves each line's slope from both families as
+    /// `bands` does with `second_striation_azimuth_deg`; the fits are not
+    /// fused over frames (`vanishing_window_frames` is not used).
+    pub vanishing_families: usize,
     /// Frames over which the `vanishing` estimator fuses its fitted band
     /// azimuth, carried between frames by the measured heading (1 = each
     /// frame on its own).
@@ -421,6 +429,7 @@ impl Default for VisionConfig {
             skip_top_rows: 1,
             striation_azimuth_deg: None,
             second_striation_azimuth_deg: None,
+            vanishing_families: 1,
             vanishing_window_frames: 5,
             neighbour_threshold: vision::ConsistencyParams::default().threshold,
             neighbour_noise_deg: vision::ConsistencyParams::default().noise_rad.to_degrees(),
