@@ -160,25 +160,23 @@ pub fn count_above_horizon(
     (above, total)
 }
 
-/// Rendered frames of a scenario's world at `n` poses spread along its
-/// scripted drive (waypoint polyline from the start; rover attitude from
-/// the terrain), each with the camera that took it (gray levels and depth).
-/// Panics without a drive.
-pub fn frames_along_drive(
+/// The true cameras and rover states at `n` poses spread along a
+/// scenario's scripted drive (waypoint polyline from the start, at
+/// `(k + 0.5) / n` of the way, heading along the leg; rover attitude from
+/// the terrain). Panics without a drive.
+pub fn poses_along_drive(
     sc: &sim::scenario::Scenario,
     world: &worlds::World,
     n: usize,
-) -> Vec<(sim::model::camera::Camera, sim::render::Frame)> {
+) -> Vec<(sim::model::camera::Camera, sim::model::rover::RoverState)> {
     use glam::DVec2;
     let drive = sc.drive.as_ref().expect("scenario has a [drive]");
     let mut pts = vec![DVec2::new(sc.start.x_m, sc.start.y_m)];
     pts.extend(drive.waypoints_m.iter().map(|&p| DVec2::from(p)));
     let lens: Vec<f64> = pts.windows(2).map(|w| (w[1] - w[0]).length()).collect();
     let total: f64 = lens.iter().sum();
-    let params = sim::render::RenderParams::from_camera(&sc.camera);
     (0..n)
         .map(|k| {
-            // Stations at (k + 0.5) / n of the way, heading along the leg.
             let mut s = total * (k as f64 + 0.5) / n as f64;
             let mut leg = 0;
             while leg + 1 < lens.len() && s > lens[leg] {
@@ -197,8 +195,24 @@ pub fn frames_along_drive(
                 state.roll_rad,
                 state.pitch_rad,
             );
-            (cam, sim::render::render(world, &cam, &params, k as u64))
+            (cam, state)
         })
+        .collect()
+}
+
+/// Rendered frames of a scenario's world at the `n` poses of
+/// [`poses_along_drive`], each with the camera that took it (gray levels
+/// and depth). Panics without a drive.
+pub fn frames_along_drive(
+    sc: &sim::scenario::Scenario,
+    world: &worlds::World,
+    n: usize,
+) -> Vec<(sim::model::camera::Camera, sim::render::Frame)> {
+    let params = sim::render::RenderParams::from_camera(&sc.camera);
+    poses_along_drive(sc, world, n)
+        .into_iter()
+        .enumerate()
+        .map(|(k, (cam, _))| (cam, sim::render::render(world, &cam, &params, k as u64)))
         .collect()
 }
 

@@ -148,3 +148,113 @@ fn winding_drive_meets_the_whole_drive_targets() {
     meets_targets(&s, "vanishing", paper_n);
     meets_targets(&s, "bands", paper_n);
 }
+
+/// The information floor of one band family on the winding drive, from the
+/// world itself (no image, no estimator): at 230 poses along the drive,
+/// for every grid cell below `skip_top_rows` whose centre ray hits the
+/// terrain, the slopes along the camera's horizontal right (the truth), along
+/// the bands and along the view are read from the heights as the truth
+/// reads them (central differences over `truth.offset_m`). A band's image
+/// line tells only the slope along the bands, so three oracles are given
+/// that slope EXACTLY: with the level-ahead premise, with the rover's own
+/// pitch as the slope ahead (both as `bands` solves them, bands within 75°
+/// of square), and the best linear map from it to the truth fitted per 5°
+/// of heading from across the bands, with the truth in hand (the least
+/// error std that any map linear in the exact reading can have per
+/// heading, over every cell). Checked, over at least 5000 cells with the
+/// bands up to 60° or more from square: the best map's error std and the
+/// level-ahead oracle's both exceed the targets' 2.0°. So an estimator that
+/// answers for every cell cannot meet the whole-drive targets of the
+/// ignored test above from one family's line directions; the estimators
+/// come nearer (3.3-3.5°) only on the cells they keep, and getting under
+/// 2.0° would take telling, without the truth, the cells whose slope along
+/// the view is small.
+#[test]
+fn one_band_family_leaves_more_than_the_target_on_the_winding_drive() {
+    let (sc, world) =
+        sim::scenario::load_with(&tests::repo_root().join("scenarios/winding.toml"), &[])
+            .expect("scenario loads");
+    let truth = sim::model::truth::GroundTruth::new(&world, sc.truth.offset_m);
+    let az = sc
+        .vision
+        .striation_azimuth_deg
+        .expect("winding names its bands")
+        .to_radians();
+    let s = glam::DVec2::new(az.cos(), az.sin());
+    let d = sc.truth.offset_m;
+    let slope_along = |p: glam::DVec3, dir: glam::DVec2| {
+        let hp = world.height_m(p.x + dir.x * d, p.y + dir.y * d)?;
+        let hm = world.height_m(p.x - dir.x * d, p.y - dir.y * d)?;
+        Some((hp - hm) / (2.0 * d))
+    };
+    let (w, h) = (sc.camera.width_px as f64, sc.camera.height_px as f64);
+    let (rows, cols) = (sc.vision.grid_rows, sc.vision.grid_cols);
+    // (angle from across the bands, truth tan, reading tan, cross, f·s, pitch)
+    let mut cells = Vec::new();
+    for (cam, state) in tests::poses_along_drive(&sc, &world, 230) {
+        let right = cam.world_from_camera.matrix3.x_axis;
+        let r_h = glam::DVec2::new(right.x, right.y).normalize();
+        let f_h = glam::DVec2::new(-r_h.y, r_h.x);
+        let cross = r_h.dot(s);
+        let fs = f_h.dot(s);
+        for row in sc.vision.skip_top_rows..rows {
+            for col in 0..cols {
+                let u = (col as f64 + 0.5) * w / cols as f64;
+                let v = (row as f64 + 0.5) * h / rows as f64;
+                let (origin, dir) = cam.ray_through_px(u, v);
+                let Some(p) = truth.hit(origin, dir, 1e4) else {
+                    continue;
+                };
+                let (Some(a), Some(m)) = (slope_along(p, r_h), slope_along(p, s)) else {
+                    continue;
+                };
+                // Signed angle of the bands from square to the view.
+                let psi = fs.atan2(cross.abs()).to_degrees() * cross.signum();
+                cells.push((psi, a, m, cross, fs, state.pitch_rad));
+            }
+        }
+    }
+    let stats = |pairs: &[(f64, f64)]| pair_stats(pairs);
+    let deg = |t: f64| t.atan().to_degrees();
+    let usable: Vec<_> = cells
+        .iter()
+        .filter(|c| c.3.abs() >= 75f64.to_radians().cos())
+        .collect();
+    let level_ahead: Vec<(f64, f64)> = usable.iter().map(|c| (deg(c.1), deg(c.2 / c.3))).collect();
+    let pitch_ahead: Vec<(f64, f64)> = usable
+        .iter()
+        .map(|c| (deg(c.1), deg((c.2 - (-c.5).tan() * c.4) / c.3)))
+        .collect();
+    // Best linear map per 5° bin of the angle from across the bands.
+    let mut bins: std::collections::BTreeMap<i64, Vec<(f64, f64)>> = Default::default();
+    for c in &cells {
+        bins.entry((c.0 / 5.0).floor() as i64)
+            .or_default()
+            .push((c.1, c.2));
+    }
+    let mut best = Vec::new();
+    for pts in bins.values() {
+        let (sam, smm) = pts
+            .iter()
+            .fold((0.0, 0.0), |(x, y), (a, m)| (x + a * m, y + m * m));
+        let k = if smm > 0.0 { sam / smm } else { 0.0 };
+        best.extend(pts.iter().map(|(a, m)| (deg(*a), deg(k * m))));
+    }
+    let show = |name: &str, p: &[(f64, f64)]| {
+        let (n, r, fit, mean, std) = stats(p);
+        format!("{name}: n {n}, r {r:.3}, fit {fit:.3}, mean {mean:.2}, std {std:.2}")
+    };
+    let psi_max = cells.iter().map(|c| c.0.abs()).fold(0.0, f64::max);
+    let msg = format!(
+        "{} cells, bands up to {psi_max:.0} deg from square; {}; {}; {}",
+        cells.len(),
+        show("exact reading, level ahead", &level_ahead),
+        show("exact reading, rover's pitch ahead", &pitch_ahead),
+        show("best linear map per 5 deg", &best)
+    );
+    eprintln!("{msg}");
+    assert!(cells.len() >= 5000, "{msg}");
+    assert!(psi_max >= 60.0, "{msg}");
+    assert!(stats(&best).4 > 2.0, "{msg}");
+    assert!(stats(&level_ahead).4 > 2.0, "{msg}");
+}
