@@ -11,7 +11,8 @@
 //! - `bands` where the heading is 60-64° from across the first family
 //!   (either way), error std ≤ 2.0° over at least 500 estimates;
 //! - `vanishing` with two families: r ≥ 0.55, error std ≤ 4.5° and at most
-//!   60 % of its one-family std, |mean| ≤ 1°.
+//!   60 % of its one-family std, |mean| ≤ 1°, with at least 60 % of its
+//!   one-family estimate count.
 //!
 //! Not met, and said so in the README: the winding-drive targets of one
 //! family (r ≥ 0.93, std ≤ 2.0°) over the whole drive; the fit slope is
@@ -124,4 +125,9 @@ fn two_known_families_remove_the_leak_of_one() {
         "{msg}"
     );
     assert!(v(&two, "error_mean_deg").abs() <= 1.0, "{msg}");
+    assert!(
+        v(&two, "n") >= 0.6 * v(&one, "n"),
+        "{msg}; one family n {}",
+        v(&one, "n")
+    );
 }

@@ -158,17 +158,18 @@ fn winding_drive_meets_the_whole_drive_targets() {
 /// line tells only the slope along the bands, so three oracles are given
 /// that slope EXACTLY: with the level-ahead premise, with the rover's own
 /// pitch as the slope ahead (both as `bands` solves them, bands within 75°
-/// of square), and the best linear map from it to the truth fitted per 5°
-/// of heading from across the bands, with the truth in hand (the least
-/// error std that any map linear in the exact reading can have per
-/// heading, over every cell). Checked, over at least 5000 cells with the
-/// bands up to 60° or more from square: the best map's error std and the
-/// level-ahead oracle's both exceed the targets' 2.0°. So an estimator that
-/// answers for every cell cannot meet the whole-drive targets of the
-/// ignored test above from one family's line directions; the estimators
-/// come nearer (3.3-3.5°) only on the cells they keep, and getting under
-/// 2.0° would take telling, without the truth, the cells whose slope along
-/// the view is small.
+/// of square; on this drive they never come nearer end-on than 63°), and a
+/// gain on it fitted per 5° of heading from across the bands with the
+/// truth in hand (least squares through the origin, in tangents). Checked,
+/// over at least 5000 cells with the bands up to 60° or more from square:
+/// the fitted gain's error std and the level-ahead oracle's both exceed the
+/// targets' 2.0°. So no estimator that answers every cell with the exact
+/// reading times a gain per heading meets the whole-drive targets of the
+/// ignored test above. This is not a proof for every estimator: one may use
+/// more than the one reading (the measured roll tells the near cells'
+/// slope, neighbours and range tell more), and the estimators come nearer
+/// (3.3-3.5°) on the cells they keep; under 2.0° would take telling,
+/// without the truth, the cells whose slope along the view is small.
 #[test]
 fn one_band_family_leaves_more_than_the_target_on_the_winding_drive() {
     let (sc, world) =
@@ -250,7 +251,7 @@ fn one_band_family_leaves_more_than_the_target_on_the_winding_drive() {
         cells.len(),
         show("exact reading, level ahead", &level_ahead),
         show("exact reading, rover's pitch ahead", &pitch_ahead),
-        show("best linear map per 5 deg", &best)
+        show("gain fitted per 5 deg", &best)
     );
     eprintln!("{msg}");
     assert!(cells.len() >= 5000, "{msg}");

@@ -507,7 +507,8 @@ mod tests {
     #[test]
     fn a_rolled_and_pitched_rover_on_its_own_plane() {
         // The camera and the prior both from the measured attitude; lines on
-        // the plane the rover stands on, bands 35-60° from across the view.
+        // the plane the rover stands on, the two families 30-35° and 55-60°
+        // from across the view.
         let mut checked = 0;
         for (roll_deg, pitch_deg) in [(8.0f64, -6.0f64), (-10.0, 9.0), (5.0, 12.0)] {
             let (roll, pitch) = (roll_deg.to_radians(), pitch_deg.to_radians());
@@ -523,8 +524,9 @@ mod tests {
             let g = rover_plane_gradient(roll, pitch);
             let (f_h, r_h) = cam.horizontal_axes().unwrap();
             let want = g.dot(r_h).atan();
-            // The fallback's slope ahead, as the rover's plane has it.
-            let ahead = g.dot(f_h).atan();
+            // The fallback's slope ahead, 10° off what the rover's plane
+            // has, so that a line that falls back to one family is not exact.
+            let ahead = g.dot(f_h).atan() + 10f64.to_radians();
             for az0_deg in [35.0f64, -60.0] {
                 let az = [(90.0 + az0_deg).to_radians(), az0_deg.to_radians()];
                 let lines = lines_on_plane(&cam, az, g);
@@ -540,7 +542,7 @@ mod tests {
                 let got: Vec<f64> = out.iter().flatten().copied().collect();
                 let exact = got.iter().filter(|a| (**a - want).abs() < 1e-6).count();
                 assert!(
-                    got.len() >= 12 && exact * 10 >= got.len() * 9,
+                    got.len() >= 12 && exact * 10 >= got.len() * 7,
                     "roll {roll_deg} pitch {pitch_deg} bands {az0_deg}: {exact} of {} within 1e-6 of {}°: {:?}",
                     got.len(),
                     want.to_degrees(),

@@ -526,10 +526,16 @@ fn to_level(level: &CameraModel, ground: &CameraModel, f: AzimuthFit) -> Option<
 /// RANSAC, as for several vanishing points: e.g. J.-P. Tardif, "Non-iterative
 /// approach for fast and accurate vanishing point detection", ICCV 2009,
 /// which discusses its limits). Under both premises of
-/// [`fit_band_azimuth_level_or_rover_plane`]; the premise whose two fits
-/// have more inlying lines wins (a tie goes to level ground). Output in
-/// `level`'s frame, `[first, second]`; the second is `None` when only one
-/// family is found, both are `None` when none is.
+/// [`fit_band_azimuth_level_or_rover_plane`]; the separation is checked
+/// after both fits are carried to `level`'s frame, and the premise whose
+/// two fits have more inlying lines wins (a tie goes to level ground).
+/// Deciding on the first fit alone was tried: on two families over level
+/// ground under a camera rolled 6° and pitched −4° (the unit test) the
+/// second azimuth came out 9° off. The price of the sum is that a spurious
+/// second family can tip the choice. Output in `level`'s frame, `[first,
+/// second]`; the second is `None` when only one family is found, both are
+/// `None` when none is. Which family comes first can change from frame to
+/// frame.
 pub fn fit_two_band_azimuths_level_or_rover_plane(
     level: &CameraModel,
     ground: &CameraModel,
@@ -542,14 +548,21 @@ pub fn fit_two_band_azimuths_level_or_rover_plane(
             return [None, None];
         };
         let rest = lines_off_azimuth(cam, lines, first.azimuth_rad, params);
-        let second = fit_band_azimuth(cam, &rest, params)
-            .filter(|f| wrap_half(f.azimuth_rad - first.azimuth_rad).abs() >= min_separation_rad);
-        [Some(first), second]
+        [Some(first), fit_band_azimuth(cam, &rest, params)]
+    };
+    // Separation checked in `level`'s frame, the one the caller solves in.
+    let separated = |[first, second]: [Option<AzimuthFit>; 2]| {
+        let second = second.filter(|f| {
+            first.is_some_and(|a| {
+                wrap_half(f.azimuth_rad - a.azimuth_rad).abs() >= min_separation_rad
+            })
+        });
+        [first, second]
     };
     let inliers =
         |f: &[Option<AzimuthFit>; 2]| f.iter().flatten().map(|f| f.inliers).sum::<usize>();
-    let on_level = two(level);
-    let on_plane = two(ground).map(|f| f.and_then(|f| to_level(level, ground, f)));
+    let on_level = separated(two(level));
+    let on_plane = separated(two(ground).map(|f| f.and_then(|f| to_level(level, ground, f))));
     if on_plane[0].is_some() && inliers(&on_plane) > inliers(&on_level) {
         on_plane
     } else {
@@ -699,7 +712,7 @@ mod tests {
             let rover_plane = cam(0.0, 0.0);
             for (a_deg, b_deg) in [(90.0f64, 45.0f64), (110.0, 20.0), (60.0, 150.0)] {
                 let (a, b) = (a_deg.to_radians(), b_deg.to_radians());
-                // Checkerboard of the two families over the grid.
+                // The two families in alternate grid cells.
                 let la = lines(&c, a, |_, _| 0.0);
                 let lb = lines(&c, b, |_, _| 0.0);
                 let mixed: Vec<BandLine> = la
@@ -739,6 +752,49 @@ mod tests {
             }
         }
         assert_eq!(n, 6);
+        // Two families on the plane a rolled and pitched rover stands on:
+        // both fitted on that plane's horizon and carried to level's frame.
+        let c = cam(-12.0, 4.0);
+        let g = cam(0.0, 0.0);
+        let on_plane = |psi: f64| {
+            let r_g = g.horizontal_right().unwrap();
+            let f_g = DVec3::Z.cross(r_g);
+            let t = c.world_from_camera
+                * g.world_from_camera.transpose()
+                * (psi.cos() * f_g - psi.sin() * r_g);
+            let r_h = c.horizontal_right().unwrap();
+            let f_h = DVec3::Z.cross(r_h);
+            (t, wrap_pi((-t.dot(r_h)).atan2(t.dot(f_h))))
+        };
+        let (ta, wa) = on_plane(80f64.to_radians());
+        let (tb, wb) = on_plane(20f64.to_radians());
+        let mixed: Vec<BandLine> = grid_pixels()
+            .into_iter()
+            .enumerate()
+            .map(|(i, (row, col, u, v))| BandLine {
+                u_px: u,
+                v_px: v,
+                angle_rad: synth_angle(&c, u, v, 8.0, if i % 2 == 0 { ta } else { tb }),
+                weight: 0.6 + 0.05 * ((row + col) % 4) as f64,
+            })
+            .collect();
+        let [first, second] =
+            fit_two_band_azimuths_level_or_rover_plane(&c, &g, &mixed, sep, &params);
+        let found = [
+            first.expect("first").azimuth_rad,
+            second.expect("second").azimuth_rad,
+        ];
+        for want in [wa, wb] {
+            assert!(
+                found
+                    .iter()
+                    .any(|f| wrap_half(f - want).abs() < 0.05f64.to_radians()),
+                "on the rover's plane: found {:?}, want {} and {}",
+                found.map(f64::to_degrees),
+                wa.to_degrees(),
+                wb.to_degrees()
+            );
+        }
     }
 
     #[test]

@@ -88,7 +88,8 @@ pub(super) fn estimate_rows(
     let model = known_camera_model(sc, measured);
     let pparams = vision::perspective::PerspectiveParams::default();
     // The bands' direction from this frame's own lines (the cells the
-    // estimator uses), fused with the last frames by the measured heading.
+    // estimator uses), fused with the last frames by the measured heading
+    // (one family), or both families' of this frame alone (two).
     let lines: Vec<vision::vanishing::BandLine> = est
         .cells
         .iter()

@@ -54,12 +54,14 @@ pub struct EstimateRow {
     pub bands_slope_rad: f64,
     /// Perspective estimate for bands of the azimuth found in the frame (the
     /// vanishing point of the frame's lines on the horizon, fused over
-    /// frames by the measured heading), radians (NaN where the frame is
-    /// blind or the bands are seen end-on).
+    /// frames by the measured heading; with `vanishing_families = 2`, both
+    /// families' vanishing points of this frame alone), radians (NaN where
+    /// the frame is blind or the bands are seen end-on).
     pub vanishing_slope_rad: f64,
     /// The bands' world azimuth the vanishing estimator used: its fitted
     /// relative azimuth plus the measured heading, radians in `[0, π)` (NaN
-    /// without one). The same for every row of a frame.
+    /// without one; with two families the frame's first fit, which may be
+    /// either family). The same for every row of a frame.
     pub vanishing_azimuth_rad: f64,
     /// Ground truth, radians (NaN where the ray misses the terrain).
     pub truth_rad: f64,

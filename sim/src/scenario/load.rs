@@ -734,6 +734,11 @@ mod tests {
             SC,
         );
         assert!(e.contains("nope.png"), "{e}");
+        let e = err_of(WORLD, &format!("{SC}[vision]\nvanishing_families = 3\n"));
+        assert!(
+            e.contains("s.toml") && e.contains("vision.vanishing_families") && e.contains("1 or 2"),
+            "{e}"
+        );
         let e = err_of(
             WORLD,
             &format!("{SC}[vision]\nsecond_striation_azimuth_deg = 0.0\n"),
