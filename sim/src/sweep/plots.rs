@@ -20,6 +20,7 @@ use anyhow::{anyhow, Result};
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::FontTransform;
 
 use crate::report::plot::{downsample, fs, px};
 
@@ -458,11 +459,17 @@ pub fn heatmap_png(m: &HeatMap) -> Result<Vec<u8>> {
                 ))
                 .map_err(err)?;
         }
+        // The quantity's name along the bar, read bottom to top, right of
+        // the tick labels (a long dotted key does not fit across the strip).
         right
             .draw(&Text::new(
                 m.z_label.clone(),
-                (bx0, top - px(30)),
-                font.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+                (bx1 + px(78), (top + bottom) / 2),
+                fs(14)
+                    .into_font()
+                    .transform(FontTransform::Rotate270)
+                    .color(&BLACK)
+                    .pos(Pos::new(HPos::Center, VPos::Center)),
             ))
             .map_err(err)?;
         root.present().map_err(err)?;
