@@ -25,7 +25,8 @@
 //!   `camera.forward_offset_m` at most [`MAX_CAMERA_OFFSET_M`]; roll and pitch
 //!   biases at most [`MAX_TILT_BIAS_DEG`] in size, the yaw bias at most
 //!   [`MAX_YAW_BIAS_DEG`]; `start.heading_deg` at most
-//!   [`MAX_START_HEADING_DEG`] in size;
+//!   [`MAX_START_HEADING_DEG`] in size, the bands' azimuths at most
+//!   [`MAX_AZIMUTH_DEG`];
 //! - estimation cells of at least [`MIN_CELL_PX`] pixels each way
 //!   (`vision.grid_rows`, `vision.grid_cols` against the frame size), and
 //!   `vision.min_confidence` at most 1.
@@ -62,6 +63,10 @@ pub const MAX_YAW_BIAS_DEG: f64 = 180.0;
 pub const MAX_CAMERA_OFFSET_M: f64 = 100.0;
 /// Largest start heading, either way, degrees (larger is a typo).
 pub const MAX_START_HEADING_DEG: f64 = 1e6;
+/// Largest size of `vision.striation_azimuth_deg` and
+/// `vision.second_striation_azimuth_deg`, degrees (beyond it a typo, and the
+/// angle's fraction of a turn is lost to rounding).
+pub const MAX_AZIMUTH_DEG: f64 = 1e6;
 /// Smallest estimation cell, pixels along either side (the same as for
 /// photographs).
 pub const MIN_CELL_PX: usize = vision::grid::MIN_CELL_PX;
@@ -165,7 +170,7 @@ pub fn check(sc: &Scenario) -> Result<()> {
         }
     }
     // Signed offsets, bounded in size.
-    let signed: [(&str, f64, f64, &str); 5] = [
+    let signed: [(&str, f64, f64, &str); 7] = [
         (
             "start.heading_deg",
             // Back from radians: rounded to a micro-degree, so the message
@@ -197,6 +202,18 @@ pub fn check(sc: &Scenario) -> Result<()> {
             c.forward_offset_m,
             MAX_CAMERA_OFFSET_M,
             "m from the rover",
+        ),
+        (
+            "vision.striation_azimuth_deg",
+            sc.vision.striation_azimuth_deg.unwrap_or(0.0),
+            MAX_AZIMUTH_DEG,
+            "degrees: a typo, not an azimuth",
+        ),
+        (
+            "vision.second_striation_azimuth_deg",
+            sc.vision.second_striation_azimuth_deg.unwrap_or(0.0),
+            MAX_AZIMUTH_DEG,
+            "degrees: a typo, not an azimuth",
         ),
     ];
     for (key, v, max, what) in signed {
@@ -307,6 +324,16 @@ mod tests {
                 "offset",
                 "[camera]\nforward_offset_m = 1e6\n",
                 &["camera.forward_offset_m"][..],
+            ),
+            (
+                "azimuth",
+                "[vision]\nstriation_azimuth_deg = 1e300\n",
+                &["vision.striation_azimuth_deg", "not an azimuth"][..],
+            ),
+            (
+                "azimuth2",
+                "[vision]\nstriation_azimuth_deg = 90\nsecond_striation_azimuth_deg = -2e6\n",
+                &["vision.second_striation_azimuth_deg"][..],
             ),
             (
                 "grid",
