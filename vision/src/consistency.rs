@@ -103,12 +103,21 @@ pub fn neighbour_median(
     if n < min_neighbours.max(1) {
         return None;
     }
-    let d = &mut diffs[..n];
-    d.sort_by(f64::total_cmp);
+    median_in_place(&mut diffs[..n])
+}
+
+/// The median of `values` (sorted in place; the mean of the middle two for
+/// an even count), `None` when empty. Shared with [`crate::crossed`].
+pub(crate) fn median_in_place(values: &mut [f64]) -> Option<f64> {
+    let n = values.len();
+    if n == 0 {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
     Some(if n % 2 == 1 {
-        d[n / 2]
+        values[n / 2]
     } else {
-        0.5 * (d[n / 2 - 1] + d[n / 2])
+        0.5 * (values[n / 2 - 1] + values[n / 2])
     })
 }
 

@@ -3,8 +3,8 @@
 //! hence the slope across the view without assuming the slope ahead.
 //!
 //! Inputs: a [`CameraModel`] (intrinsics, mount, MEASURED roll and pitch,
-//! yaw 0), the frame's cell lines ([`FamilyLine`]: grid cell, pixel, image
-//! angle), the two families' azimuths relative to the measured heading
+//! yaw 0), the frame's cell lines ([`CellEstimate`]s: grid cell, pixel,
+//! image angle), the two families' azimuths relative to the measured heading
 //! (radians, counter-clockwise from the horizontal forward, mod π), the
 //! rover plane's horizontal gradient ([`rover_plane_gradient`], from the
 //! measured roll and pitch) and the slope ahead that the one-family
@@ -56,6 +56,7 @@
 //! estimator's one azimuth is), handle more than two families, or use more
 //! than one frame.
 
+use crate::consistency::median_in_place;
 use crate::perspective::{
     perspective_slope_along_stripe, perspective_slope_known_stripe_forward_rad, AlongStripe,
     CameraModel, PerspectiveParams,
@@ -63,20 +64,7 @@ use crate::perspective::{
 use glam::{DMat3, DVec3};
 use std::f64::consts::FRAC_PI_2;
 
-/// One cell's line, as the estimator measured it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FamilyLine {
-    /// Grid row, 0 at the top.
-    pub row: usize,
-    /// Grid column, 0 at the left.
-    pub col: usize,
-    /// Line centre, pixels (u right).
-    pub u_px: f64,
-    /// Line centre, pixels (v down).
-    pub v_px: f64,
-    /// Image angle, radians, counter-clockwise from the image horizontal.
-    pub angle_rad: f64,
-}
+use crate::CellEstimate;
 
 /// Parameters of [`crossed_slopes_rad`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -140,20 +128,21 @@ pub fn rover_plane_gradient(roll_rad: f64, pitch_rad: f64) -> DVec3 {
 /// slope ahead assumed by the fallback.
 pub fn crossed_slopes_rad(
     cam: &CameraModel,
-    lines: &[FamilyLine],
+    lines: &[CellEstimate],
     azimuths_rad: [f64; 2],
     rover_gradient: DVec3,
     forward_slope_rad: f64,
     pparams: &PerspectiveParams,
     params: &CrossedParams,
 ) -> Vec<Option<f64>> {
-    let one_family = |l: &FamilyLine| {
+    // A line solved as by the one-family estimator, as family `k`.
+    let one_family = |l: &CellEstimate, k: usize| {
         perspective_slope_known_stripe_forward_rad(
             cam,
             l.u_px,
             l.v_px,
             l.angle_rad,
-            azimuths_rad[0],
+            azimuths_rad[k],
             forward_slope_rad,
             pparams,
         )
@@ -170,7 +159,7 @@ pub fn crossed_slopes_rad(
     // (A hair below the limit, so that families exactly at it, which the
     // caller may have checked in degrees, are not refused by rounding.)
     if det.is_nan() || det.abs() < params.min_family_angle_rad.min(FRAC_PI_2).sin() - 1e-9 {
-        return lines.iter().map(one_family).collect();
+        return lines.iter().map(|l| one_family(l, 0)).collect();
     }
     // Every line read as each family.
     let readings: Vec<[Option<AlongStripe>; 2]> = lines
@@ -218,11 +207,7 @@ pub fn crossed_slopes_rad(
             // The line itself and its neighbours within `prior_radius`.
             let count = |fit: &[bool]| {
                 (0..lines.len())
-                    .filter(|&j| {
-                        let m = &lines[j];
-                        m.row.abs_diff(l.row).max(m.col.abs_diff(l.col)) <= params.prior_radius
-                            && fit[j]
-                    })
+                    .filter(|&j| cell_distance(&lines[j], l) <= params.prior_radius && fit[j])
                     .count()
             };
             // A tie goes to the rover's plane.
@@ -258,32 +243,16 @@ pub fn crossed_slopes_rad(
             near.clear();
             for radius in 1..=params.neighbour_radius {
                 near.extend(lines.iter().zip(&assigned).filter_map(|(m, b)| {
-                    let d = m.row.abs_diff(l.row).max(m.col.abs_diff(l.col));
-                    b.filter(|(fam, _)| *fam != x && d == radius)
+                    b.filter(|(fam, _)| *fam != x && cell_distance(m, l) == radius)
                         .map(|(_, k)| k)
                 }));
                 if !near.is_empty() {
                     break;
                 }
             }
-            if near.is_empty() {
-                // Step 3: one family, the slope ahead assumed.
-                return perspective_slope_known_stripe_forward_rad(
-                    cam,
-                    l.u_px,
-                    l.v_px,
-                    l.angle_rad,
-                    azimuths_rad[x],
-                    forward_slope_rad,
-                    pparams,
-                );
-            }
-            near.sort_by(f64::total_cmp);
-            let n = near.len();
-            let k_y = if n % 2 == 1 {
-                near[n / 2]
-            } else {
-                0.5 * (near[n / 2 - 1] + near[n / 2])
+            // Step 3 when there is none: one family, the slope ahead assumed.
+            let Some(k_y) = median_in_place(&mut near) else {
+                return one_family(l, x);
             };
             let (k0, k1) = if x == 0 { (k_x, k_y) } else { (k_y, k_x) };
             // s0·g = k0, s1·g = k1 (Cramer's rule on the horizontal parts).
@@ -295,29 +264,21 @@ pub fn crossed_slopes_rad(
         .collect()
 }
 
+/// Chebyshev distance between two cells of the grid, in cells.
+fn cell_distance(a: &CellEstimate, b: &CellEstimate) -> usize {
+    a.row.abs_diff(b.row).max(a.col.abs_diff(b.col))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     /// The image angle of a band along horizontal `s` on a plane of
-    /// horizontal gradient `g` through the ground point seen at (u, v).
+    /// horizontal gradient `g` through the ground point 8 m out along the
+    /// ray of (u, v).
     fn band_angle(cam: &CameraModel, u: f64, v: f64, s: DVec3, g: DVec3) -> f64 {
-        let d_world = s + g.dot(s) * DVec3::Z;
-        let d = cam.world_from_camera.transpose() * d_world;
-        let x = (u - cam.cx_px) / cam.fx_px;
-        let y = (v - cam.cy_px) / cam.fy_px;
-        let du = cam.fx_px * (d.x - x * d.z);
-        let dv = cam.fy_px * (d.y - y * d.z);
-        let a = (-dv).atan2(du);
-        // mod π into (-π/2, π/2]
-        let mut a = a;
-        while a > FRAC_PI_2 {
-            a -= std::f64::consts::PI;
-        }
-        while a <= -FRAC_PI_2 {
-            a += std::f64::consts::PI;
-        }
-        a
+        crate::perspective::tests::synth_angle_along(cam, u, v, 8.0, s + g.dot(s) * DVec3::Z)
+            .expect("the band is in front of the camera")
     }
 
     fn cam() -> CameraModel {
@@ -326,7 +287,7 @@ mod tests {
 
     /// A checkerboard of the two families over the lower 4 rows of an 8 × 8
     /// grid, on a plane of gradient `g`.
-    fn lines_on_plane(cam: &CameraModel, az: [f64; 2], g: DVec3) -> Vec<FamilyLine> {
+    fn lines_on_plane(cam: &CameraModel, az: [f64; 2], g: DVec3) -> Vec<CellEstimate> {
         let mut out = Vec::new();
         for row in 4..8 {
             for col in 0..8 {
@@ -334,12 +295,14 @@ mod tests {
                 let v = (row as f64 + 0.5) * 60.0;
                 let fam = (row + col) % 2;
                 let s = cam.band_direction(az[fam]).unwrap();
-                out.push(FamilyLine {
+                out.push(CellEstimate {
                     row,
                     col,
                     u_px: u,
                     v_px: v,
                     angle_rad: band_angle(cam, u, v, s, g),
+                    confidence: 1.0,
+                    inliers: 0,
                 });
             }
         }
@@ -393,7 +356,7 @@ mod tests {
                     &lines
                         .iter()
                         .filter(|l| (l.row + l.col) % 2 == 0)
-                        .copied()
+                        .cloned()
                         .collect::<Vec<_>>(),
                     az,
                     g,

@@ -403,7 +403,7 @@ fn solve_slope_rad(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::slope::paper_slope_rad;
     use std::f64::consts::{FRAC_PI_2, PI};
@@ -433,9 +433,11 @@ mod tests {
         )
     }
 
-    /// Image angle at pixel (u, v) of a 3-D line along `d_world` through
-    /// the point seen there at depth `depth_m`, by projecting two of its points.
-    fn synth_angle_along(
+    /// Image angle at pixel (u, v), in (−π/2, π/2], of a 3-D line along
+    /// `d_world` through the point seen there at depth `depth_m`, by
+    /// projecting two of its points (also used by [`crate::crossed`]'s
+    /// tests).
+    pub(crate) fn synth_angle_along(
         cam: &CameraModel,
         u: f64,
         v: f64,

@@ -87,13 +87,16 @@ pub(super) fn estimate_rows(
 ) -> Vec<EstimateRow> {
     let model = known_camera_model(sc, measured);
     let pparams = vision::perspective::PerspectiveParams::default();
-    // The bands' direction from this frame's own lines (the cells the
-    // estimator uses), fused with the last frames by the measured heading
-    // (one family), or both families' of this frame alone (two).
-    let lines: Vec<vision::vanishing::BandLine> = est
+    // The cells the estimator uses: those below the skipped top rows (the
+    // frame's cells are row-major).
+    let cells = &est.cells[est
         .cells
+        .partition_point(|c| c.row < sc.vision.skip_top_rows)..];
+    // The bands' direction from this frame's own lines, fused with the last
+    // frames by the measured heading (one family), or both families' of
+    // this frame alone (two).
+    let lines: Vec<vision::vanishing::BandLine> = cells
         .iter()
-        .filter(|c| c.row >= sc.vision.skip_top_rows)
         .map(|c| vision::vanishing::BandLine {
             u_px: c.u_px,
             v_px: c.v_px,
@@ -112,7 +115,7 @@ pub(super) fn estimate_rows(
     let vparams = vision::vanishing::VanishingParams::default();
     // With two families, both vanishing points per frame (no fusion over
     // frames); the first family alone when the frame shows one.
-    let (fit, second_az) = if sc.vision.vanishing_families == 2 {
+    let (vanishing_az, second_az) = if sc.vision.vanishing_families == 2 {
         let [first, second] = vision::vanishing::fit_two_band_azimuths_level_or_rover_plane(
             &model,
             &rover_plane,
@@ -120,22 +123,15 @@ pub(super) fn estimate_rows(
             vision::crossed::CrossedParams::default().min_family_angle_rad,
             &vparams,
         );
-        (first, second.map(|f| f.azimuth_rad))
+        (first.map(|f| f.azimuth_rad), second.map(|f| f.azimuth_rad))
     } else {
-        (
-            vision::vanishing::fit_band_azimuth_level_or_rover_plane(
-                &model,
-                &rover_plane,
-                &lines,
-                &vparams,
-            ),
-            None,
-        )
-    };
-    let vanishing_az = if sc.vision.vanishing_families == 2 {
-        fit.map(|f| f.azimuth_rad)
-    } else {
-        tracker.update(fit.as_ref(), measured.heading_rad)
+        let fit = vision::vanishing::fit_band_azimuth_level_or_rover_plane(
+            &model,
+            &rover_plane,
+            &lines,
+            &vparams,
+        );
+        (tracker.update(fit.as_ref(), measured.heading_rad), None)
     };
     // The slope along the heading that the band estimators assume (their
     // lines cannot tell it): the rover's own, nose up = rising ahead.
@@ -147,22 +143,10 @@ pub(super) fn estimate_rows(
     // With two band families, every line's lateral slope from both (the
     // slope ahead is then measured, not assumed); azimuths relative to the
     // heading.
-    let family_lines: Vec<vision::crossed::FamilyLine> = est
-        .cells
-        .iter()
-        .filter(|c| c.row >= sc.vision.skip_top_rows)
-        .map(|c| vision::crossed::FamilyLine {
-            row: c.row,
-            col: c.col,
-            u_px: c.u_px,
-            v_px: c.v_px,
-            angle_rad: c.angle_rad,
-        })
-        .collect();
     let two_families = |azimuths_rad: [f64; 2]| {
         vision::crossed::crossed_slopes_rad(
             &model,
-            &family_lines,
+            cells,
             azimuths_rad,
             vision::crossed::rover_plane_gradient(measured.roll_rad, measured.pitch_rad),
             forward_slope_rad,
@@ -186,10 +170,8 @@ pub(super) fn estimate_rows(
     let vanishing_world_az = vanishing_az
         .map(|a| (a + measured.heading_rad).rem_euclid(std::f64::consts::PI))
         .unwrap_or(f64::NAN);
-    let mut rows: Vec<EstimateRow> = est
-        .cells
+    let mut rows: Vec<EstimateRow> = cells
         .iter()
-        .filter(|c| c.row >= sc.vision.skip_top_rows)
         .enumerate()
         .map(|(i, c)| {
             let paper = vision::paper_slope_rad(c.angle_rad, measured.roll_rad);
