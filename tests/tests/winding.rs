@@ -152,10 +152,11 @@ fn winding_drive_meets_the_whole_drive_targets() {
 /// The information floor of one band family on the winding drive, from the
 /// world itself (no image, no estimator): at 230 poses along the drive,
 /// for every grid cell below `skip_top_rows` whose centre ray hits the
-/// terrain, the slopes along the camera's horizontal right (the truth), along
-/// the bands and along the view are read from the heights as the truth
-/// reads them (central differences over `truth.offset_m`). A band's image
-/// line tells only the slope along the bands, so three oracles are given
+/// terrain, the slopes along the camera's horizontal right (the truth) and
+/// along the bands are read from the heights as the truth reads them
+/// (`GroundTruth::rise_along`, central differences over `truth.offset_m`).
+/// A band's image line tells only the slope along the bands, so three
+/// oracles are given
 /// that slope EXACTLY: with the level-ahead premise, with the rover's own
 /// pitch as the slope ahead (both as `bands` solves them, bands within 75°
 /// of square; on this drive they never come nearer end-on than 63°), and a
@@ -182,12 +183,6 @@ fn one_band_family_leaves_more_than_the_target_on_the_winding_drive() {
         .expect("winding names its bands")
         .to_radians();
     let s = glam::DVec2::new(az.cos(), az.sin());
-    let d = sc.truth.offset_m;
-    let slope_along = |p: glam::DVec3, dir: glam::DVec2| {
-        let hp = world.height_m(p.x + dir.x * d, p.y + dir.y * d)?;
-        let hm = world.height_m(p.x - dir.x * d, p.y - dir.y * d)?;
-        Some((hp - hm) / (2.0 * d))
-    };
     let (w, h) = (sc.camera.width_px as f64, sc.camera.height_px as f64);
     let (rows, cols) = (sc.vision.grid_rows, sc.vision.grid_cols);
     // (angle from across the bands, truth tan, reading tan, cross, f·s, pitch)
@@ -206,7 +201,7 @@ fn one_band_family_leaves_more_than_the_target_on_the_winding_drive() {
                 let Some(p) = truth.hit(origin, dir, 1e4) else {
                     continue;
                 };
-                let (Some(a), Some(m)) = (slope_along(p, r_h), slope_along(p, s)) else {
+                let (Some(a), Some(m)) = (truth.rise_along(p, r_h), truth.rise_along(p, s)) else {
                     continue;
                 };
                 // Signed angle of the bands from square to the view.

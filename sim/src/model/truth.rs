@@ -76,14 +76,18 @@ impl<'w> GroundTruth<'w> {
         let p = self.hit(origin, dir, max_t)?;
         let right = camera.world_from_camera.matrix3.x_axis;
         let right_h = glam::DVec2::new(right.x, right.y).try_normalize()?;
+        Some((self.rise_along(p, right_h)?.atan(), (p - origin).length()))
+    }
+
+    /// The terrain's rise per metre at `p` along the horizontal unit vector
+    /// `dir_h` (the tangent of the slope), read from the heights
+    /// `offset_m` either side, as every truth here is; `None` when a sample
+    /// falls off the world.
+    pub fn rise_along(&self, p: DVec3, dir_h: glam::DVec2) -> Option<f64> {
         let d = self.offset_m;
-        let hr = self
-            .world
-            .height_m(p.x + right_h.x * d, p.y + right_h.y * d)?;
-        let hl = self
-            .world
-            .height_m(p.x - right_h.x * d, p.y - right_h.y * d)?;
-        Some((((hr - hl) / (2.0 * d)).atan(), (p - origin).length()))
+        let ahead = self.world.height_m(p.x + dir_h.x * d, p.y + dir_h.y * d)?;
+        let behind = self.world.height_m(p.x - dir_h.x * d, p.y - dir_h.y * d)?;
+        Some((ahead - behind) / (2.0 * d))
     }
 }
 
