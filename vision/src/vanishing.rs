@@ -70,9 +70,10 @@
 //! second vanishing point is fitted on the lines the first leaves
 //! unexplained; there is no fusion over frames for it.
 //!
-//! Does not: handle more than two band families or strongly curved bands, ground that curves away from both level and
-//! the rover's plane across the view (a dome seen from its flank: the
-//! better premise still fits only part of it), use the terrain, or estimate slopes (that is
+//! Does not: handle more than two band families or strongly curved bands,
+//! ground that curves away from both level and the rover's plane across
+//! the view (a dome seen from its flank: the better premise still fits only
+//! part of it), use the terrain, or estimate slopes (that is
 //! `perspective_slope_known_stripe_rad`, with the fitted azimuth).
 
 use std::collections::VecDeque;
@@ -648,6 +649,17 @@ mod tests {
         alpha.cos() * s + alpha.sin() * r_h.dot(s) * DVec3::Z
     }
 
+    /// The band direction on the plane of a rover whose measured camera is
+    /// `c` and whose level camera is `g`: the direction within the plane
+    /// that `g` sees at relative azimuth `psi`, carried to the world, and its
+    /// azimuth relative to `c`'s horizontal forward.
+    fn on_rover_plane(c: &CameraModel, g: &CameraModel, psi: f64) -> (DVec3, f64) {
+        let t =
+            c.world_from_camera * g.world_from_camera.transpose() * g.band_direction(psi).unwrap();
+        let (f_h, r_h) = c.horizontal_axes().unwrap();
+        (t, wrap_pi((-t.dot(r_h)).atan2(t.dot(f_h))))
+    }
+
     /// Cells of the lower 7 rows of an 8×8 grid of a 640×480 frame.
     fn grid_pixels() -> Vec<(usize, usize, f64, f64)> {
         let mut out = Vec::new();
@@ -756,18 +768,8 @@ mod tests {
         // both fitted on that plane's horizon and carried to level's frame.
         let c = cam(-12.0, 4.0);
         let g = cam(0.0, 0.0);
-        let on_plane = |psi: f64| {
-            let r_g = g.horizontal_right().unwrap();
-            let f_g = DVec3::Z.cross(r_g);
-            let t = c.world_from_camera
-                * g.world_from_camera.transpose()
-                * (psi.cos() * f_g - psi.sin() * r_g);
-            let r_h = c.horizontal_right().unwrap();
-            let f_h = DVec3::Z.cross(r_h);
-            (t, wrap_pi((-t.dot(r_h)).atan2(t.dot(f_h))))
-        };
-        let (ta, wa) = on_plane(80f64.to_radians());
-        let (tb, wb) = on_plane(20f64.to_radians());
+        let (ta, wa) = on_rover_plane(&c, &g, 80f64.to_radians());
+        let (tb, wb) = on_rover_plane(&c, &g, 20f64.to_radians());
         let mixed: Vec<BandLine> = grid_pixels()
             .into_iter()
             .enumerate()
@@ -1045,16 +1047,7 @@ mod tests {
             let g = cam(0.0, 0.0);
             for psi_deg in [60.0f64, 90.0, 120.0] {
                 let psi = psi_deg.to_radians();
-                // The band direction on the rover's plane, from the level
-                // premise's azimuth: the direction within the plane that
-                // `ground` sees at `psi`, carried to the world.
-                let r_g = g.horizontal_right().unwrap();
-                let f_g = DVec3::Z.cross(r_g);
-                let s_g = psi.cos() * f_g - psi.sin() * r_g;
-                let t = c.world_from_camera * g.world_from_camera.transpose() * s_g;
-                let r_h = c.horizontal_right().unwrap();
-                let f_h = DVec3::Z.cross(r_h);
-                let psi_world = wrap_pi((-t.dot(r_h)).atan2(t.dot(f_h)));
+                let (t, psi_world) = on_rover_plane(&c, &g, psi);
                 let ls: Vec<BandLine> = grid_pixels()
                     .into_iter()
                     .map(|(row, col, u, v)| BandLine {

@@ -170,6 +170,7 @@ pub fn check(sc: &Scenario) -> Result<()> {
         }
     }
     // Signed offsets, bounded in size.
+    let not_azimuth = "degrees: a typo, not an azimuth";
     let signed: [(&str, f64, f64, &str); 7] = [
         (
             "start.heading_deg",
@@ -207,13 +208,13 @@ pub fn check(sc: &Scenario) -> Result<()> {
             "vision.striation_azimuth_deg",
             sc.vision.striation_azimuth_deg.unwrap_or(0.0),
             MAX_AZIMUTH_DEG,
-            "degrees: a typo, not an azimuth",
+            not_azimuth,
         ),
         (
             "vision.second_striation_azimuth_deg",
             sc.vision.second_striation_azimuth_deg.unwrap_or(0.0),
             MAX_AZIMUTH_DEG,
-            "degrees: a typo, not an azimuth",
+            not_azimuth,
         ),
     ];
     for (key, v, max, what) in signed {
