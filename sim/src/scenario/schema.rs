@@ -384,8 +384,13 @@ pub struct VisionConfig {
     /// fused over frames (`vanishing_window_frames` is not used).
     pub vanishing_families: usize,
     /// Frames over which the `vanishing` estimator fuses its fitted band
-    /// azimuth, carried between frames by the measured heading (1 = each
-    /// frame on its own).
+    /// azimuth, carried between frames by the measured heading (1, the
+    /// default, = each frame on its own). Fusion steadies the azimuth but
+    /// not the slopes: measured with 5 frames against 1, the error std is
+    /// 0.61° against 0.56° on the traverse and 3.30° against 3.24° on the
+    /// winding drive, and on the corridor's trials fusion costs trial 4 at
+    /// two of six seeds; only on a hillside that fills the view is it a
+    /// little better (3.0° against 3.1°).
     pub vanishing_window_frames: usize,
     /// The neighbour test on the slopes of the `perspective`, `bands` and
     /// `vanishing` estimators (`vision::consistency`, the normalised median
@@ -430,7 +435,7 @@ impl Default for VisionConfig {
             striation_azimuth_deg: None,
             second_striation_azimuth_deg: None,
             vanishing_families: 1,
-            vanishing_window_frames: 5,
+            vanishing_window_frames: 1,
             neighbour_threshold: vision::ConsistencyParams::default().threshold,
             neighbour_noise_deg: vision::ConsistencyParams::default().noise_rad.to_degrees(),
             forward_slope_from_pitch: false,
