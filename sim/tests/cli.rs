@@ -135,6 +135,46 @@ fn good_run_writes_every_output() {
         .starts_with("t_s,frame,row,col,u_px,v_px,image_angle_deg,slope_deg,truth_deg,confidence"));
 }
 
+/// A rover that drives off the world ends at its last pose on it: the
+/// last `path.csv` row is that pose at its own time (no row one step later
+/// repeating it), and `summary.json` agrees with the rows on time and
+/// distance.
+#[test]
+fn a_run_that_leaves_the_world_ends_at_its_last_row() {
+    let scenario = SCENARIO
+        .replace("duration_s = 2", "duration_s = 20")
+        .replace("x_m = 3", "x_m = 27");
+    let (o, out) = run_texts("leaves", WORLD, &scenario);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["outcome"], "left_world", "{s}");
+    let path = std::fs::read_to_string(out.join("path.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = path
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() >= 3, "{} rows", rows.len());
+    let (a, b) = (&rows[rows.len() - 2], &rows[rows.len() - 1]);
+    assert!(
+        (b[1], b[2]) != (a[1], a[2]),
+        "the last row repeats the pose of the one before: {a:?} then {b:?}"
+    );
+    assert_eq!(s["sim_time_s"].as_f64(), Some(b[0]), "{s}");
+    let driven: f64 = rows
+        .windows(2)
+        .map(|w| (w[1][1] - w[0][1]).hypot(w[1][2] - w[0][2]))
+        .sum();
+    let distance = s["distance_m"].as_f64().unwrap();
+    assert!(
+        (distance - driven).abs() <= 0.02 * driven.max(0.1),
+        "summary distance {distance} m against {driven} m along the rows"
+    );
+    // At 1 m/s, 3 m from the east edge, the run ends after about 2.5 s.
+    assert!(b[0] < 5.0, "ended at {} s", b[0]);
+}
+
 #[test]
 fn bad_inputs_name_file_and_key() {
     assert_bad(
@@ -657,6 +697,42 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
     let o = sim(&["vision", a, "--overlay", a]);
     assert_refused("overlay_onto_input", &o, &d, &["--overlay", "overwrite"]);
+    // An output image in a format that cannot be written is refused before
+    // any input is read: the input here is not even an image, and the error
+    // names the output. With several images an overlay without an
+    // extension gets `.png`.
+    let not_image = d.join("text.png");
+    std::fs::write(&not_image, "not an image").unwrap();
+    let txt = d.join("o.txt");
+    let o = sim(&[
+        "vision",
+        not_image.to_str().unwrap(),
+        "--overlay",
+        txt.to_str().unwrap(),
+    ]);
+    assert_refused("overlay_format", &o, &d, &["--overlay", "o.txt", ".png"]);
+    assert!(!stderr(&o).contains("text.png"), "{}", stderr(&o));
+    assert!(!txt.exists());
+    let o = sim(&[
+        "render",
+        "scenarios/trial1.toml",
+        "-o",
+        txt.to_str().unwrap(),
+    ]);
+    assert_refused("render_format", &o, &d, &["o.txt", ".png"]);
+    assert!(!txt.exists());
+    let c = d.join("c.png");
+    img.save(&c).unwrap();
+    let ov = d.join("ovs/ov");
+    let o = sim(&[
+        "vision",
+        a,
+        c.to_str().unwrap(),
+        "--overlay",
+        ov.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(d.join("ovs/ov_p.png").exists() && d.join("ovs/ov_c.png").exists());
     assert_eq!(std::fs::read(d.join("p.png")).unwrap(), before);
     let ov = d.join("ov/o.png");
     let o = sim(&["vision", a, b, "--overlay", ov.to_str().unwrap()]);
@@ -826,6 +902,48 @@ fn a_reused_folder_never_mixes_two_runs() {
     for f in ["recording.rrd", "map.png", "path.csv", "estimates.csv"] {
         assert!(out.join(f).exists(), "the refused run removed {f}");
     }
+    // A viewer that cannot be reached refuses the run before the folder is
+    // touched: nothing listens on the discard port, and no `rerun` is on an
+    // empty PATH.
+    let before: Vec<(String, Vec<u8>)> = ["summary.json", "recording.rrd", "map.png", "path.csv"]
+        .iter()
+        .map(|f| (f.to_string(), std::fs::read(out.join(f)).unwrap()))
+        .collect();
+    let empty_path = tmp("reuse_no_path");
+    // `--spawn` reuses a viewer already listening on the default port, so
+    // it can only be refused where none is.
+    let viewer_running = std::net::TcpStream::connect("127.0.0.1:9876").is_ok();
+    for (tag, viewer) in [
+        (
+            "connect",
+            &["--connect", "rerun+http://127.0.0.1:9/proxy"][..],
+        ),
+        ("spawn", &["--spawn"][..]),
+    ] {
+        if tag == "spawn" && viewer_running {
+            println!("SKIPPED the --spawn case: a viewer listens on 127.0.0.1:9876");
+            continue;
+        }
+        let mut args = vec!["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend_from_slice(viewer);
+        let o = Command::new(env!("CARGO_BIN_EXE_sim"))
+            .args(&args)
+            .current_dir(repo())
+            .env("PATH", &empty_path)
+            .output()
+            .expect("run sim");
+        let e = stderr(&o);
+        assert!(!o.status.success(), "{tag}: succeeded without a viewer");
+        assert_ne!(o.status.code(), Some(101), "{tag}: panicked: {e}");
+        assert!(e.contains(viewer[0]), "{tag}: {e}");
+        for (f, bytes) in &before {
+            assert_eq!(
+                std::fs::read(out.join(f)).ok().as_ref(),
+                Some(bytes),
+                "{tag}: the refused run changed or removed {f}"
+            );
+        }
+    }
     let o = run(&["--no-rrd", "--set", "seed=5"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
@@ -934,21 +1052,49 @@ fn study_without_estimates_says_why() {
         format!("{SCENARIO}[camera]\nwidth_px = 160\nheight_px = 120\n[vision]\nestimator = \"truth\"\n"),
     )
     .unwrap();
+    // The two-band-family drive: the same small scenario on a world with a
+    // second band family.
+    std::fs::write(
+        d.join("w2.toml"),
+        format!("{WORLD}[texture]\nsecond_stripe_direction_deg = 45.0\n"),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("s2.toml"),
+        std::fs::read_to_string(d.join("s.toml"))
+            .unwrap()
+            .replace("w.toml", "w2.toml"),
+    )
+    .unwrap();
     let out = d.join("study");
-    let s = d.join("s.toml");
-    let s = s.to_str().unwrap();
-    let o = sim(&[
-        "study",
-        out.to_str().unwrap(),
-        "--scenario",
-        s,
-        "--winding",
-        s,
-    ]);
+    let (s, s2) = (d.join("s.toml"), d.join("s2.toml"));
+    let (s, s2) = (s.to_str().unwrap(), s2.to_str().unwrap());
+    let study = |crossed: &str| {
+        sim(&[
+            "study",
+            out.to_str().unwrap(),
+            "--scenario",
+            s,
+            "--winding",
+            s,
+            "--crossed",
+            crossed,
+        ])
+    };
+    let o = study(s2);
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(
         e.contains("s.toml") && e.contains("no slope estimates") && e.contains("`truth`"),
+        "{e}"
+    );
+    assert!(!out.exists(), "left {}", out.display());
+    // A crossed drive without a second family is refused before any run.
+    let o = study(s);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("s.toml") && e.contains("second_stripe_direction_deg"),
         "{e}"
     );
     assert!(!out.exists(), "left {}", out.display());

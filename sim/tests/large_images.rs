@@ -176,3 +176,33 @@ fn headers_that_promise_more_than_the_file_holds_are_named_errors() {
         }
     }
 }
+
+/// A panorama is not a magnified frame: `K` copies of one rendered course
+/// frame (sky, ridge and snow) side by side keep about the share of pixels
+/// the frame alone keeps. The filters are sized by twice the height of an
+/// image wider than 2:1, not by its width (sized by the width, the
+/// texture cue's blocks and the band-pass grew with the copies, and the
+/// mask kept 98 % at three copies and all of it, sky included, from four,
+/// against 85 % for one frame).
+#[test]
+fn frames_side_by_side_keep_what_one_frame_keeps() {
+    let world = sim::render::fixtures::course_world().expect("course");
+    let cam = sim::render::fixtures::course_entrance_camera(&Default::default());
+    let frame = sim::render::render(&world, &cam, &Default::default(), 1).gray;
+    let kept = |img: &image::GrayImage| {
+        let p = vision::EstimatorParams::for_size(img.width(), img.height());
+        vision::estimate(img, &p).mask_fraction
+    };
+    let one = kept(&frame);
+    assert!((0.3..0.9).contains(&one), "one frame keeps {one:.3}");
+    for k in [2u32, 3, 4, 8] {
+        let (w, h) = frame.dimensions();
+        let tiled = image::GrayImage::from_fn(w * k, h, |x, y| *frame.get_pixel(x % w, y));
+        let f = kept(&tiled);
+        println!("{k} frames side by side: {f:.3} kept (one frame: {one:.3})");
+        assert!(
+            (f - one).abs() <= 0.08,
+            "{k} frames side by side keep {f:.3} of the pixels, one frame {one:.3}"
+        );
+    }
+}

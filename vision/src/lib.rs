@@ -82,7 +82,8 @@ use image::{GrayImage, RgbImage};
 
 /// All parameters of the estimator. `Default` is tuned for a 640×480 frame;
 /// use [`EstimatorParams::for_size`] for other sizes (the band-pass σ, the
-/// erosion radius and the inlier tolerance scale with the image width).
+/// erosion radius and the inlier tolerance scale with the image width, or
+/// with twice the height for images wider than 2:1).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EstimatorParams {
     /// Which region mask: the cue-based terrain mask (default) or the paper's
@@ -107,8 +108,13 @@ pub struct EstimatorParams {
 }
 
 impl EstimatorParams {
-    /// Parameters scaled for an image of `width` × `height` pixels.
+    /// Parameters scaled for an image of `width` × `height` pixels. The
+    /// scales follow the width of images up to 2:1; a wider image (a
+    /// panorama, frames side by side) is taken as one whose pixels see as
+    /// much of the scene as a 2:1 image of its height, so its filters are
+    /// sized by `2 × height` rather than stretched with its width.
     pub fn for_size(width: u32, height: u32) -> Self {
+        let width = width.min(height.saturating_mul(2)).max(1);
         Self {
             mask_mode: MaskMode::Auto,
             mask: MaskParams::for_size(width, height),

@@ -183,7 +183,7 @@ enum Command {
         #[arg(long, value_enum, ignore_case = true)]
         export: Option<ExportLang>,
     },
-    /// The accuracy study of the paper, perspective, known-bands and vanishing estimators, and the heading study: text and plots.
+    /// The accuracy study of the paper, perspective, known-bands and vanishing estimators, the heading study and the two-band-family drive: text and plots.
     Study {
         /// Output directory (default runs/study).
         dir: Option<PathBuf>,
@@ -193,6 +193,11 @@ enum Command {
         /// Winding drive of the heading study (default scenarios/winding.toml).
         #[arg(long, default_value = "scenarios/winding.toml")]
         winding: PathBuf,
+        /// Drive over two band families (its world sets
+        /// `texture.second_stripe_direction_deg`), run told one family and
+        /// told both (default scenarios/winding_crossed.toml).
+        #[arg(long, default_value = "scenarios/winding_crossed.toml")]
+        crossed: PathBuf,
     },
     /// Run a campaign (grid and random sweeps over scenario keys, sharded,
     /// resumable), or merge one: `sim sweep SPEC.toml`, `sim sweep merge DIR`.
@@ -308,10 +313,12 @@ pub fn run() -> Result<ExitCode> {
             dir,
             scenario,
             winding,
+            crossed,
         } => {
             crate::report::study::run_study(
                 &scenario,
                 &winding,
+                &crossed,
                 &dir.unwrap_or_else(|| PathBuf::from("runs/study")),
             )?;
             Ok(ExitCode::SUCCESS)

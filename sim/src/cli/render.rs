@@ -17,6 +17,7 @@ pub(super) fn cmd_render(
     heading_deg: Option<f64>,
     rgb: bool,
 ) -> Result<ExitCode> {
+    output_format(out)?;
     let (sc, world) = load(scenario)?;
     let x = x_m.unwrap_or(sc.start.x_m);
     let y = y_m.unwrap_or(sc.start.y_m);
@@ -64,10 +65,22 @@ pub(super) fn cmd_render(
     Ok(ExitCode::SUCCESS)
 }
 
+/// The format an output image is written in, by its extension: PNG or
+/// JPEG (the encoders this binary has); anything else is refused, so that
+/// a command can check its outputs before it does any work.
+pub(super) fn output_format(out: &Path) -> Result<image::ImageFormat> {
+    match image::ImageFormat::from_path(out) {
+        Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => Ok(f),
+        _ => anyhow::bail!(
+            "{}: unknown output image format (use .png or .jpg)",
+            out.display()
+        ),
+    }
+}
+
 /// Encodes an image by the file's extension, through a temporary file.
 pub(super) fn save_image(img: &image::DynamicImage, out: &Path) -> Result<()> {
-    let fmt = image::ImageFormat::from_path(out)
-        .with_context(|| format!("{}: unknown image format (use .png or .jpg)", out.display()))?;
+    let fmt = output_format(out)?;
     let mut bytes = std::io::Cursor::new(Vec::new());
     img.write_to(&mut bytes, fmt)
         .with_context(|| format!("cannot encode {}", out.display()))?;

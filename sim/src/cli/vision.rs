@@ -113,10 +113,11 @@ const STAGE_FILES: [&str; 9] = [
     OVERLAY_PNG,
 ];
 
-/// Refuses, before any image is read, outputs that would overwrite an
-/// input image or each other: an overlay or stage file that is one of the
-/// images, or (with several images) two images of the same name, whose
-/// overlays and stage folders would share a path.
+/// Refuses, before any image is read, an overlay in a format that cannot
+/// be written, and outputs that would overwrite an input image or each
+/// other: an overlay or stage file that is one of the images, or (with
+/// several images) two images of the same name, whose overlays and stage
+/// folders would share a path.
 fn check_outputs(images: &[PathBuf], overlay: Option<&Path>, stages: Option<&Path>) -> Result<()> {
     // Paths compared as the file system resolves them (once each); a path
     // that does not exist yet is compared as given.
@@ -127,7 +128,9 @@ fn check_outputs(images: &[PathBuf], overlay: Option<&Path>, stages: Option<&Pat
     for img in images {
         let stem = stem_of(img);
         if let Some(o) = overlay {
-            targets.push((overlay_target(o, n, &stem), img, "--overlay"));
+            let target = overlay_target(o, n, &stem);
+            super::render::output_format(&target).context("--overlay")?;
+            targets.push((target, img, "--overlay"));
         }
         if let Some(d) = stages {
             let dir = stage_dir(d, n, &stem);

@@ -508,7 +508,13 @@ fn simulate_inner(
                     }
                 }
             }
-            Err(Stop::LeftWorld) => outcome = Some(Outcome::LeftWorld),
+            Err(Stop::LeftWorld) => {
+                // The step would leave the world: the run ends at the last
+                // recorded row (a row one step later would repeat its pose).
+                outcome = Some(Outcome::LeftWorld);
+                lap(&mut times.rover_s, t);
+                break;
+            }
             Err(Stop::TippedOver) => {
                 // Record the state that tipped, then stop.
                 let (fwd, _) = rover::heading_axes(state.heading_rad);
@@ -524,6 +530,12 @@ fn simulate_inner(
                         - state.position_in_world.truncate())
                     .length();
                     state = s;
+                } else {
+                    // The tipping pose is not on the world: the last row
+                    // stands (a row one step later would repeat its pose).
+                    outcome = Some(Outcome::TippedOver);
+                    lap(&mut times.rover_s, t);
+                    break;
                 }
                 outcome = Some(Outcome::TippedOver);
                 t = lap(&mut times.rover_s, t);

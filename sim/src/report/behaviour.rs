@@ -144,8 +144,20 @@ impl Check {
 }
 
 /// Distance from `p` to the polyline `path`, and whether the nearest point
-/// is one of the polyline's two ends.
+/// is one of the polyline's two ends. Repeated consecutive points (a rover
+/// standing still) are one point, so a path that ends standing still still
+/// has an end.
 pub fn nearest_on_path(p: [f64; 2], path: &[[f64; 2]]) -> (f64, bool) {
+    let mut distinct: Vec<[f64; 2]> = Vec::with_capacity(path.len());
+    for &q in path {
+        if distinct.last() != Some(&q) {
+            distinct.push(q);
+        }
+    }
+    let path = &distinct[..];
+    if path.is_empty() {
+        return (f64::INFINITY, false);
+    }
     if path.len() == 1 {
         let d = ((p[0] - path[0][0]).powi(2) + (p[1] - path[0][1]).powi(2)).sqrt();
         return (d, true);
@@ -484,6 +496,11 @@ mod tests {
         let path = [[0.0, 0.0], [10.0, 0.0]];
         assert_eq!(nearest_on_path([5.0, 2.0], &path), (2.0, false));
         assert_eq!(nearest_on_path([-3.0, 4.0], &path), (5.0, true));
+        // A path that ends (or starts) standing still still has its ends.
+        let still = [[0.0, 0.0], [0.0, 0.0], [10.0, 0.0], [10.0, 0.0]];
+        assert_eq!(nearest_on_path([13.0, 4.0], &still), (5.0, true));
+        assert_eq!(nearest_on_path([-3.0, 4.0], &still), (5.0, true));
+        assert_eq!(nearest_on_path([5.0, 2.0], &still), (2.0, false));
         assert_eq!(largest_turns(&[0.0, 20.0, 5.0, 30.0]), (30.0, 15.0));
         // Unwrapping across ±180 and a 200° turn within the window.
         let t = track(&[170.0, -170.0, -90.0, -10.0, 10.0], &[0.0; 5]);

@@ -178,16 +178,21 @@ pub fn run_into(
     // Refuse a run that cannot start before an earlier run's outputs go.
     closed_loop::preflight(sc, world)
         .with_context(|| format!("{}: run failed", sc.path.display()))?;
-    output::begin(dir)?;
-    if sinks.rrd.as_deref() != Some(dir.join(output::RECORDING).as_path()) {
-        // No recording at the default path this time: an earlier one there
-        // would sit beside this run's summary as if it were this run's.
-        output::remove_if_present(&dir.join(output::RECORDING))?;
-    }
+    // The sinks open before any earlier output is removed: a viewer that
+    // cannot be reached (`--connect`, `--spawn`) leaves an earlier run's
+    // outputs alone. The recording is written to a temporary file.
     let mut rec = rrd::Recorder::open(sinks, &sc.name, world)?.map(|recorder| RecordingObserver {
         recorder,
         error: None,
     });
+    output::begin(dir)?;
+    // An earlier recording at the default path (this run records elsewhere,
+    // or not at all) would sit beside this run's summary as if it were this
+    // run's; one at this run's path goes now, before the run, not at the end.
+    output::remove_if_present(&dir.join(output::RECORDING))?;
+    if let Some(p) = &sinks.rrd {
+        output::remove_if_present(p)?;
+    }
     if let Some(r) = &rec {
         r.recorder.log_scenario(sc)?;
     }

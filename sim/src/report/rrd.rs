@@ -237,14 +237,10 @@ struct PendingFile {
 }
 
 impl PendingFile {
+    /// A recording written to a temporary file beside `path`; an earlier
+    /// file at `path` is left for the caller to remove once the run may
+    /// replace it.
     fn new(path: &std::path::Path) -> Result<PendingFile> {
-        match std::fs::remove_file(path) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(e)
-                    .with_context(|| format!("cannot replace the recording {}", path.display()))
-            }
-            _ => {}
-        }
         Ok(PendingFile {
             tmp: super::output::temp_path(path),
             path: path.to_path_buf(),
@@ -298,6 +294,24 @@ impl Recorder {
                 .recording_id(id.clone())
                 .send_properties(false)
         };
+        // The viewers first: a viewer that cannot be reached fails the run
+        // before the file sink replaces an earlier recording.
+        if let Some(url) = &sinks.connect {
+            let s = builder()
+                .connect_grpc_opts(url.clone())
+                .with_context(|| format!("--connect {url}"))?;
+            streams.push(s);
+        }
+        if sinks.spawn {
+            let opts = rerun::SpawnOptions {
+                extra_args: vec!["--bind".into(), "127.0.0.1".into()],
+                ..Default::default()
+            };
+            let s = builder().spawn_opts(&opts).context(
+                "--spawn: cannot start the Rerun viewer (is `rerun` on PATH? see README)",
+            )?;
+            streams.push(s);
+        }
         if let Some(p) = &sinks.rrd {
             if let Some(dir) = p.parent() {
                 if !dir.as_os_str().is_empty() {
@@ -315,22 +329,6 @@ impl Recorder {
                 .with_context(|| format!("cannot open recording {}", pending.tmp.display()))?;
             streams.push(s);
             file = Some(pending);
-        }
-        if let Some(url) = &sinks.connect {
-            let s = builder()
-                .connect_grpc_opts(url.clone())
-                .with_context(|| format!("--connect {url}"))?;
-            streams.push(s);
-        }
-        if sinks.spawn {
-            let opts = rerun::SpawnOptions {
-                extra_args: vec!["--bind".into(), "127.0.0.1".into()],
-                ..Default::default()
-            };
-            let s = builder().spawn_opts(&opts).context(
-                "--spawn: cannot start the Rerun viewer (is `rerun` on PATH? see README)",
-            )?;
-            streams.push(s);
         }
         if streams.is_empty() {
             return Ok(None);

@@ -10,7 +10,9 @@
 //! time: roll-sensor noise, pixel noise, and the striation direction
 //! relative to the rover's heading; and the winding drive with its bands
 //! turned by 0-75° (the heading study), whose estimates it also pools by the
-//! rover's true heading offset from across the bands. From the
+//! rover's true heading offset from across the bands; and a drive over two
+//! band families, told one family and told both (the second azimuth for
+//! `bands`, two vanishing points for `vanishing`). From the
 //! estimates it tabulates error by slope magnitude, by image row (distance)
 //! and by each swept factor. Output, in `dir`: `study.md` (tables and
 //! findings) and PNG plots. Runs are independent and go in parallel; each is
@@ -199,6 +201,78 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
+/// The header and rule of a table whose leading columns are `lead` (e.g.
+/// `"| turn deg |"`, rule `"| --- |"`) followed by n, r, fit, mean and std
+/// of every estimator.
+fn accuracy_head(lead: &str, lead_rule: &str) -> (String, String) {
+    let (mut head, mut rule) = (lead.to_owned(), lead_rule.to_owned());
+    for (name, _) in ESTIMATORS {
+        let _ = write!(head, " {name} n | r | fit | mean | std |");
+        rule.push_str(" --- | --- | --- | --- | --- |");
+    }
+    (head, rule)
+}
+
+/// The n, r, fit, mean and std cells of every estimator on `rows`.
+fn accuracy_cells(md: &mut String, rows: &[&EstimateRow]) {
+    for (_, pick) in ESTIMATORS {
+        let a = acc(rows, pick);
+        let _ = write!(
+            md,
+            " {} | {} | {} | {} | {} |",
+            a.n,
+            fmt(a.correlation),
+            fmt(a.fit_slope),
+            fmt(a.error_mean_deg),
+            fmt(a.error_std_deg)
+        );
+    }
+}
+
+/// A run's estimate rows with ground truth, each with the rover's true
+/// heading offset from across the bands (see [`heading_offsets_deg`]).
+fn rows_with_offsets(res: &RunResult, across_rad: f64) -> Vec<(f64, &EstimateRow)> {
+    heading_offsets_deg(res, across_rad)
+        .into_iter()
+        .zip(&res.estimates)
+        .filter(|(o, r)| o.is_finite() && r.truth_rad.is_finite())
+        .collect()
+}
+
+/// Heading-offset bins, degrees: 15° wide, centred on 0, 15, ..., 90 (the
+/// first and last halved).
+const OFFSET_EDGES_DEG: [f64; 8] = [0.0, 7.5, 22.5, 37.5, 52.5, 67.5, 82.5, 90.01];
+
+/// The centre of the offset bin `[lo, hi)` of [`OFFSET_EDGES_DEG`].
+fn offset_centre_deg(lo: f64, hi: f64) -> f64 {
+    if lo == 0.0 {
+        0.0
+    } else {
+        (0.5 * (lo + hi)).min(90.0)
+    }
+}
+
+/// Accuracy per heading-offset bin `[edges[k], edges[k + 1])` with at least
+/// 5 rows, each at `centre(lo, hi)` degrees.
+fn offset_bins(
+    rows: &[(f64, &EstimateRow)],
+    edges: &[f64],
+    centre: impl Fn(f64, f64) -> f64,
+) -> Vec<(f64, [Accuracy; N_EST])> {
+    let mut bins = Vec::new();
+    for w in edges.windows(2) {
+        let sel: Vec<&EstimateRow> = rows
+            .iter()
+            .filter(|(o, _)| *o >= w[0] && *o < w[1])
+            .map(|(_, r)| *r)
+            .collect();
+        if sel.len() >= 5 {
+            bins.push((centre(w[0], w[1]), accs(&sel)));
+        }
+    }
+    bins
+}
+
 /// The heading study: the winding drive with the bands turned by 0-75°, so
 /// that the drive's headings sweep across the bands' direction; tables per
 /// turn and, pooled over all runs, error against the true heading offset.
@@ -220,12 +294,7 @@ fn heading_study(
          frame with a fit (mean ± std, and the fraction of frames with an azimuth).\n",
         winding.display()
     );
-    let mut head = String::from("| turn deg | heading deg |");
-    let mut rule = String::from("| --- | --- |");
-    for (name, _) in ESTIMATORS {
-        let _ = write!(head, " {name} n | r | fit | mean | std |");
-        rule.push_str(" --- | --- | --- | --- | --- |");
-    }
+    let (head, rule) = accuracy_head("| turn deg | heading deg |", "| --- | --- |");
     let _ = writeln!(md, "{head} az err deg | az frames |\n{rule} --- | --- |");
     let mut pooled: Vec<(f64, &EstimateRow)> = Vec::new();
     for (v, res) in variants.iter().zip(results) {
@@ -239,20 +308,8 @@ fn heading_study(
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &o| {
                 (a.min(o), b.max(o))
             });
-        let rows = truthful(res);
         let _ = write!(md, "| {:.0} | {lo:.0}-{hi:.0} |", v.value);
-        for (_, pick) in ESTIMATORS {
-            let a = acc(&rows, pick);
-            let _ = write!(
-                md,
-                " {} | {} | {} | {} | {} |",
-                a.n,
-                fmt(a.correlation),
-                fmt(a.fit_slope),
-                fmt(a.error_mean_deg),
-                fmt(a.error_std_deg)
-            );
-        }
+        accuracy_cells(md, &truthful(res));
         let az = azimuth_errors_deg(
             res,
             v.scenario.world.texture.stripe_direction_deg.to_radians(),
@@ -263,31 +320,9 @@ fn heading_study(
             " {m:.2} ± {sd:.2} | {:.2} |",
             az.len() as f64 / res.frames.max(1) as f64
         );
-        pooled.extend(
-            offs.iter()
-                .copied()
-                .zip(&res.estimates)
-                .filter(|(o, r)| o.is_finite() && r.truth_rad.is_finite()),
-        );
+        pooled.extend(rows_with_offsets(res, across_bands_rad(&v.scenario)));
     }
-    let edges = [0.0, 7.5, 22.5, 37.5, 52.5, 67.5, 82.5, 90.01];
-    let mut bins: Vec<(f64, [Accuracy; N_EST])> = Vec::new();
-    for w in edges.windows(2) {
-        let sel: Vec<&EstimateRow> = pooled
-            .iter()
-            .filter(|(o, _)| *o >= w[0] && *o < w[1])
-            .map(|(_, r)| *r)
-            .collect();
-        if sel.len() < 5 {
-            continue;
-        }
-        let centre = if w[0] == 0.0 {
-            0.0
-        } else {
-            0.5 * (w[0] + w[1])
-        };
-        bins.push((centre.min(90.0), accs(&sel)));
-    }
+    let bins = offset_bins(&pooled, &OFFSET_EDGES_DEG, offset_centre_deg);
     let _ = writeln!(
         md,
         "\nPooled over the turned runs, by the true heading offset from across \
@@ -332,14 +367,88 @@ fn heading_study(
     Ok(())
 }
 
-/// Runs the whole study from `scenario` (and the heading study from
-/// `winding`) into `dir`.
-pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
+/// The two-band-family drive, told one family and told both: accuracy of
+/// every estimator, and of each run by the true heading offset from across
+/// the first family.
+fn crossed_study(md: &mut String, crossed: &Path, variants: &[Variant], results: &[RunResult]) {
+    let runs: Vec<(&Variant, &RunResult)> = variants
+        .iter()
+        .zip(results)
+        .filter(|(v, _)| v.factor == "band_families")
+        .collect();
+    let Some((first, _)) = runs.first() else {
+        return;
+    };
+    let tex = &first.scenario.world.texture;
+    let _ = writeln!(
+        md,
+        "\n## Two band families\n\n\
+         Scenario `{}`: a scripted winding drive over two band families (first \
+         family {:.0}°, second {:.0}°). `families` is what the estimators are told \
+         or look for: 1, the first family's azimuth (`bands`) and one vanishing \
+         point (`vanishing`); 2, both azimuths (`vision.second_striation_azimuth_deg`) \
+         and two vanishing points (`vision.vanishing_families = 2`). `paper` and \
+         `perspective` assume one family either way.\n",
+        crossed.display(),
+        tex.stripe_direction_deg,
+        tex.second_stripe_direction_deg.unwrap_or(f64::NAN),
+    );
+    let (head, rule) = accuracy_head("| families |", "| --- |");
+    let _ = writeln!(md, "{head}\n{rule}");
+    for (v, res) in &runs {
+        let _ = write!(md, "| {:.0} |", v.value);
+        accuracy_cells(md, &truthful(res));
+        md.push('\n');
+    }
+    for (v, res) in &runs {
+        let rows = rows_with_offsets(res, across_bands_rad(&v.scenario));
+        let bins = offset_bins(&rows, &OFFSET_EDGES_DEG, offset_centre_deg);
+        table(
+            md,
+            &format!(
+                "Told {} famil{}: error by true heading offset from across the first family (bins as in the heading study)",
+                v.value,
+                if v.value == 1.0 { "y" } else { "ies" }
+            ),
+            "offset deg",
+            &bins,
+        );
+    }
+}
+
+/// Runs the whole study from `scenario` (the heading study from `winding`,
+/// the two-band-family drive from `crossed`) into `dir`.
+pub fn run_study(scenario: &Path, winding: &Path, crossed: &Path, dir: &Path) -> Result<()> {
     let (base, _) = crate::scenario::load(scenario)?;
     let (wind, _) = crate::scenario::load(winding)?;
+    let (cross, _) = crate::scenario::load(crossed)?;
+    let tex = &cross.world.texture;
+    let Some(second_deg) = tex.second_stripe_direction_deg else {
+        bail!(
+            "{}: the two-band-family drive needs a world with a second band family \
+             (`texture.second_stripe_direction_deg`; world `{}`)",
+            crossed.display(),
+            cross.world_path.display()
+        );
+    };
+    // Told both families, `bands` needs them as far apart as a scenario's
+    // `vision.second_striation_azimuth_deg` must be.
+    let apart = (second_deg - tex.stripe_direction_deg).rem_euclid(180.0);
+    let min_deg = vision::crossed::CrossedParams::default()
+        .min_family_angle_rad
+        .to_degrees();
+    if apart.min(180.0 - apart) < min_deg {
+        bail!(
+            "{}: the two band families of world `{}` are {:.1} degrees apart (mod 180); \
+             told both, the estimators need at least {min_deg:.0}",
+            crossed.display(),
+            cross.world_path.display(),
+            apart.min(180.0 - apart)
+        );
+    }
     let existed = dir.exists();
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let written = write_study(&base, &wind, (scenario, winding), dir);
+    let written = write_study(&base, &wind, &cross, (scenario, winding, crossed), dir);
     if written.is_err() && !existed {
         // Leave no empty folder behind a study that wrote nothing.
         let _ = std::fs::remove_dir(dir);
@@ -351,7 +460,8 @@ pub fn run_study(scenario: &Path, winding: &Path, dir: &Path) -> Result<()> {
 fn write_study(
     base: &Scenario,
     wind: &Scenario,
-    (scenario, winding): (&Path, &Path),
+    cross: &Scenario,
+    (scenario, winding, crossed): (&Path, &Path, &Path),
     dir: &Path,
 ) -> Result<()> {
     let mut variants = vec![Variant {
@@ -393,6 +503,20 @@ fn write_study(
         variants.push(Variant {
             factor: "heading_turn_deg",
             value: d,
+            scenario: sc,
+        });
+    }
+    for families in [1, 2] {
+        let mut sc = cross.clone();
+        sc.vision.vanishing_families = families;
+        sc.vision.second_striation_azimuth_deg = if families == 2 {
+            sc.world.texture.second_stripe_direction_deg
+        } else {
+            None
+        };
+        variants.push(Variant {
+            factor: "band_families",
+            value: families as f64,
             scenario: sc,
         });
     }
@@ -542,6 +666,7 @@ fn write_study(
         )?;
     }
     heading_study(&mut md, dir, winding, &variants, &results)?;
+    crossed_study(&mut md, crossed, &variants, &results);
     let _ = writeln!(
         md,
         "\n## Findings\n\n{}",

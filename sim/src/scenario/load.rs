@@ -227,8 +227,10 @@ fn non_negative(file: &Path, key: &str, value: f64) -> Result<f64> {
 
 /// Reads the scenario file, applies `overrides` to its TOML table and
 /// deserialises the result. Without overrides the file is deserialised
-/// directly (errors then show the line). With overrides, an error that one
-/// override causes on its own names that override.
+/// directly (errors then show the line). With overrides, an error is the
+/// file's own (shown with its line) when the file alone fails the same way;
+/// otherwise it names the override that brings it: the one whose
+/// application, in order, first gives the error.
 fn read_scenario(path: &Path, overrides: &[Override]) -> Result<RawScenario> {
     if overrides.is_empty() {
         return read_toml(path);
@@ -243,18 +245,26 @@ fn read_scenario(path: &Path, overrides: &[Override]) -> Result<RawScenario> {
         Ok(t)
     };
     let all = merged(overrides)?;
-    match RawScenario::deserialize(all) {
-        Ok(raw) => Ok(raw),
-        Err(e) => {
-            let msg = e.to_string().trim_end().replace('\n', " ");
-            for o in overrides {
-                if RawScenario::deserialize(merged(std::slice::from_ref(o))?).is_err() {
-                    bail!("{}: --set {}: {msg}", path.display(), o.to_text());
-                }
-            }
-            bail!("{} with the --set overrides: {msg}", path.display())
+    let message = |e: toml::de::Error| e.to_string().trim_end().replace('\n', " ");
+    let msg = match RawScenario::deserialize(all) {
+        Ok(raw) => return Ok(raw),
+        Err(e) => message(e),
+    };
+    if RawScenario::deserialize(table.clone()).is_err_and(|e| message(e) == msg) {
+        // The file's own error, with its line.
+        read_toml::<RawScenario>(path)?;
+    }
+    for k in 1..=overrides.len() {
+        let same = merged(&overrides[..k])
+            .ok()
+            .and_then(|t| RawScenario::deserialize(t).err())
+            .is_some_and(|e| message(e) == msg);
+        if same {
+            let o = &overrides[k - 1];
+            bail!("{}: --set {}: {msg}", path.display(), o.to_text());
         }
     }
+    bail!("{} with the --set overrides: {msg}", path.display())
 }
 
 /// Whether `overrides` fit the scenario file: every key exists and every
@@ -883,6 +893,61 @@ mod tests {
         ] {
             let e = format!("{:#}", with_sets(&["seed=2", set]).unwrap_err());
             assert!(e.contains(key) && e.contains("s.toml"), "{set}: {e}");
+        }
+    }
+
+    /// An error in the file itself is the file's, with its line, whatever
+    /// overrides come with it; an override is named only when it is the
+    /// cause (here: one override mends the file's error, another brings
+    /// one of its own).
+    #[test]
+    fn a_file_error_is_not_blamed_on_an_override() {
+        let d = tmpdir("file_error_sets");
+        write(&d, "w.toml", WORLD);
+        for (file, key) in [
+            (SC.replace("seed = 3", "seed = -1"), "seed"),
+            (
+                SC.replace("duration_s = 10", "duration_s = \"x\""),
+                "duration_s",
+            ),
+            (format!("{SC}bogus = 2\n"), "bogus"),
+        ] {
+            let s = write(&d, "s.toml", &file);
+            for sets in [
+                &["start.heading_deg=10"][..],
+                &["vision.estimator=truth", "sensor.roll_noise_std_deg=0"],
+            ] {
+                let ovs: Vec<Override> = sets.iter().map(|t| Override::parse(t).unwrap()).collect();
+                let e = format!("{:#}", load_scenario_with(&s, &ovs).unwrap_err());
+                assert!(
+                    e.contains("s.toml") && e.contains("line") && e.contains(key),
+                    "{key} with {sets:?}: {e}"
+                );
+                assert!(!e.contains("--set"), "{key} with {sets:?}: {e}");
+            }
+        }
+        let s = write(&d, "s.toml", &SC.replace("seed = 3", "seed = -1"));
+        let ovs: Vec<Override> = ["seed=4", "duration_s=abc"]
+            .iter()
+            .map(|t| Override::parse(t).unwrap())
+            .collect();
+        let e = format!("{:#}", load_scenario_with(&s, &ovs).unwrap_err());
+        assert!(e.contains("--set duration_s=\"abc\""), "{e}");
+        let ovs = vec![Override::parse("seed=4").unwrap()];
+        assert_eq!(load_scenario_with(&s, &ovs).unwrap().seed, 4);
+        // An override that replaces the file's bad value with a bad value of
+        // its own is the one to blame; so is one of two bad overrides that
+        // follow the one that mends the file.
+        for sets in [
+            &["seed=\"abc\""][..],
+            &["seed=4", "duration_s=abc", "bogus=1"],
+        ] {
+            let ovs: Vec<Override> = sets.iter().map(|t| Override::parse(t).unwrap()).collect();
+            let e = format!("{:#}", load_scenario_with(&s, &ovs).unwrap_err());
+            assert!(
+                e.contains("--set") && !e.contains("parse error at line"),
+                "{sets:?}: {e}"
+            );
         }
     }
 }
