@@ -286,7 +286,7 @@ fn shards_jobs_resume_and_gnu_parallel_merge_byte_identical() {
 
 #[test]
 fn bad_specs_and_shards_are_refused_before_anything_is_written() {
-    let cases: [(&str, String, &[&str], &[&str]); 14] = [
+    let cases: [(&str, String, &[&str], &[&str]); 19] = [
         ("unknown-top", format!("{SPEC}bogus = 1\n"), &[], &["c.toml", "bogus"]),
         ("unknown-key", SPEC.replace("\"vision.estimator\"", "\"vision.bogus\""), &[], &["c.toml", "vision.bogus"]),
         ("wrong-type", SPEC.replace("[3, 6, 40]", "[\"far\", 6]"), &[], &["c.toml", "start.x_m"]),
@@ -302,6 +302,12 @@ fn bad_specs_and_shards_are_refused_before_anything_is_written() {
         ("unknown-metric", SPEC.replace("\"accuracy.error_std_deg\"]", "\"accuracy.error_sdt_deg\"]"), &[], &["c.toml", "`report`", "accuracy.error_sdt_deg"]),
         ("unknown-plot", SPEC.replace("plot = [\"success\", \"distance_m\"]", "plot = [\"success\", \"distance\"]"), &[], &["c.toml", "`report`", "`distance`"]),
         ("unknown-success-field", SPEC.replace("distance_m > 2", "final_pose.z_m > 2"), &[], &["c.toml", "report.success", "final_pose.z_m"]),
+        // Fields that are not numbers where numbers are needed, or tables.
+        ("table-metric", SPEC.replace("\"accuracy.error_std_deg\"]", "\"accuracy\"]"), &[], &["c.toml", "`report`", "`accuracy`", "a table"]),
+        ("text-plot", SPEC.replace("plot = [\"success\", \"distance_m\"]", "plot = [\"success\", \"estimator\"]"), &[], &["c.toml", "`estimator`", "text"]),
+        ("table-success", SPEC.replace("distance_m > 2", "accuracy > 0"), &[], &["c.toml", "report.success", "`accuracy`"]),
+        ("text-ordered", SPEC.replace("distance_m > 2", "estimator > 3"), &[], &["c.toml", "report.success", "`estimator`"]),
+        ("list-success", SPEC.replace("distance_m > 2", "overrides == 1"), &[], &["c.toml", "report.success", "a list"]),
     ];
     for (tag, spec, extra, must) in &cases {
         let d = setup(tag, spec);
@@ -321,7 +327,31 @@ fn bad_specs_and_shards_are_refused_before_anything_is_written() {
         }
         assert!(!out.exists(), "{tag}: wrote {}", out.display());
     }
-    eprintln!("{} bad inputs refused", cases.len());
+    // An error of the base scenario itself is its own, with its line, not
+    // the overrides'.
+    let d = setup("bad-base", SPEC);
+    std::fs::write(d.join("s.toml"), format!("{SCENARIO}bogus = 1\n")).unwrap();
+    let out = d.join("out");
+    let o = run(&[
+        "sweep",
+        d.join("c.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    for m in [
+        "c.toml",
+        "base scenario does not load",
+        "s.toml",
+        "bogus",
+        "line",
+    ] {
+        assert!(e.contains(m), "bad base: error does not name {m}: {e}");
+    }
+    assert!(!e.contains("overrides of point"), "{e}");
+    assert!(!out.exists(), "bad base: wrote {}", out.display());
+    eprintln!("{} bad inputs refused", cases.len() + 1);
 }
 
 #[test]

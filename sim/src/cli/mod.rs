@@ -175,8 +175,11 @@ enum Command {
         /// fires the output is the rule base's default, 0, since
         /// `nav/rules/paper.fll` has `lock-previous: false`; the output
         /// carries over only in a closed loop with `control.lock_previous`).
-        /// An empty field or `nan` (either sign) is a missing input; a rule
-        /// that needs a missing input does not fire.
+        /// An empty field or `nan` (either sign) is a missing input: it has
+        /// membership 0 in every term, so a rule that needs it through AND
+        /// does not fire and an OR ignores it. fuzzylite, given the FLL
+        /// export, agrees on complete inputs only (it gives a rule with a
+        /// NaN input no activation at all).
         #[arg(long, allow_hyphen_values = true, conflicts_with = "export")]
         inputs: Option<String>,
         /// Print the controller in this language.

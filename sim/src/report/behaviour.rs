@@ -21,7 +21,8 @@
 //! - "rejoins the route": the run did not tip over, drove at least 2 m, and
 //!   ends within 2 m of trial 1's route (a rover that never moved, or
 //!   tipped over where it stood, has not rejoined it);
-//! - trial 6 stays level (|roll| ≤ 5°);
+//! - trial 6 stays level (|roll| ≤ 5°) on a run that drove at least 2 m
+//!   and did not tip over;
 //! - no trial tips over or rolls past 15°.
 //!
 //! Also the command's chatter: sign changes of the yaw-rate command per 10 s.
@@ -182,6 +183,13 @@ pub fn nearest_on_path(p: [f64; 2], path: &[[f64; 2]]) -> (f64, bool) {
     best
 }
 
+/// Length of a path, metres.
+fn travelled_m(path: &[[f64; 2]]) -> f64 {
+    path.windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum()
+}
+
 /// Largest heading increase (left turn) and decrease (right turn) over any
 /// interval of an unwrapped heading, degrees.
 pub fn largest_turns(h: &[f64]) -> (f64, f64) {
@@ -319,7 +327,8 @@ pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
             trial: i + 1,
             behaviour: "converges",
             pass: n > 0 && worst <= 1.5,
-            value: worst,
+            // Nothing compared (a rover that barely moved): no distance.
+            value: if n > 0 { worst } else { f64::NAN },
             unit: "m",
             threshold: "<= 1.5",
             n,
@@ -385,14 +394,10 @@ pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
         let path = &paths[trial - 1];
         let p = *path.last().unwrap_or(&[f64::NAN; 2]);
         let (d, _) = nearest_on_path(p, route);
-        let travelled: f64 = path
-            .windows(2)
-            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-            .sum();
         out.push(Check {
             trial,
             behaviour: "rejoins the route",
-            pass: d <= 2.0 && travelled >= 2.0 && !tracks[trial - 1].tipped,
+            pass: d <= 2.0 && travelled_m(path) >= 2.0 && !tracks[trial - 1].tipped,
             value: d,
             unit: "m",
             threshold: "<= 2, moved >= 2, not tipped",
@@ -431,7 +436,8 @@ pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
         threshold: ">= 0.25, max <= 15 deg",
         n: during.len(),
     });
-    // Trial 6.
+    // Trial 6: level all the way, on a run that went somewhere and ended
+    // upright.
     let roll6 = tracks[5]
         .roll_deg
         .iter()
@@ -440,10 +446,10 @@ pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
     out.push(Check {
         trial: 6,
         behaviour: "stays level",
-        pass: roll6 <= 5.0,
+        pass: roll6 <= 5.0 && travelled_m(&paths[5]) >= 2.0 && !tracks[5].tipped,
         value: roll6,
         unit: "deg max |roll|",
-        threshold: "<= 5",
+        threshold: "<= 5, moved >= 2, not tipped",
         n: tracks[5].len(),
     });
     // All.
@@ -559,5 +565,20 @@ mod tests {
         // A number that could not be computed reads n/a, not NaN.
         let c = get(&checks, 4, "comes down the fall line");
         assert!(!c.pass && c.value_text(2) == "n/a", "{c:?}");
+        // Trial 6 stays level only on a run that drove and did not tip; a
+        // trial 1 that compared nothing has no convergence distance.
+        assert!(get(&checks, 6, "stays level").pass);
+        let mut t = tracks.clone();
+        t[5].tipped = true;
+        // Trial 1 ends beyond both ends of the others: nothing to compare.
+        t[0].x_m = vec![100.0; 20];
+        let checks = evaluate(&t, &world);
+        assert!(!get(&checks, 6, "stays level").pass);
+        let mut stood = on_route.clone();
+        stood.x_m = vec![3.0; 20];
+        t[5] = stood;
+        assert!(!get(&evaluate(&t, &world), 6, "stays level").pass);
+        let c = get(&checks, 1, "converges");
+        assert!(!c.pass && c.n == 0 && c.value_text(2) == "n/a", "{c:?}");
     }
 }

@@ -183,6 +183,12 @@ pub fn write_run(dir: &Path, figures: &RunFigures, summary: &Summary) -> Result<
     write_atomic(&dir.join("summary.json"), summary.to_pretty().as_bytes())
 }
 
+/// One Markdown table row of `cells`, each `|` in them escaped.
+pub fn md_row(cells: &[String]) -> String {
+    let esc: Vec<String> = cells.iter().map(|c| c.replace('|', "\\|")).collect();
+    format!("| {} |\n", esc.join(" | "))
+}
+
 /// The estimator × behaviour matrix as Markdown and CSV: one row per trial
 /// and behaviour, one column per estimator, each cell `pass` or `FAIL` with
 /// the key number; then one row of command sign changes per 10 s per trial.
@@ -207,11 +213,12 @@ pub fn matrix_tables(
     let rows = columns.first().map(|c| c.0.len()).unwrap_or(0);
     for i in 0..rows {
         let c0 = &columns[0].0[i];
-        let _ = write!(
-            md,
-            "| {} | {} | {} | {} |",
-            c0.trial, c0.behaviour, c0.unit, c0.threshold
-        );
+        let mut cells = vec![
+            c0.trial.to_string(),
+            c0.behaviour.to_owned(),
+            c0.unit.to_owned(),
+            c0.threshold.to_owned(),
+        ];
         let _ = write!(
             csv,
             "{},{},{},{}",
@@ -227,10 +234,10 @@ pub fn matrix_tables(
                 if c.pass { "pass" } else { "FAIL" },
                 c.value_text(2)
             );
-            let _ = write!(md, " {cell} |");
             let _ = write!(csv, ",{cell}");
+            cells.push(cell);
         }
-        md.push('\n');
+        md.push_str(&md_row(&cells));
         csv.push('\n');
     }
     let trials = columns.first().map(|c| c.1.len()).unwrap_or(0);
@@ -316,5 +323,30 @@ mod tests {
         assert_eq!(temp_owner(".recording.rrd.435.0.tmp"), Some(435));
         assert_eq!(temp_owner(".a.b.tmp"), None);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Units such as "deg median |roll|" keep the matrix's columns: every
+    /// row has as many unescaped `|` as the header.
+    #[test]
+    fn matrix_rows_escape_pipes_in_units() {
+        let check = crate::report::behaviour::Check {
+            trial: 4,
+            behaviour: "comes down the fall line",
+            pass: true,
+            value: 1.5,
+            unit: "deg median |roll|",
+            threshold: "<= 3",
+            n: 10,
+        };
+        let column = (vec![check], vec![0.5]);
+        let (md, csv) = matrix_tables(&["truth", "bands"], &[column.clone(), column]);
+        let bars = |l: &str| l.replace("\\|", "").matches('|').count();
+        let lines: Vec<&str> = md.lines().collect();
+        assert_eq!(lines.len(), 4, "{md}");
+        for l in &lines {
+            assert_eq!(bars(l), bars(lines[0]), "{l}");
+        }
+        assert!(md.contains("deg median \\|roll\\|"), "{md}");
+        assert!(csv.contains("deg median |roll|"), "{csv}");
     }
 }

@@ -121,24 +121,49 @@ fn world_files(spec: &Spec) -> Result<Vec<PathBuf>> {
 /// `summary.json` has (it would fail only at the merge, after every run).
 fn check_report_fields(spec: &Spec) -> Result<()> {
     let known = crate::report::summary::Summary::template().to_json();
+    // (key, field, whether it must be a number): metrics, plots and order
+    // comparisons need numbers (the template's nulls are numbers a run may
+    // not have); `==` and `!=` take any single value, not a table or list.
     let fields = spec
         .report
         .metrics
         .iter()
         .chain(spec.report.plot.iter().filter(|p| *p != "success"))
-        .map(|m| ("report", m.clone()))
-        .chain(
-            spec.conditions()
-                .into_iter()
-                .map(|c| ("report.success", c.field)),
-        );
-    for (key, field) in fields {
-        if !spec::has_path(&known, &field) {
+        .map(|m| ("report", m.clone(), true))
+        .chain(spec.conditions().into_iter().map(|c| {
+            let ordered = !matches!(c.op, spec::Op::Eq | spec::Op::Ne);
+            ("report.success", c.field, ordered)
+        }));
+    for (key, field, numeric) in fields {
+        let Some(v) = spec::value_at(&known, &field) else {
             bail!(
                 "{}: `{key}`: `{field}` is not a field of summary.json (for example \
                  `distance_m`, `accuracy.error_std_deg`, `accuracy_by_estimator.bands.n`, \
                  `final_pose.y_m`)",
                 spec.path.display()
+            );
+        };
+        let fits = if numeric {
+            v.is_number() || v.is_null()
+        } else {
+            !(v.is_object() || v.is_array())
+        };
+        if !fits {
+            bail!(
+                "{}: `{key}`: `{field}` of summary.json is {}, not {} (for example \
+                 `distance_m`, `accuracy.error_std_deg`, `final_pose.y_m`)",
+                spec.path.display(),
+                match v {
+                    serde_json::Value::Object(_) => "a table",
+                    serde_json::Value::Array(_) => "a list",
+                    serde_json::Value::String(_) => "text",
+                    _ => "not a number",
+                },
+                if numeric {
+                    "a number"
+                } else {
+                    "a single value"
+                }
             );
         }
     }
@@ -150,13 +175,26 @@ pub fn prepare(spec_path: &Path) -> Result<Prepared> {
     let spec = spec::load(spec_path)?;
     check_report_fields(&spec)?;
     let plan = plan::expand(&spec, base_seed(&spec)?)?;
+    // An error of the base scenario itself is its own, not the overrides'.
+    let base_error = scenario::check(&spec.scenario, &[])
+        .err()
+        .map(|e| format!("{e:#}"));
     let mut seen = std::collections::HashSet::new();
     for r in &plan.runs {
         if !seen.insert(r.point) {
             continue;
         }
         let o = r.overrides(&plan);
-        scenario::check(&spec.scenario, &o).with_context(|| {
+        let checked = scenario::check(&spec.scenario, &o);
+        if let (Err(e), Some(base)) = (&checked, &base_error) {
+            if format!("{e:#}") == *base {
+                bail!(
+                    "{}: its base scenario does not load: {base}",
+                    spec.path.display()
+                );
+            }
+        }
+        checked.with_context(|| {
             let vals: Vec<String> = plan
                 .keys
                 .iter()

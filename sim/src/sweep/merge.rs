@@ -24,7 +24,7 @@ use super::exec::status_of;
 use super::plots;
 use super::spec::{self, Condition};
 use super::table::{self, Status};
-use crate::report::output::write_atomic;
+use crate::report::output::{md_row, write_atomic};
 
 /// z of a two-sided 95 % interval.
 const Z95: f64 = 1.959_963_984_540_054;
@@ -312,11 +312,6 @@ fn stat_cells(g: &GroupStats, out: &mut Vec<String>) {
             _ => "—".into(),
         });
     }
-}
-
-fn md_row(cells: &[String]) -> String {
-    let esc: Vec<String> = cells.iter().map(|c| c.replace('|', "\\|")).collect();
-    format!("| {} |\n", esc.join(" | "))
 }
 
 /// Groups runs by the levels of the axes `which`: (level per axis, members),

@@ -252,6 +252,11 @@ pub fn has_path(v: &serde_json::Value, dotted: &str) -> bool {
     walk(v, dotted).is_some()
 }
 
+/// The value at a dotted path of `v`, if there is one.
+pub fn value_at<'a>(v: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_json::Value> {
+    walk(v, dotted)
+}
+
 /// A TOML number as `f64`.
 pub fn as_f64(v: &toml::Value) -> Option<f64> {
     match v {
