@@ -1039,7 +1039,25 @@ fn reused_stage_and_trial_folders_hold_only_the_last_outputs() {
         assert_eq!(trials.join("map_bands.png").exists(), matrix);
         assert_eq!(trials.join("trials.json").exists(), !matrix);
         assert_eq!(trials.join("map.png").exists(), !matrix);
+        // The other mode's run folders are gone.
+        assert_eq!(trials.join("bands/trial1/summary.json").exists(), matrix);
+        assert_eq!(trials.join("trial1/summary.json").exists(), !matrix);
     }
+    // A run folder holding a file of the user's own is left alone.
+    let o = sim(&["trials", t, "--no-rrd", "--set", "duration_s=0.5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(trials.join("trial2/notes.txt"), "mine").unwrap();
+    let o = sim(&[
+        "trials",
+        t,
+        "--no-rrd",
+        "--set",
+        "duration_s=0.5",
+        "--matrix",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(trials.join("trial2/notes.txt").exists());
+    assert!(!trials.join("trial1").exists());
 }
 
 /// `sim study` on a base that gives no vision estimates (the `truth`

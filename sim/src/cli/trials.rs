@@ -153,7 +153,11 @@ pub(super) fn cmd_trials(
              and \"rejoins the route\" measures against trial 1's path in the same coordinates"
         );
     }
-    remove_trial_tables(&dir)?;
+    let estimator_dirs: Vec<String> = crate::scenario::Estimator::ALL
+        .iter()
+        .map(|e| e.name().to_owned())
+        .collect();
+    remove_trial_tables(&dir, &estimator_dirs)?;
     let started = Instant::now();
     let six = run_sets(vec![loaded], std::slice::from_ref(&dir), no_rrd)?
         .pop()
@@ -239,15 +243,48 @@ fn check_json(c: &crate::report::behaviour::Check) -> serde_json::Value {
 /// Removes the tables and maps of an earlier `sim trials` or `sim trials
 /// --matrix` in `dir` (each mode writes its own afterwards): a folder never
 /// mixes the two, and `trials.json` or `matrix.md`, written last, marks a
-/// finished set.
-fn remove_trial_tables(dir: &Path) -> Result<()> {
+/// finished set. The other mode's run folders go too: `stale_runs` names
+/// them (`dir/<trial>` before a matrix, `dir/<estimator>` before plain
+/// trials), and each is removed only if it holds nothing but run outputs
+/// (an estimator's folder: nothing but such run folders).
+fn remove_trial_tables(dir: &Path, stale_runs: &[String]) -> Result<()> {
     for f in ["trials.json", "map.png", "matrix.md", "matrix.csv"] {
         crate::report::output::remove_if_present(&dir.join(f))?;
     }
     for e in crate::scenario::Estimator::ALL {
         crate::report::output::remove_if_present(&dir.join(format!("map_{}.png", e.name())))?;
     }
+    for name in stale_runs {
+        let d = dir.join(name);
+        if holds_only(&d, &|p| holds_only(p, &is_run_output)) || holds_only(&d, &is_run_output) {
+            std::fs::remove_dir_all(&d)
+                .with_context(|| format!("cannot remove the stale run folder {}", d.display()))?;
+        }
+    }
     Ok(())
+}
+
+/// Whether `p` is a file a run writes into its folder (or a temporary one).
+fn is_run_output(p: &Path) -> bool {
+    let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    p.is_file()
+        && (crate::report::output::RUN_OUTPUTS.contains(&name)
+            || (name.starts_with('.') && name.ends_with(".tmp")))
+}
+
+/// Whether `d` is a non-empty folder whose every entry passes `ok`.
+fn holds_only(d: &Path, ok: &dyn Fn(&Path) -> bool) -> bool {
+    let Ok(entries) = std::fs::read_dir(d) else {
+        return false;
+    };
+    let mut any = false;
+    for e in entries {
+        match e {
+            Ok(e) if ok(&e.path()) => any = true,
+            _ => return false,
+        }
+    }
+    any
 }
 
 /// `sim trials DIR --matrix`: the six trials under every estimator; writes
@@ -265,7 +302,8 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
         sets.push(load_six(scenarios, &ovs)?);
     }
     crate::report::output::begin(dir)?;
-    remove_trial_tables(dir)?;
+    let trial_dirs: Vec<String> = sets[0].iter().map(|(sc, _)| sc.name.clone()).collect();
+    remove_trial_tables(dir, &trial_dirs)?;
     let dirs: Vec<PathBuf> = estimators.iter().map(|e| dir.join(e.name())).collect();
     let started = Instant::now();
     let all = run_sets(sets, &dirs, true)?;

@@ -30,6 +30,17 @@ pub const STALE_OUTPUTS: [&str; 3] = ["summary.json", "scatter.png", "frame.png"
 /// The recording's name in a run folder (when no other path is given).
 pub const RECORDING: &str = "recording.rrd";
 
+/// Every file `sim run` may write into a run folder.
+pub const RUN_OUTPUTS: [&str; 7] = [
+    "path.csv",
+    "estimates.csv",
+    "summary.json",
+    "map.png",
+    "scatter.png",
+    "frame.png",
+    RECORDING,
+];
+
 /// Removes [`STALE_OUTPUTS`] of an earlier run, so an interrupted run never
 /// looks complete and a folder never mixes figures of two runs, and the
 /// temporary files ([`temp_path`]) that a killed process left behind.
