@@ -517,6 +517,7 @@ fn simulate_inner(
             }
             Err(Stop::TippedOver) => {
                 // Record the state that tipped, then stop.
+                outcome = Some(Outcome::TippedOver);
                 let (fwd, _) = rover::heading_axes(state.heading_rad);
                 let xy = state.position_in_world.truncate() + fwd * sc.rover.speed_m_s * sc.dt_s;
                 if let Some(s) = rover::place(
@@ -533,11 +534,9 @@ fn simulate_inner(
                 } else {
                     // The tipping pose is not on the world: the last row
                     // stands (a row one step later would repeat its pose).
-                    outcome = Some(Outcome::TippedOver);
                     lap(&mut times.rover_s, t);
                     break;
                 }
-                outcome = Some(Outcome::TippedOver);
                 t = lap(&mut times.rover_s, t);
                 i += 1;
                 continue;

@@ -229,36 +229,21 @@ fn accuracy_cells(md: &mut String, rows: &[&EstimateRow]) {
     }
 }
 
-/// A run's estimate rows with ground truth, each with the rover's true
-/// heading offset from across the bands (see [`heading_offsets_deg`]).
-fn rows_with_offsets(res: &RunResult, across_rad: f64) -> Vec<(f64, &EstimateRow)> {
-    heading_offsets_deg(res, across_rad)
-        .into_iter()
+/// A run's estimate rows with ground truth, each with its heading offset
+/// (`offsets_deg`, one per estimate row, from [`heading_offsets_deg`]).
+fn rows_with_offsets<'a>(res: &'a RunResult, offsets_deg: &[f64]) -> Vec<(f64, &'a EstimateRow)> {
+    offsets_deg
+        .iter()
+        .copied()
         .zip(&res.estimates)
         .filter(|(o, r)| o.is_finite() && r.truth_rad.is_finite())
         .collect()
 }
 
-/// Heading-offset bins, degrees: 15° wide, centred on 0, 15, ..., 90 (the
-/// first and last halved).
-const OFFSET_EDGES_DEG: [f64; 8] = [0.0, 7.5, 22.5, 37.5, 52.5, 67.5, 82.5, 90.01];
-
-/// The centre of the offset bin `[lo, hi)` of [`OFFSET_EDGES_DEG`].
-fn offset_centre_deg(lo: f64, hi: f64) -> f64 {
-    if lo == 0.0 {
-        0.0
-    } else {
-        (0.5 * (lo + hi)).min(90.0)
-    }
-}
-
-/// Accuracy per heading-offset bin `[edges[k], edges[k + 1])` with at least
-/// 5 rows, each at `centre(lo, hi)` degrees.
-fn offset_bins(
-    rows: &[(f64, &EstimateRow)],
-    edges: &[f64],
-    centre: impl Fn(f64, f64) -> f64,
-) -> Vec<(f64, [Accuracy; N_EST])> {
+/// Accuracy per heading-offset bin with at least 5 rows: bins 15° wide,
+/// centred on 0, 15, ..., 90 degrees (the first and last halved).
+fn offset_bins(rows: &[(f64, &EstimateRow)]) -> Vec<(f64, [Accuracy; N_EST])> {
+    let edges = [0.0, 7.5, 22.5, 37.5, 52.5, 67.5, 82.5, 90.01];
     let mut bins = Vec::new();
     for w in edges.windows(2) {
         let sel: Vec<&EstimateRow> = rows
@@ -267,7 +252,12 @@ fn offset_bins(
             .map(|(_, r)| *r)
             .collect();
         if sel.len() >= 5 {
-            bins.push((centre(w[0], w[1]), accs(&sel)));
+            let centre = if w[0] == 0.0 {
+                0.0
+            } else {
+                (0.5 * (w[0] + w[1])).min(90.0)
+            };
+            bins.push((centre, accs(&sel)));
         }
     }
     bins
@@ -320,9 +310,9 @@ fn heading_study(
             " {m:.2} ± {sd:.2} | {:.2} |",
             az.len() as f64 / res.frames.max(1) as f64
         );
-        pooled.extend(rows_with_offsets(res, across_bands_rad(&v.scenario)));
+        pooled.extend(rows_with_offsets(res, &offs));
     }
-    let bins = offset_bins(&pooled, &OFFSET_EDGES_DEG, offset_centre_deg);
+    let bins = offset_bins(&pooled);
     let _ = writeln!(
         md,
         "\nPooled over the turned runs, by the true heading offset from across \
@@ -401,8 +391,8 @@ fn crossed_study(md: &mut String, crossed: &Path, variants: &[Variant], results:
         md.push('\n');
     }
     for (v, res) in &runs {
-        let rows = rows_with_offsets(res, across_bands_rad(&v.scenario));
-        let bins = offset_bins(&rows, &OFFSET_EDGES_DEG, offset_centre_deg);
+        let offs = heading_offsets_deg(res, across_bands_rad(&v.scenario));
+        let bins = offset_bins(&rows_with_offsets(res, &offs));
         table(
             md,
             &format!(

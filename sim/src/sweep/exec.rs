@@ -135,7 +135,7 @@ fn check_report_fields(spec: &Spec) -> Result<()> {
             ("report.success", c.field, ordered)
         }));
     for (key, field, numeric) in fields {
-        let Some(v) = spec::value_at(&known, &field) else {
+        let Some(v) = spec::walk(&known, &field) else {
             bail!(
                 "{}: `{key}`: `{field}` is not a field of summary.json (for example \
                  `distance_m`, `accuracy.error_std_deg`, `accuracy_by_estimator.bands.n`, \

@@ -243,18 +243,13 @@ pub fn lookup<'a>(v: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_js
 }
 
 /// The value at the dotted path, null included; `None` when a key is missing.
-fn walk<'a>(v: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_json::Value> {
+pub fn walk<'a>(v: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_json::Value> {
     dotted.split('.').try_fold(v, |cur, seg| cur.get(seg))
 }
 
 /// Whether the dotted path exists in `v`, whatever its value (null too).
 pub fn has_path(v: &serde_json::Value, dotted: &str) -> bool {
     walk(v, dotted).is_some()
-}
-
-/// The value at a dotted path of `v`, if there is one.
-pub fn value_at<'a>(v: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_json::Value> {
-    walk(v, dotted)
 }
 
 /// A TOML number as `f64`.
