@@ -864,16 +864,18 @@ impl World {
 
     /// [`World::raycast_from`] given the ray of the pixel below and its
     /// hit or clear `t` (`below`, from an earlier call): the same hit,
-    /// found from the bound [`World::coherent_start`] gives (worked out only
-    /// when the fast path does not apply). A miss is `Err(clear_t)`: the
-    /// ray stays over the world and above its surface for `t ∈ [0,
-    /// clear_t]` (0 when that is not known), the `below` of the next ray up.
+    /// found from the bound [`World::coherent_start`] gives. `below` is
+    /// called only when the fast path does not apply (most rays that see
+    /// the snow in front of the rover never need it). A miss is
+    /// `Err(clear_t)`: the ray stays over the world and above its surface
+    /// for `t ∈ [0, clear_t]` (0 when that is not known), the `below` of
+    /// the next ray up.
     #[inline]
     pub fn raycast_coherent(
         &self,
         origin: &RayOrigin,
         dir: DVec3,
-        below: Option<(DVec3, f64)>,
+        below: impl FnOnce() -> Option<(DVec3, f64)>,
         max_t: f64,
     ) -> Result<(f64, DVec3), f64> {
         self.raycast_coherent_impl(origin, dir, below, max_t)

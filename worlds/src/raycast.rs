@@ -386,7 +386,7 @@ impl World {
         dir: DVec3,
         max_t: f64,
     ) -> Option<GridHit> {
-        self.traverse_after(origin, dir, None, max_t).ok()
+        self.traverse_after(origin, dir, || None, max_t).ok()
     }
 
     /// [`World::traverse_from`] with, for a coherent ray, the ray of the
@@ -400,7 +400,7 @@ impl World {
         &self,
         origin: &RayOrigin,
         dir: DVec3,
-        below: Option<(DVec3, f64)>,
+        below: impl FnOnce() -> Option<(DVec3, f64)>,
         max_t: f64,
     ) -> Result<GridHit, f64> {
         // `v - v` is 0 for finite `v` and NaN otherwise: one comparison
@@ -430,7 +430,7 @@ impl World {
                 }
             }
         }
-        let t_min = match below {
+        let t_min = match below() {
             Some((b, clear_t)) => self.coherent_start_impl(origin, dir, b, clear_t),
             None => 0.0,
         };
@@ -603,7 +603,7 @@ impl World {
         &self,
         origin: &RayOrigin,
         dir: DVec3,
-        below: Option<(DVec3, f64)>,
+        below: impl FnOnce() -> Option<(DVec3, f64)>,
         max_t: f64,
     ) -> Result<(f64, DVec3), f64> {
         let hit = self.traverse_after(origin, dir, below, max_t)?;

@@ -643,7 +643,7 @@ fn coherent_columns_cast_the_same() {
                         );
                     }
                 }
-                let got = w.raycast_coherent(&prepared, d, below, 80.0);
+                let got = w.raycast_coherent(&prepared, d, || below, 80.0);
                 let clear = match got {
                     Ok((t, _)) => t,
                     Err(c) => c,

@@ -168,13 +168,41 @@ fn miss(world: &worlds::World, dir: DVec3, classify: bool) -> Sample {
 
 /// A terrain hit: `d` is the un-normalised pixel ray
 /// (camera z = 1), `d_len` its length, `s` its parameter at the hit, `n`
-/// the hit triangle's normal.
+/// the hit triangle's normal, `level` whether `n` is exactly +z.
 #[derive(Clone, Copy, Debug)]
 struct Hit {
     d: DVec3,
     d_len: f64,
     s: f64,
     n: DVec3,
+    level: bool,
+}
+
+impl Hit {
+    #[inline]
+    fn new(d: DVec3, d_len: f64, s: f64, n: DVec3) -> Hit {
+        Hit {
+            d,
+            d_len,
+            s,
+            n,
+            level: n == DVec3::Z,
+        }
+    }
+}
+
+/// `a · n` for a facet normal `n`, `a.z` when the facet is level: the
+/// general dot product `a.x·0 + a.y·0 + a.z·1` equals `a.z` exactly but
+/// for the sign of a zero result, and every use below either takes its
+/// absolute value, squares it, or divides a vector that only feeds such
+/// sums (a zero's sign cannot reach a pixel).
+#[inline(always)]
+fn dot_facet(a: DVec3, n: DVec3, level: bool) -> f64 {
+    if level {
+        a.z
+    } else {
+        a.dot(n)
+    }
 }
 
 /// Hit point and its ground-plane derivatives per pixel step in u and v,
@@ -182,14 +210,18 @@ struct Hit {
 #[inline]
 fn hit_footprint(o: DVec3, hit: &Hit, (dd_du, dd_dv): (DVec3, DVec3)) -> (DVec3, DVec2, DVec2) {
     let Hit {
-        d, s, n: facet_n, ..
+        d,
+        s,
+        n: facet_n,
+        level,
+        ..
     } = *hit;
     let p = o + d * s;
-    let dn = d.dot(facet_n);
+    let dn = dot_facet(d, facet_n, level);
     // Ray differentials: dp/du = s (dD/du − (dD/du·n)/(D·n) D).
     let (dp_du, dp_dv) = if dn.abs() > 1e-12 {
-        let a = (dd_du - d * (dd_du.dot(facet_n) / dn)) * s;
-        let b = (dd_dv - d * (dd_dv.dot(facet_n) / dn)) * s;
+        let a = (dd_du - d * (dot_facet(dd_du, facet_n, level) / dn)) * s;
+        let b = (dd_dv - d * (dot_facet(dd_dv, facet_n, level) / dn)) * s;
         (DVec2::new(a.x, a.y), DVec2::new(b.x, b.y))
     } else {
         let big = DVec2::splat(1e3);
@@ -203,13 +235,16 @@ fn hit_footprint(o: DVec3, hit: &Hit, (dd_du, dd_dv): (DVec3, DVec3)) -> (DVec3,
 fn lit_sample(world: &worlds::World, hit: &Hit, p: DVec3, albedo: f64) -> Sample {
     // Level facets (most of the snow between hills) shade with +z directly;
     // at a hill's rim the raised cosine is C1, so the error there is tiny.
-    let n = if hit.n == DVec3::Z {
-        DVec3::Z
+    let sun = world.sun_dir();
+    let cos_sun = if hit.level {
+        // `Z · sun`, see `dot_facet` (clamped at 0 below, so a zero's sign
+        // cannot matter).
+        sun.z
     } else {
-        world.smooth_normal(p.x, p.y).unwrap_or(hit.n)
+        world.smooth_normal(p.x, p.y).unwrap_or(hit.n).dot(sun)
     };
     let amb = world.ambient();
-    let radiance = albedo * (amb + (1.0 - amb) * n.dot(world.sun_dir()).max(0.0));
+    let radiance = albedo * (amb + (1.0 - amb) * cos_sun.max(0.0));
     Sample {
         radiance,
         depth_m: (hit.s * hit.d_len) as f32,
@@ -290,9 +325,14 @@ trait Caster: Sync {
     const COHERENT: bool;
     /// First hit `(s, facet normal)` of the un-normalised ray `d` for
     /// `s ∈ [0, max_s]`, given the ray of the pixel below and its hit or
-    /// clear `s` if known; a miss is `Err(clear_s)`, see
-    /// [`worlds::World::raycast_coherent`].
-    fn cast(&self, d: DVec3, below: Option<(DVec3, f64)>, max_s: f64) -> Result<(f64, DVec3), f64>;
+    /// clear `s` if known (`below`, called only if needed); a miss is
+    /// `Err(clear_s)`, see [`worlds::World::raycast_coherent`].
+    fn cast(
+        &self,
+        d: DVec3,
+        below: impl FnOnce() -> Option<(DVec3, f64)>,
+        max_s: f64,
+    ) -> Result<(f64, DVec3), f64>;
 }
 
 /// Our cast: the world's hierarchical ray cast from the camera centre. The
@@ -315,7 +355,12 @@ impl<'w> WorldCaster<'w> {
 impl Caster for WorldCaster<'_> {
     const COHERENT: bool = true;
     #[inline]
-    fn cast(&self, d: DVec3, below: Option<(DVec3, f64)>, max_s: f64) -> Result<(f64, DVec3), f64> {
+    fn cast(
+        &self,
+        d: DVec3,
+        below: impl FnOnce() -> Option<(DVec3, f64)>,
+        max_s: f64,
+    ) -> Result<(f64, DVec3), f64> {
         self.world.raycast_coherent(&self.origin, d, below, max_s)
     }
 }
@@ -378,7 +423,7 @@ fn render_rows<C, R, S>(
                     u += 1.0;
                     let d = d_row + dd_du * u;
                     let max_s = params.max_distance_m / d.length();
-                    *c = match caster.cast(d, None, max_s) {
+                    *c = match caster.cast(d, || None, max_s) {
                         Ok((s, _)) => s,
                         Err(c) => c,
                     };
@@ -417,11 +462,12 @@ fn render_rows<C, R, S>(
                     let d = d_row + dd_du * u;
                     let d_len = d.length();
                     let max_s = params.max_distance_m / d_len;
-                    let below = below_row.map(|b| (b + dd_du * u, *clear_col));
+                    let clear_s = *clear_col;
+                    let below = || below_row.map(|b| (b + dd_du * u, clear_s));
                     match caster.cast(d, below, max_s) {
                         Ok((s, n)) => {
                             *clear_col = s;
-                            hits.push((col, Hit { d, d_len, s, n }));
+                            hits.push((col, Hit::new(d, d_len, s, n)));
                             samples.push(placeholder);
                         }
                         Err(c) => {
@@ -615,7 +661,7 @@ impl Caster for ParryCaster<'_> {
     fn cast(
         &self,
         d: DVec3,
-        _below: Option<(DVec3, f64)>,
+        _below: impl FnOnce() -> Option<(DVec3, f64)>,
         max_s: f64,
     ) -> Result<(f64, DVec3), f64> {
         let ray = Ray::new(self.origin, parry_dir(d));
@@ -722,16 +768,8 @@ mod tests {
             let hits: Vec<(usize, Hit)> = (0..k.width_px as usize)
                 .filter_map(|col| {
                     let d = rot * cam.dir_in_camera(col as f64 + 0.5, row);
-                    let (s, n) = caster.cast(d, None, 1e4).ok()?;
-                    Some((
-                        col,
-                        Hit {
-                            d,
-                            d_len: d.length(),
-                            s,
-                            n,
-                        },
-                    ))
+                    let (s, n) = caster.cast(d, || None, 1e4).ok()?;
+                    Some((col, Hit::new(d, d.length(), s, n)))
                 })
                 .collect();
             assert!(hits.len() > SHADE_BATCH, "only {} hits", hits.len());
