@@ -629,6 +629,24 @@ fn run_set_overrides() {
         assert_refused(tag, &o, &out, &[key]);
         assert!(!out.join("path.csv").exists(), "{tag}: wrote path.csv");
     }
+    // Values out of range name the override that brought them, after a
+    // good one; the file's own errors stay the file's.
+    for set in [
+        "duration_s=nan",
+        "camera.width_px=0",
+        "sensor.roll_noise_std_deg=-1",
+    ] {
+        let (o, out) = run("range", &["seed=2", set]);
+        let e = stderr(&o);
+        assert!(
+            !o.status.success() && !out.join("summary.json").exists(),
+            "{set}: {e}"
+        );
+        assert!(
+            e.contains(&format!("--set {set}")) && !e.contains("seed=2"),
+            "{set}: {e}"
+        );
+    }
 }
 
 /// `sim trials --set` with a bad key fails before any trial runs.
@@ -1116,4 +1134,66 @@ fn study_without_estimates_says_why() {
         "{e}"
     );
     assert!(!out.exists(), "left {}", out.display());
+}
+
+/// An image that fails keeps none of an earlier run's overlay or stage
+/// panels (they would look like its results), and an output place that
+/// can never be written (a folder as the overlay, a file as a parent
+/// folder) is refused before any image is read.
+#[test]
+fn vision_leaves_no_earlier_outputs_for_an_image_that_fails() {
+    let d = tmp("vision-stale");
+    let (good, bad) = (d.join("good.png"), d.join("bad.png"));
+    render_frame(&good);
+    std::fs::copy(&good, &bad).unwrap();
+    let (overlay, stages) = (d.join("ov/o.png"), d.join("st"));
+    let args = [
+        "vision",
+        good.to_str().unwrap(),
+        bad.to_str().unwrap(),
+        "--overlay",
+        overlay.to_str().unwrap(),
+        "--stages",
+        stages.to_str().unwrap(),
+    ];
+    let o = sim(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bad_outputs = [d.join("ov/o_bad.png"), stages.join("bad/2_mask.png")];
+    for f in &bad_outputs {
+        assert!(f.exists(), "{} not written", f.display());
+    }
+    std::fs::write(&bad, "not an image").unwrap();
+    let o = sim(&args);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("bad.png"), "{}", stderr(&o));
+    for f in &bad_outputs {
+        assert!(!f.exists(), "{} left from the earlier run", f.display());
+    }
+    assert!(d.join("ov/o_good.png").exists() && stages.join("good/2_mask.png").exists());
+    let file = d.join("file.png");
+    std::fs::write(&file, "x").unwrap();
+    let nested = file.join("x.png");
+    let folder = d.join("folder.png");
+    std::fs::create_dir_all(&folder).unwrap();
+    for (option, place, must) in [
+        ("--overlay", nested.as_path(), "is a file, not a folder"),
+        ("--overlay", folder.as_path(), "is a folder, not a file"),
+        ("--stages", file.as_path(), "is a file, not a folder"),
+    ] {
+        let o = sim(&[
+            "vision",
+            good.to_str().unwrap(),
+            option,
+            place.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{option} {}: {e}",
+            place.display()
+        );
+        assert!(e.contains(must) && e.contains(option), "{e}");
+        assert!(!e.contains("cells estimated"), "{e}");
+    }
 }

@@ -140,6 +140,7 @@ fn check_outputs(images: &[PathBuf], overlay: Option<&Path>, stages: Option<&Pat
         }
     }
     for (target, img, option) in &targets {
+        writable_place(target).with_context(|| format!("{option} for {}", img.display()))?;
         let t = resolve(target);
         if let Some(k) = inputs.iter().position(|i| *i == t) {
             anyhow::bail!(
@@ -168,6 +169,27 @@ fn check_outputs(images: &[PathBuf], overlay: Option<&Path>, stages: Option<&Pat
     Ok(())
 }
 
+/// Refuses an output file path that is a folder, or whose nearest existing
+/// ancestor is not a folder (so the file could never be created there).
+fn writable_place(target: &Path) -> Result<()> {
+    if target.is_dir() {
+        anyhow::bail!(
+            "{} is a folder, not a file (nothing was written)",
+            target.display()
+        );
+    }
+    if let Some(up) = target.ancestors().skip(1).find(|a| a.exists()) {
+        if !up.is_dir() {
+            anyhow::bail!(
+                "{} cannot be written: {} is a file, not a folder (nothing was written)",
+                target.display(),
+                up.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 fn vision_one(
     path: &Path,
     n: usize,
@@ -175,6 +197,18 @@ fn vision_one(
     stages: Option<&Path>,
     opts: &VisionOpts,
 ) -> Result<(vision::FrameEstimate, u32)> {
+    let stem = stem_of(path);
+    // An earlier run's outputs for this image go first: if the image now
+    // fails, nothing of it may be left that looks complete.
+    if let Some(o) = overlay {
+        crate::report::output::remove_if_present(&overlay_target(o, n, &stem))?;
+    }
+    if let Some(d) = stages {
+        let d = stage_dir(d, n, &stem);
+        for f in STAGE_FILES {
+            crate::report::output::remove_if_present(&d.join(f))?;
+        }
+    }
     let FileEstimate {
         picture,
         params,
@@ -182,7 +216,6 @@ fn vision_one(
         stages: st,
     } = estimate_file(path, opts, stages.is_some())?;
     let img = &picture.image;
-    let stem = stem_of(path);
     let draw = || {
         let mut rgb = img.to_rgb8();
         vision::draw_overlay(&mut rgb, &est, None, &params);
@@ -194,11 +227,6 @@ fn vision_one(
     if let (Some(d), Some(st)) = (stages, &st) {
         let d = stage_dir(d, n, &stem);
         std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
-        // An earlier image's panels (the cues: written only for the auto
-        // mask) must not sit beside this image's.
-        for f in STAGE_FILES {
-            crate::report::output::remove_if_present(&d.join(f))?;
-        }
         save_image(
             &vision::draw_histogram(&st.histogram, est.mask_thresholds, 512, 256).into(),
             &d.join(HISTOGRAM_PNG),

@@ -295,7 +295,34 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
 /// [`load_scenario`] with `--set` overrides applied on top of the file (see
 /// [`Override`]); every check below then applies to the overridden values.
 pub fn load_scenario_with(path: &Path, overrides: &[Override]) -> Result<Scenario> {
-    let raw: RawScenario = read_scenario(path, overrides)?;
+    let raw = read_scenario(path, overrides)?;
+    let err = match validate_scenario(path, overrides, raw) {
+        Ok(sc) => return Ok(sc),
+        Err(e) => e,
+    };
+    if overrides.is_empty() {
+        return Err(err);
+    }
+    // A value that is well typed but out of range: name the override that
+    // brings the error, unless the file alone fails the same way.
+    let msg = format!("{err:#}");
+    let same = |ovs: &[Override]| {
+        read_scenario(path, ovs)
+            .and_then(|raw| validate_scenario(path, ovs, raw))
+            .is_err_and(|e| format!("{e:#}") == msg)
+    };
+    if same(&[]) {
+        return Err(err);
+    }
+    match (1..=overrides.len()).find(|&k| same(&overrides[..k])) {
+        Some(k) => Err(err.context(format!("--set {}", overrides[k - 1].to_text()))),
+        None => Err(err.context("with the --set overrides")),
+    }
+}
+
+/// The checks of [`load_scenario_with`] on the file's values with the
+/// overrides applied.
+fn validate_scenario(path: &Path, overrides: &[Override], raw: RawScenario) -> Result<Scenario> {
     let f = path;
     let name = match raw.name {
         // The name is a folder name (`runs/<name>`, a trial's folder): no

@@ -322,6 +322,15 @@ pub fn status_of(dir: &Path) -> Result<Status> {
             std::fs::read_to_string(&s).with_context(|| format!("cannot read {}", s.display()))?;
         let v: serde_json::Value =
             serde_json::from_str(&text).with_context(|| format!("{}: not JSON", s.display()))?;
+        let names = crate::closed_loop::Outcome::ALL.map(|o| o.as_str());
+        let outcome = v.get("outcome").and_then(|o| o.as_str());
+        if !outcome.is_some_and(|o| names.contains(&o)) {
+            anyhow::bail!(
+                "{}: not a run's summary (its `outcome` must be one of {}); remove the run's folder and run its shard again",
+                s.display(),
+                names.join(", ")
+            );
+        }
         return Ok(Status::Done(v));
     }
     let e = dir.join("error.json");
@@ -330,6 +339,12 @@ pub fn status_of(dir: &Path) -> Result<Status> {
             std::fs::read_to_string(&e).with_context(|| format!("cannot read {}", e.display()))?;
         let v: serde_json::Value =
             serde_json::from_str(&text).with_context(|| format!("{}: not JSON", e.display()))?;
+        if !v.get("error").is_some_and(|m| m.is_string()) {
+            anyhow::bail!(
+                "{}: not a run's error record (no `error` text); remove the run's folder and run its shard again",
+                e.display()
+            );
+        }
         return Ok(Status::Failed(table::scalar_text(v.get("error"))));
     }
     Ok(Status::Missing)
@@ -481,4 +496,53 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
     report.runs_wall_s = runs_wall_s;
     report.wall_s = started.elapsed().as_secs_f64();
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_folder_with_a_record_that_is_not_one_is_an_error() {
+        let dir = std::env::temp_dir().join(format!("sim-status-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (s, e) = (dir.join("summary.json"), dir.join("error.json"));
+        let state = |summary: Option<&str>, error: Option<&str>| {
+            let _ = std::fs::remove_file(&s);
+            let _ = std::fs::remove_file(&e);
+            if let Some(t) = summary {
+                std::fs::write(&s, t).unwrap();
+            }
+            if let Some(t) = error {
+                std::fs::write(&e, t).unwrap();
+            }
+            status_of(&dir).map_err(|x| format!("{x:#}"))
+        };
+        assert!(matches!(state(None, None), Ok(Status::Missing)));
+        assert!(matches!(
+            state(Some(r#"{"outcome": "completed", "distance_m": 2.0}"#), None),
+            Ok(Status::Done(_))
+        ));
+        assert!(matches!(
+            state(None, Some(r#"{"id": "x", "error": "boom"}"#)),
+            Ok(Status::Failed(m)) if m == "boom"
+        ));
+        for (summary, error) in [
+            (Some(r#"{"garbage": 1}"#), None),
+            (Some(r#"{"outcome": "exploded"}"#), None),
+            (Some("[1, 2]"), None),
+            (None, Some(r#"{"id": "x"}"#)),
+        ] {
+            let Err(msg) = state(summary, error) else {
+                panic!("{summary:?} {error:?} accepted");
+            };
+            let file = if summary.is_some() {
+                "summary.json"
+            } else {
+                "error.json"
+            };
+            assert!(msg.contains(file) && msg.contains("not a run's"), "{msg}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

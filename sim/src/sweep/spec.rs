@@ -203,6 +203,9 @@ impl Condition {
         if matches!(op, Op::Lt | Op::Le | Op::Gt | Op::Ge) && as_f64(&value).is_none() {
             bail!("{text:?}: `{sym}` needs a number on the right");
         }
+        if as_f64(&value).is_some_and(|x| !x.is_finite()) {
+            bail!("{text:?}: the value on the right must be a finite number, got `{rhs}`");
+        }
         Ok(Condition {
             field: field.to_owned(),
             op,
@@ -516,8 +519,13 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
                     f.display()
                 );
             }
+            // `10` and `10.0` are one value of a number key.
+            let same = |a: &toml::Value, b: &toml::Value| match (as_f64(a), as_f64(b)) {
+                (Some(x), Some(y)) => x == y,
+                _ => a == b,
+            };
             for (i, a) in vals.iter().enumerate() {
-                if vals[..i].contains(a) {
+                if vals[..i].iter().any(|b| same(a, b)) {
                     bail!("{}: `grid.{k}` lists {a} twice", f.display());
                 }
             }
@@ -823,6 +831,12 @@ fn parse_report(
     let mut r = ReportSpec::default();
     if let Some(v) = t.get("success") {
         r.success = strings(f, "report.success", v)?;
+        if r.success.is_empty() {
+            bail!(
+                "{}: `report.success` must not be empty (leave it out for the default, `outcome == completed`)",
+                f.display()
+            );
+        }
         for c in &r.success {
             Condition::parse(c).with_context(|| format!("{}: `report.success`", f.display()))?;
         }
@@ -1013,6 +1027,22 @@ mod tests {
             (
                 &format!("{HEAD}[report]\nsuccess = \"distance_m > far\"\n"),
                 "report.success",
+            ),
+            (
+                &format!("{HEAD}[report]\nsuccess = [\"distance_m >= nan\"]\n"),
+                "finite",
+            ),
+            (
+                &format!("{HEAD}[report]\nsuccess = [\"distance_m < inf\"]\n"),
+                "finite",
+            ),
+            (
+                &format!("{HEAD}[report]\nsuccess = []\n"),
+                "`report.success` must not be empty",
+            ),
+            (
+                &format!("{HEAD}[grid]\n\"start.x_m\" = [10, 10.0]\n"),
+                "twice",
             ),
             (&format!("{HEAD}[report]\nbogus = 1\n"), "report.bogus"),
             (
