@@ -624,6 +624,7 @@ fn run_set_overrides() {
             "vision.forward_slope_from_pitch=\"yes\"",
             "vision.forward_slope_from_pitch",
         ),
+        ("truth_offset", "truth.offset_m=100", "truth.offset_m"),
     ] {
         let (o, out) = run(tag, &[set]);
         assert_refused(tag, &o, &out, &[key]);
@@ -1196,4 +1197,100 @@ fn vision_leaves_no_earlier_outputs_for_an_image_that_fails() {
         assert!(e.contains(must) && e.contains(option), "{e}");
         assert!(!e.contains("cells estimated"), "{e}");
     }
+}
+
+/// A folder that one `sim run` is writing into is refused to a second one
+/// (exit 2, nothing changed) and is free again once the first has ended,
+/// even killed.
+#[test]
+fn a_folder_another_run_is_writing_into_is_refused() {
+    let d = scenario_dir("folder-lock");
+    let out = d.join("out");
+    let s = d.join("s.toml");
+    // Trial 1 on the course for 600 s: still running when the second run
+    // starts (it is killed below).
+    let trial1 = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/trial1.toml");
+    let mut first = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(["run", trial1.to_str().unwrap(), "--no-rrd", "--out"])
+        .arg(&out)
+        .args(["--set", "duration_s=600"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let lock = out.join(".sim.lock");
+    let t0 = std::time::Instant::now();
+    while !lock.exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(lock.exists(), "the first run never took the folder");
+    let second = sim(&[
+        "run",
+        s.to_str().unwrap(),
+        "--no-rrd",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "seed=2",
+    ]);
+    let still_running = first.try_wait().unwrap().is_none();
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert!(still_running, "the first run ended before the check");
+    let e = stderr(&second);
+    assert_eq!(second.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("another sim process is writing into this folder"),
+        "{e}"
+    );
+    assert!(!out.join("summary.json").exists());
+    let third = sim(&[
+        "run",
+        s.to_str().unwrap(),
+        "--no-rrd",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "seed=3",
+    ]);
+    assert!(third.status.success(), "{}", stderr(&third));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["seed"], 3);
+}
+
+/// `sim render -o` refuses to overwrite a file the scenario reads (here
+/// the world's heightmap image), and writes nothing.
+#[test]
+fn render_refuses_to_overwrite_the_worlds_heightmap() {
+    let d = tmp("render-inputs");
+    let (w, h) = (121u32, 81u32);
+    let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, _| {
+        image::Luma([(x * 100) as u16])
+    });
+    let hm = d.join("h.png");
+    img.save(&hm).unwrap();
+    std::fs::write(
+        d.join("w.toml"),
+        "size_m = [30.0, 20.0]\ncell_m = 0.25\n[heightmap]\npath = \"h.png\"\nheight_range_m = [0.0, 1.0]\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("s.toml"), SCENARIO).unwrap();
+    let before = std::fs::read(&hm).unwrap();
+    let s = d.join("s.toml");
+    let ok = sim(&[
+        "render",
+        s.to_str().unwrap(),
+        "-o",
+        d.join("f.png").to_str().unwrap(),
+    ]);
+    assert!(ok.status.success(), "{}", stderr(&ok));
+    let o = sim(&["render", s.to_str().unwrap(), "-o", hm.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("h.png") && e.contains("which this scenario reads"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&hm).unwrap(), before, "the heightmap changed");
 }

@@ -9,6 +9,32 @@ use anyhow::{bail, Context, Result};
 use crate::render;
 use crate::scenario::load;
 
+/// Refuses an output that is one of the files the scenario was read from:
+/// the scenario, its world, or the world's heightmap image.
+fn refuse_overwriting_inputs(sc: &crate::scenario::Scenario, out: &Path) -> Result<()> {
+    let resolve = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+    let mut inputs = vec![sc.path.clone(), sc.world_path.clone()];
+    let heightmap = std::fs::read_to_string(&sc.world_path)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .and_then(|t| {
+            t.get("heightmap")?
+                .get("path")?
+                .as_str()
+                .map(|p| sc.world_path.parent().unwrap_or(Path::new(".")).join(p))
+        });
+    inputs.extend(heightmap);
+    let target = resolve(out);
+    if let Some(i) = inputs.iter().find(|i| resolve(i) == target) {
+        bail!(
+            "-o {}: that is {}, which this scenario reads (nothing was written)",
+            out.display(),
+            i.display()
+        );
+    }
+    Ok(())
+}
+
 pub(super) fn cmd_render(
     scenario: &Path,
     out: &Path,
@@ -19,6 +45,7 @@ pub(super) fn cmd_render(
 ) -> Result<ExitCode> {
     output_format(out)?;
     let (sc, world) = load(scenario)?;
+    refuse_overwriting_inputs(&sc, out)?;
     let x = x_m.unwrap_or(sc.start.x_m);
     let y = y_m.unwrap_or(sc.start.y_m);
     let h = heading_deg

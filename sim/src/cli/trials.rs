@@ -301,7 +301,7 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
         });
         sets.push(load_six(scenarios, &ovs)?);
     }
-    crate::report::output::begin(dir)?;
+    let _held = crate::report::output::begin(dir)?;
     let trial_dirs: Vec<String> = sets[0].iter().map(|(sc, _)| sc.name.clone()).collect();
     remove_trial_tables(dir, &trial_dirs)?;
     let dirs: Vec<PathBuf> = estimators.iter().map(|e| dir.join(e.name())).collect();

@@ -2,8 +2,9 @@
 //! README.md), as a [`RowSink`] the closed loop feeds while it runs.
 //!
 //! Angles are written in degrees (`_deg` columns), distances in metres,
-//! times in seconds. The files grow under temporary names (`path.tmp`,
-//! `estimates.tmp`) and take their real names only when the run has ended
+//! times in seconds. The files grow under temporary names of the process's
+//! own (`.path.csv.PID.N.tmp`, see `output::temp_path`) and take their real
+//! names only when the run has ended
 //! ([`CsvStreams::commit`]); a run that fails removes them, a killed run
 //! leaves them under the temporary names. Numbers are formatted with Rust's
 //! shortest round-trip representation, so identical runs give
@@ -128,7 +129,9 @@ struct CsvFile {
 
 impl CsvFile {
     fn create(path: PathBuf, header: &str) -> Result<Self> {
-        let tmp = path.with_extension("tmp");
+        // A name of this process's own: two runs into one folder must not
+        // write into one file.
+        let tmp = super::output::temp_path(&path);
         let f = std::fs::File::create(&tmp).with_context(|| cannot_write(&path, &tmp))?;
         let mut me = Self {
             path,

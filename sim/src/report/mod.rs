@@ -185,7 +185,7 @@ pub fn run_into(
         recorder,
         error: None,
     });
-    output::begin(dir)?;
+    let _held = output::begin(dir)?;
     // An earlier recording at the default path (this run records elsewhere,
     // or not at all) would sit beside this run's summary as if it were this
     // run's; one at this run's path goes now, before the run, not at the end.

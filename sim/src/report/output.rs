@@ -30,8 +30,11 @@ pub const STALE_OUTPUTS: [&str; 3] = ["summary.json", "scatter.png", "frame.png"
 /// The recording's name in a run folder (when no other path is given).
 pub const RECORDING: &str = "recording.rrd";
 
+/// The lock file of an output folder ([`begin`]).
+pub const LOCK: &str = ".sim.lock";
+
 /// Every file `sim run` may write into a run folder.
-pub const RUN_OUTPUTS: [&str; 7] = [
+pub const RUN_OUTPUTS: [&str; 8] = [
     "path.csv",
     "estimates.csv",
     "summary.json",
@@ -39,18 +42,84 @@ pub const RUN_OUTPUTS: [&str; 7] = [
     "scatter.png",
     "frame.png",
     RECORDING,
+    LOCK,
 ];
 
-/// Removes [`STALE_OUTPUTS`] of an earlier run, so an interrupted run never
+/// An output folder that another process is writing into (see [`begin`]).
+#[derive(Debug, thiserror::Error)]
+#[error("{}: another sim process is writing into this folder (nothing was changed); wait for it, or choose another output folder", .0.display())]
+pub struct Busy(pub PathBuf);
+
+/// Holds an output folder for one process while it writes there; dropped,
+/// it removes the lock file and releases the lock (the operating system
+/// releases it too when the process ends, however it ends; a killed
+/// process's empty lock file is taken over by the next run).
+#[derive(Debug)]
+pub struct FolderLock {
+    path: PathBuf,
+    _file: std::fs::File,
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        // Removed while still held: a process that opened it meanwhile
+        // finds, once it holds it, that the path names another file (or
+        // none) and tries again.
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether the open `file` is still the file at `path` (not removed and
+/// replaced by a holder that has finished).
+fn still_at(file: &std::fs::File, path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (file.metadata(), std::fs::metadata(path)) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = file;
+        path.exists()
+    }
+}
+
+/// Takes the folder `dir` (created if missing) for this process, then
+/// removes [`STALE_OUTPUTS`] of an earlier run, so an interrupted run never
 /// looks complete and a folder never mixes figures of two runs, and the
-/// temporary files ([`temp_path`]) that a killed process left behind.
-pub fn begin(dir: &Path) -> Result<()> {
+/// temporary files ([`temp_path`]) that a killed process left behind. A
+/// folder another process holds is refused ([`Busy`]) before anything in
+/// it changes: two writers would leave one run's table beside the other's
+/// summary. The lock is an advisory lock on [`LOCK`] in the folder.
+pub fn begin(dir: &Path) -> Result<FolderLock> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+    let path = dir.join(LOCK);
+    let file = loop {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) if still_at(&file, &path) => break file,
+            Ok(()) => continue,
+            Err(std::fs::TryLockError::WouldBlock) => return Err(Busy(dir.to_path_buf()).into()),
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("cannot lock {}", path.display()))
+            }
+        }
+    };
+    let held = FolderLock { path, _file: file };
     for name in STALE_OUTPUTS {
         remove_if_present(&dir.join(name))?;
     }
-    remove_orphaned_temps(dir)
+    remove_orphaned_temps(dir)?;
+    Ok(held)
 }
 
 /// Removes `path` if it exists; the error names it.

@@ -87,12 +87,42 @@ fn check_listening(url: &str) -> Result<()> {
         .to_socket_addrs()
         .with_context(|| format!("--connect {url}: cannot resolve {hostport}"))?
         .collect();
+    let plain = url.starts_with("rerun+http://") || url.starts_with("rerun://");
     for a in &addrs {
-        if std::net::TcpStream::connect_timeout(a, Duration::from_secs(2)).is_ok() {
+        if let Ok(stream) = std::net::TcpStream::connect_timeout(a, Duration::from_secs(2)) {
+            if plain && !answers_http2(stream) {
+                bail!(
+                    "--connect {url}: something listens at {hostport} but does not answer as a Rerun viewer (no gRPC answer within 2 s)"
+                );
+            }
             return Ok(());
         }
     }
     bail!("--connect {url}: no Rerun viewer is listening at {hostport} (start one with `rerun`, or use --spawn)")
+}
+
+/// Whether the server at `stream` speaks cleartext HTTP/2 (gRPC): it must
+/// answer the client connection preface and an empty SETTINGS frame with a
+/// SETTINGS frame of its own within 2 s (RFC 9113, Sec. 3.4). A port that
+/// accepts and never answers, or an HTTP/1 server, does not.
+fn answers_http2(mut stream: std::net::TcpStream) -> bool {
+    use std::io::{Read, Write};
+    const PREFACE: &[u8] = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
+    const EMPTY_SETTINGS: [u8; 9] = [0, 0, 0, 4, 0, 0, 0, 0, 0];
+    let timeout = Some(Duration::from_secs(2));
+    if stream.set_read_timeout(timeout).is_err() || stream.set_write_timeout(timeout).is_err() {
+        return false;
+    }
+    if stream
+        .write_all(PREFACE)
+        .and_then(|()| stream.write_all(&EMPTY_SETTINGS))
+        .is_err()
+    {
+        return false;
+    }
+    // A frame header: 24-bit length, then the type (4 = SETTINGS).
+    let mut header = [0u8; 9];
+    stream.read_exact(&mut header).is_ok() && header[3] == 4
 }
 
 /// How the `.rrd` file sink batches rows into chunks: by size alone, 256
@@ -1126,6 +1156,56 @@ impl Observer for RecordingObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A local server that reads the client's first bytes and answers
+    /// with `reply` (or, with `None`, says nothing and holds on).
+    fn server(reply: Option<&'static [u8]>) -> std::net::SocketAddr {
+        use std::io::{Read, Write};
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = l.local_addr().unwrap();
+        std::thread::spawn(move || {
+            if let Ok((mut c, _)) = l.accept() {
+                let mut buf = [0u8; 33];
+                let _ = c.read_exact(&mut buf);
+                match reply {
+                    Some(r) => {
+                        let _ = c.write_all(r);
+                    }
+                    None => std::thread::sleep(Duration::from_secs(5)),
+                }
+            }
+        });
+        addr
+    }
+
+    #[test]
+    fn only_a_server_that_answers_http2_counts_as_a_viewer() {
+        let connect = |a| std::net::TcpStream::connect(a).unwrap();
+        // A SETTINGS frame (type 4), as a gRPC server sends first.
+        let h2 = server(Some(&[0, 0, 6, 4, 0, 0, 0, 0, 0, 0, 4, 0, 16, 0, 0]));
+        assert!(answers_http2(connect(h2)));
+        let h1 = server(Some(b"HTTP/1.0 400 Bad request\r\n\r\n"));
+        assert!(!answers_http2(connect(h1)));
+        let t = std::time::Instant::now();
+        let silent = server(None);
+        assert!(!answers_http2(connect(silent)));
+        assert!(
+            t.elapsed() < Duration::from_secs(4),
+            "waited {:?}",
+            t.elapsed()
+        );
+        // Nothing listening at all: refused by the connection itself.
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let e = check_listening(&format!("rerun+http://127.0.0.1:{port}/proxy")).unwrap_err();
+        assert!(
+            format!("{e:#}").contains("no Rerun viewer is listening"),
+            "{e:#}"
+        );
+    }
 
     #[test]
     fn every_input_set_of_the_controller_has_its_own_class() {

@@ -93,7 +93,7 @@ fn by_bins(
 
 fn table(md: &mut String, title: &str, unit: &str, rows: &[(f64, [Accuracy; N_EST])]) {
     let _ = writeln!(md, "\n### {title}\n");
-    let mut head = format!("| {unit} |");
+    let mut head = format!("| {} |", unit.replace('|', "\\|"));
     let mut rule = String::from("| --- |");
     for (name, _) in ESTIMATORS {
         let _ = write!(head, " {name} n | {name} mean | {name} std | {name} fit |");
@@ -551,11 +551,13 @@ fn write_study(
     );
     let _ = writeln!(
         md,
-        "Regenerate with `cargo run --release -- study {}` (base scenario `{}`). \
+        "Regenerate with `cargo run --release -- study {} --scenario {} --winding {} --crossed {}`. \
          Errors are estimate minus ground truth in degrees; `fit` is the least-squares \
          slope of estimate on truth (1 = no systematic under-estimate).",
         dir.display(),
-        scenario.display()
+        scenario.display(),
+        winding.display(),
+        crossed.display()
     );
     let base_rows = truthful(&results[0]);
     let _ = writeln!(md, "\n## Base traverse\n");
@@ -589,6 +591,9 @@ fn write_study(
             &format!("{name} estimator vs ground truth"),
         )? {
             crate::report::output::write_atomic(&dir.join(format!("scatter_{name}.png")), &png)?;
+        } else {
+            // No spread to plot: an earlier study's figure must not stay.
+            crate::report::output::remove_if_present(&dir.join(format!("scatter_{name}.png")))?;
         }
     }
 
@@ -719,4 +724,27 @@ fn findings(
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_unit_with_pipes_keeps_the_table_columns() {
+        let mut md = String::new();
+        let acc = accs(&[]);
+        table(
+            &mut md,
+            "Error by slope magnitude |truth|",
+            "|truth| deg",
+            &[(1.0, acc)],
+        );
+        let lines: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
+        assert_eq!(lines.len(), 3, "{md}");
+        // Cells are split at pipes that are not escaped.
+        let cells = |l: &str| l.replace("\\|", "").matches('|').count();
+        assert_eq!(cells(lines[0]), 1 + 4 * N_EST + 1, "{}", lines[0]);
+        assert!(lines.iter().all(|l| cells(l) == cells(lines[0])), "{md}");
+    }
 }

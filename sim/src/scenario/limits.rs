@@ -47,6 +47,10 @@ pub const MAX_YAW_RATE_DEG_S: f64 = 720.0;
 pub const MAX_TIP_DEG: f64 = 90.0;
 /// Largest rut width and wheel track of the rover, metres.
 pub const MAX_RUT_M: f64 = 100.0;
+/// Largest ground-truth offset (`truth.offset_m`), metres: the terrain
+/// slope across a wider span is no longer the slope at the hit point, and
+/// its two sample points leave small worlds.
+pub const MAX_TRUTH_OFFSET_M: f64 = 10.0;
 /// Largest look-ahead of the scripted drive, metres.
 pub const MAX_LOOKAHEAD_M: f64 = 100.0;
 /// Largest camera mount height, metres.

@@ -517,6 +517,14 @@ fn validate_scenario(path: &Path, overrides: &[Override], raw: RawScenario) -> R
         );
     }
     positive(f, "truth.offset_m", raw.truth.offset_m)?;
+    if raw.truth.offset_m > super::limits::MAX_TRUTH_OFFSET_M {
+        bail!(
+            "{}: `truth.offset_m` must be at most {} m, got {}",
+            f.display(),
+            super::limits::MAX_TRUTH_OFFSET_M,
+            super::Shown(raw.truth.offset_m)
+        );
+    }
     let cp = raw.control;
     if let Some(hold_s) = cp.hold_max_s {
         non_negative(f, "control.hold_max_s", hold_s)?;

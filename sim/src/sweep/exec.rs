@@ -449,6 +449,18 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
             let dt = t.elapsed().as_secs_f64();
             let status = match result {
                 Ok(s) => Status::Done(s),
+                // Another process (a second shard given the same runs) is
+                // writing this run: its outcome is that process's to record.
+                Err(e)
+                    if e.chain()
+                        .any(|c| c.downcast_ref::<crate::report::output::Busy>().is_some()) =>
+                {
+                    eprintln!(
+                        "[-/{total}] {} skipped: another process is running it",
+                        r.id
+                    );
+                    return;
+                }
                 Err(e) => {
                     let msg = format!("{e:#}");
                     if let Err(w) = write_error(&dir, &r.id, &msg) {
