@@ -1224,15 +1224,30 @@ fn a_folder_another_run_is_writing_into_is_refused() {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     assert!(lock.exists(), "the first run never took the folder");
+    // Once the first run's tables are growing, the folder's names stay as
+    // they are until it ends.
+    let names = || {
+        let mut v: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    while !names().iter().any(|n| n.starts_with(".path.csv.")) && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let before = names();
+    // With a recording: its sink must not open in a folder it cannot have.
     let second = sim(&[
         "run",
         s.to_str().unwrap(),
-        "--no-rrd",
         "--out",
         out.to_str().unwrap(),
         "--set",
         "seed=2",
     ]);
+    let after = names();
     let still_running = first.try_wait().unwrap().is_none();
     first.kill().unwrap();
     first.wait().unwrap();
@@ -1243,6 +1258,7 @@ fn a_folder_another_run_is_writing_into_is_refused() {
         e.contains("another sim process is writing into this folder"),
         "{e}"
     );
+    assert_eq!(before, after, "the refused run changed the folder");
     assert!(!out.join("summary.json").exists());
     let third = sim(&[
         "run",

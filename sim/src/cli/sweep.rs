@@ -122,13 +122,18 @@ pub(super) fn cmd_sweep(a: SweepArgs) -> Result<ExitCode> {
     };
     let r = exec::execute(&prep, &opts)?;
     eprintln!(
-        "shard {}/{}: {} runs: {} already done, {} completed, {} failed; {:.1} s wall, runs {:.1} s in all (--jobs {jobs}){}",
+        "shard {}/{}: {} runs: {} already done, {} completed, {} failed{}; {:.1} s wall, runs {:.1} s in all (--jobs {jobs}){}",
         opts.shard.k,
         opts.shard.n,
         r.runs,
         r.skipped,
         r.completed,
         r.failed,
+        if r.busy > 0 {
+            format!(", {} left to another process", r.busy)
+        } else {
+            String::new()
+        },
         r.wall_s,
         r.runs_wall_s,
         exec::peak_rss_mib().map(|m| format!(", peak RSS {m:.0} MiB")).unwrap_or_default()

@@ -157,6 +157,9 @@ pub(super) fn cmd_trials(
         .iter()
         .map(|e| e.name().to_owned())
         .collect();
+    // Held while its tables and run folders change (and a plain and a
+    // `--matrix` run of the same folder would remove each other's).
+    let _held = crate::report::output::hold(&dir)?;
     remove_trial_tables(&dir, &estimator_dirs)?;
     let started = Instant::now();
     let six = run_sets(vec![loaded], std::slice::from_ref(&dir), no_rrd)?
@@ -301,7 +304,8 @@ pub(super) fn cmd_matrix(dir: &Path, scenarios: &Path, overrides: &[Override]) -
         });
         sets.push(load_six(scenarios, &ovs)?);
     }
-    let _held = crate::report::output::begin(dir)?;
+    let held = crate::report::output::hold(dir)?;
+    crate::report::output::begin(dir, &held)?;
     let trial_dirs: Vec<String> = sets[0].iter().map(|(sc, _)| sc.name.clone()).collect();
     remove_trial_tables(dir, &trial_dirs)?;
     let dirs: Vec<PathBuf> = estimators.iter().map(|e| dir.join(e.name())).collect();

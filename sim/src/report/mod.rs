@@ -178,6 +178,23 @@ pub fn run_into(
     // Refuse a run that cannot start before an earlier run's outputs go.
     closed_loop::preflight(sc, world)
         .with_context(|| format!("{}: run failed", sc.path.display()))?;
+    let held = output::hold(dir)?;
+    run_into_held(sc, world, dir, &held, sinks, show)
+}
+
+/// [`run_into`] into a folder this process already holds
+/// ([`output::hold`]); a campaign holds a run's folder from before it
+/// checks whether the run is done until its error record is written.
+pub fn run_into_held(
+    sc: &Scenario,
+    world: &worlds::World,
+    dir: &Path,
+    held: &output::FolderLock,
+    sinks: &Sinks,
+    show: Show<'_>,
+) -> Result<(RunResult, summary::Summary)> {
+    closed_loop::preflight(sc, world)
+        .with_context(|| format!("{}: run failed", sc.path.display()))?;
     // The sinks open before any earlier output is removed: a viewer that
     // cannot be reached (`--connect`, `--spawn`) leaves an earlier run's
     // outputs alone. The recording is written to a temporary file.
@@ -185,7 +202,7 @@ pub fn run_into(
         recorder,
         error: None,
     });
-    let _held = output::begin(dir)?;
+    output::begin(dir, held)?;
     // An earlier recording at the default path (this run records elsewhere,
     // or not at all) would sit beside this run's summary as if it were this
     // run's; one at this run's path goes now, before the run, not at the end.

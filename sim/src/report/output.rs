@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 
 use crate::closed_loop::RunResult;
 use crate::report::figures::{map_png, scatter_png_of};
@@ -57,7 +57,7 @@ pub struct Busy(pub PathBuf);
 #[derive(Debug)]
 pub struct FolderLock {
     path: PathBuf,
-    _file: std::fs::File,
+    file: Option<std::fs::File>,
 }
 
 impl Drop for FolderLock {
@@ -65,7 +65,9 @@ impl Drop for FolderLock {
         // Removed while still held: a process that opened it meanwhile
         // finds, once it holds it, that the path names another file (or
         // none) and tries again.
-        let _ = std::fs::remove_file(&self.path);
+        if self.file.is_some() {
+            let _ = std::fs::remove_file(&self.path);
+        }
     }
 }
 
@@ -87,18 +89,17 @@ fn still_at(file: &std::fs::File, path: &Path) -> bool {
     }
 }
 
-/// Takes the folder `dir` (created if missing) for this process, then
-/// removes [`STALE_OUTPUTS`] of an earlier run, so an interrupted run never
-/// looks complete and a folder never mixes figures of two runs, and the
-/// temporary files ([`temp_path`]) that a killed process left behind. A
-/// folder another process holds is refused ([`Busy`]) before anything in
-/// it changes: two writers would leave one run's table beside the other's
-/// summary. The lock is an advisory lock on [`LOCK`] in the folder.
-pub fn begin(dir: &Path) -> Result<FolderLock> {
+/// Takes the folder `dir` (created if missing) for this process: an
+/// advisory lock on [`LOCK`] in it. A folder another process holds is
+/// refused ([`Busy`]) before anything in it changes: two writers would
+/// leave one run's table beside the other's summary. On a file system
+/// without locks (some network and FUSE mounts) the folder is used
+/// unlocked, with a warning, as before locks existed.
+pub fn hold(dir: &Path) -> Result<FolderLock> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     let path = dir.join(LOCK);
-    let file = loop {
+    for _ in 0..16 {
         let file = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -106,20 +107,39 @@ pub fn begin(dir: &Path) -> Result<FolderLock> {
             .open(&path)
             .with_context(|| format!("cannot open {}", path.display()))?;
         match file.try_lock() {
-            Ok(()) if still_at(&file, &path) => break file,
+            Ok(()) if still_at(&file, &path) => {
+                return Ok(FolderLock {
+                    path,
+                    file: Some(file),
+                })
+            }
+            // Removed by a holder that finished: take the new file.
             Ok(()) => continue,
             Err(std::fs::TryLockError::WouldBlock) => return Err(Busy(dir.to_path_buf()).into()),
             Err(std::fs::TryLockError::Error(e)) => {
-                return Err(e).with_context(|| format!("cannot lock {}", path.display()))
+                eprintln!(
+                    "warning: cannot lock {} ({e}); writing into the folder unlocked",
+                    path.display()
+                );
+                return Ok(FolderLock { path, file: None });
             }
         }
-    };
-    let held = FolderLock { path, _file: file };
+    }
+    bail!(
+        "{}: its lock file keeps being replaced; is another process removing it?",
+        path.display()
+    )
+}
+
+/// Removes [`STALE_OUTPUTS`] of an earlier run from a folder this process
+/// holds ([`hold`]), so an interrupted run never looks complete and a
+/// folder never mixes figures of two runs, and the temporary files
+/// ([`temp_path`]) that a killed process left behind.
+pub fn begin(dir: &Path, _held: &FolderLock) -> Result<()> {
     for name in STALE_OUTPUTS {
         remove_if_present(&dir.join(name))?;
     }
-    remove_orphaned_temps(dir)?;
-    Ok(held)
+    remove_orphaned_temps(dir)
 }
 
 /// Removes `path` if it exists; the error names it.
@@ -350,7 +370,8 @@ mod tests {
         for name in STALE_OUTPUTS.iter().chain(&["map.png", "notes.txt"]) {
             std::fs::write(dir.join(name), b"from an earlier run").unwrap();
         }
-        begin(&dir).unwrap();
+        let held = hold(&dir).unwrap();
+        begin(&dir, &held).unwrap();
         for name in STALE_OUTPUTS {
             assert!(!dir.join(name).exists(), "{name} survived");
         }
@@ -391,7 +412,8 @@ mod tests {
         for k in keep {
             std::fs::write(dir.join(k), b"not ours").unwrap();
         }
-        begin(&dir).unwrap();
+        let held = hold(&dir).unwrap();
+        begin(&dir, &held).unwrap();
         if Path::new("/proc/self").exists() {
             assert!(!dead.exists(), "a dead process's temporary survived");
         }

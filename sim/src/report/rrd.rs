@@ -87,7 +87,8 @@ fn check_listening(url: &str) -> Result<()> {
         .to_socket_addrs()
         .with_context(|| format!("--connect {url}: cannot resolve {hostport}"))?
         .collect();
-    let plain = url.starts_with("rerun+http://") || url.starts_with("rerun://");
+    // `rerun://` is Rerun's alias for `rerun+https://`: TLS, not checked.
+    let plain = url.starts_with("rerun+http://");
     for a in &addrs {
         if let Ok(stream) = std::net::TcpStream::connect_timeout(a, Duration::from_secs(2)) {
             if plain && !answers_http2(stream) {

@@ -239,6 +239,9 @@ pub struct ShardReport {
     pub completed: usize,
     /// Runs that failed now.
     pub failed: usize,
+    /// Runs left to another process that held them, or finished them after
+    /// this shard started.
+    pub busy: usize,
     /// Wall time of the shard, seconds.
     pub wall_s: f64,
     /// Sum of the runs' own wall times, seconds.
@@ -291,6 +294,7 @@ fn run_one(
     prep: &Prepared,
     run: &plan::PlannedRun,
     dir: &Path,
+    held: &crate::report::output::FolderLock,
     opts: &Options,
     worlds: &Worlds,
 ) -> Result<serde_json::Value> {
@@ -301,7 +305,7 @@ fn run_one(
         ..Default::default()
     };
     let (_res, summary) =
-        crate::report::run_into(&sc, &world, dir, &sinks, crate::report::Show::Quiet)?;
+        crate::report::run_into_held(&sc, &world, dir, held, &sinks, crate::report::Show::Quiet)?;
     prune(dir, opts.keep)?;
     Ok(summary.to_json())
 }
@@ -418,6 +422,7 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
         .context("cannot start the thread pool")?;
     let total = pending.len();
     let fatal: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let busy = std::sync::atomic::AtomicUsize::new(0);
     pool.install(|| {
         pending.par_iter().with_max_len(1).for_each(|&i| {
             if fatal.lock().map(|f| f.is_some()).unwrap_or(true) {
@@ -425,6 +430,26 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
             }
             let r = &prep.plan.runs[i];
             let dir = runs_dir.join(&r.id);
+            // The run's folder is held from here until its error record is
+            // written: another process (a second shard given the same runs)
+            // that holds it, or has finished it meanwhile, keeps it.
+            let held = match crate::report::output::hold(&dir) {
+                Ok(h) => h,
+                Err(e) => {
+                    if e.downcast_ref::<crate::report::output::Busy>().is_some() {
+                        eprintln!("[-/{total}] {} left to another process running it", r.id);
+                        busy.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    } else if let Ok(mut f) = fatal.lock() {
+                        f.get_or_insert(e);
+                    }
+                    return;
+                }
+            };
+            if matches!(status_of(&dir), Ok(Status::Done(_))) {
+                eprintln!("[-/{total}] {} done meanwhile by another process", r.id);
+                busy.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                return;
+            }
             let t = Instant::now();
             let stale = dir.join("error.json");
             let result = if stale.exists() {
@@ -435,7 +460,7 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
             }
             .and_then(|()| {
                 std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run_one(prep, r, &dir, opts, &worlds)
+                    run_one(prep, r, &dir, &held, opts, &worlds)
                 }))
                 .unwrap_or_else(|p| {
                     let msg = p
@@ -449,18 +474,6 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
             let dt = t.elapsed().as_secs_f64();
             let status = match result {
                 Ok(s) => Status::Done(s),
-                // Another process (a second shard given the same runs) is
-                // writing this run: its outcome is that process's to record.
-                Err(e)
-                    if e.chain()
-                        .any(|c| c.downcast_ref::<crate::report::output::Busy>().is_some()) =>
-                {
-                    eprintln!(
-                        "[-/{total}] {} skipped: another process is running it",
-                        r.id
-                    );
-                    return;
-                }
                 Err(e) => {
                     let msg = format!("{e:#}");
                     if let Err(w) = write_error(&dir, &r.id, &msg) {
@@ -505,6 +518,7 @@ pub fn execute(prep: &Prepared, opts: &Options) -> Result<ShardReport> {
     let (completed, failed, runs_wall_s) = tally.into_inner().unwrap_or_default();
     report.completed = completed;
     report.failed = failed;
+    report.busy = busy.into_inner();
     report.runs_wall_s = runs_wall_s;
     report.wall_s = started.elapsed().as_secs_f64();
     Ok(report)

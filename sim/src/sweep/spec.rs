@@ -520,9 +520,12 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
                 );
             }
             // `10` and `10.0` are one value of a number key.
-            let same = |a: &toml::Value, b: &toml::Value| match (as_f64(a), as_f64(b)) {
-                (Some(x), Some(y)) => x == y,
-                _ => a == b,
+            let same = |a: &toml::Value, b: &toml::Value| match (a, b) {
+                (toml::Value::Integer(x), toml::Value::Integer(y)) => x == y,
+                _ => match (as_f64(a), as_f64(b)) {
+                    (Some(x), Some(y)) => x == y,
+                    _ => a == b,
+                },
             };
             for (i, a) in vals.iter().enumerate() {
                 if vals[..i].iter().any(|b| same(a, b)) {
