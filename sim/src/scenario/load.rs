@@ -182,9 +182,81 @@ fn points<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<[f6
 
 /// Reads a TOML file into `T`, with the file named in every error.
 fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    read_toml_checked(path, &[], &[])
+}
+
+/// The keys of a scenario file that hold a table of named keys.
+const SCENARIO_TABLES: &[&str] = &[
+    "start", "rover", "camera", "sensor", "vision", "control", "truth", "drive",
+];
+
+/// The keys of a world file that hold a table of named keys, and those that
+/// hold an array of such tables (`[[hills]]`).
+const WORLD_TABLES: &[&str] = &["heightmap", "texture", "backdrop"];
+const WORLD_TABLE_ARRAYS: &[&str] = &["hills", "tracks"];
+
+/// Fails unless each of `tables` present in `doc` is a table and each
+/// element of each of `arrays` is one. A struct would otherwise also take a
+/// positional array (`start = [5.0, 15.0, 90.0]` as x, y, heading, extra
+/// elements dropped), which the files' named keys exist to rule out.
+fn tables_named(file: &Path, doc: &toml::Table, tables: &[&str], arrays: &[&str]) -> Result<()> {
+    for &key in tables {
+        if let Some(v) = doc.get(key).filter(|v| !v.is_table()) {
+            bail!(
+                "{}: `{key}` must be a table of named keys (`[{key}]` or `{key} = {{ ... }}`), got {} {v}",
+                file.display(),
+                kind(v)
+            );
+        }
+    }
+    for &key in arrays {
+        let Some(v) = doc.get(key) else { continue };
+        let Some(items) = v.as_array() else {
+            bail!(
+                "{}: `{key}` must be an array of tables (`[[{key}]]` entries), got {} {v}",
+                file.display(),
+                kind(v)
+            );
+        };
+        if let Some((i, e)) = items.iter().enumerate().find(|(_, e)| !e.is_table()) {
+            bail!(
+                "{}: `{key}[{i}]` must be a table of named keys (a `[[{key}]]` entry), got {} {e}",
+                file.display(),
+                kind(e)
+            );
+        }
+    }
+    Ok(())
+}
+
+/// A TOML value's kind, for messages.
+fn kind(v: &toml::Value) -> &'static str {
+    match v {
+        toml::Value::String(_) => "the string",
+        toml::Value::Integer(_) => "the integer",
+        toml::Value::Float(_) => "the number",
+        toml::Value::Boolean(_) => "the boolean",
+        toml::Value::Datetime(_) => "the date",
+        toml::Value::Array(_) => "the array",
+        toml::Value::Table(_) => "the table",
+    }
+}
+
+/// [`read_toml`], after checking with [`tables_named`] that `tables` and the
+/// elements of `arrays` are tables.
+fn read_toml_checked<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    tables: &[&str],
+    arrays: &[&str],
+) -> Result<T> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().trim_end()))
+    let syntax = |e: toml::de::Error| anyhow!("{}: {}", path.display(), e.to_string().trim_end());
+    if !(tables.is_empty() && arrays.is_empty()) {
+        let doc: toml::Table = toml::from_str(&text).map_err(syntax)?;
+        tables_named(path, &doc, tables, arrays)?;
+    }
+    toml::from_str(&text).map_err(syntax)
 }
 
 /// Fails with `file: key: message` unless `value` is finite.
@@ -233,7 +305,7 @@ fn non_negative(file: &Path, key: &str, value: f64) -> Result<f64> {
 /// application, in order, first gives the error.
 fn read_scenario(path: &Path, overrides: &[Override]) -> Result<RawScenario> {
     if overrides.is_empty() {
-        return read_toml(path);
+        return read_toml_checked(path, SCENARIO_TABLES, &[]);
     }
     let table: toml::Table = read_toml(path)?;
     let merged = |ovs: &[Override]| -> Result<toml::Table> {
@@ -245,6 +317,16 @@ fn read_scenario(path: &Path, overrides: &[Override]) -> Result<RawScenario> {
         Ok(t)
     };
     let all = merged(overrides)?;
+    if let Err(e) = tables_named(path, &all, SCENARIO_TABLES, &[]) {
+        // The file's own, unless an override brings it.
+        tables_named(path, &table, SCENARIO_TABLES, &[])?;
+        for k in 1..=overrides.len() {
+            if tables_named(path, &merged(&overrides[..k])?, SCENARIO_TABLES, &[]).is_err() {
+                return Err(e.context(format!("--set {}", overrides[k - 1].to_text())));
+            }
+        }
+        return Err(e);
+    }
     let message = |e: toml::de::Error| e.to_string().trim_end().replace('\n', " ");
     let msg = match RawScenario::deserialize(all) {
         Ok(raw) => return Ok(raw),
@@ -358,6 +440,15 @@ fn validate_scenario(path: &Path, overrides: &[Override], raw: RawScenario) -> R
     }
     let world = load_world(&world_path)?;
 
+    if raw.seed > i64::MAX as u64 {
+        // TOML's integers are 64-bit signed; a larger seed could not be
+        // written back (an override, a campaign's scenario) as the same file.
+        bail!(
+            "{}: `seed` must be 0 to 9223372036854775807 (a TOML integer), got {}",
+            f.display(),
+            raw.seed
+        );
+    }
     let duration_s = positive(f, "duration_s", raw.duration_s)?;
     let dt_s = positive(f, "dt_s", raw.dt_s.unwrap_or(0.05))?;
     if dt_s > duration_s {
@@ -590,7 +681,14 @@ fn validate_scenario(path: &Path, overrides: &[Override], raw: RawScenario) -> R
 
 /// Reads and validates a world file (and its heightmap, if any).
 pub fn load_world(path: &Path) -> Result<worlds::WorldSpec> {
-    let raw: RawWorld = read_toml(path)?;
+    let raw: RawWorld = read_toml_checked(path, WORLD_TABLES, WORLD_TABLE_ARRAYS)?;
+    if raw.texture_seed > i64::MAX as u64 {
+        bail!(
+            "{}: `texture_seed` must be 0 to 9223372036854775807 (a TOML integer), got {}",
+            path.display(),
+            raw.texture_seed
+        );
+    }
     let f = path;
     let sx = positive(f, "size_m[0]", raw.size_m[0])?;
     let sy = positive(f, "size_m[1]", raw.size_m[1])?;
@@ -935,6 +1033,98 @@ mod tests {
     /// overrides come with it; an override is named only when it is the
     /// cause (here: one override mends the file's error, another brings
     /// one of its own).
+    #[test]
+    fn tables_must_have_named_keys() {
+        let d = tmpdir("named_tables");
+        let w = write(&d, "w.toml", WORLD);
+        // A struct would take these arrays positionally.
+        for (file, key) in [
+            (
+                SC.replace(
+                    "[start]\nx_m = 1\ny_m = 5\nheading_deg = 0\n",
+                    "start = [1.0, 5.0, 0.0]\n",
+                ),
+                "`start`",
+            ),
+            (format!("rover = [3.0]\n{SC}"), "`rover`"),
+            (format!("vision = [\"paper\"]\n{SC}"), "`vision`"),
+            (format!("drive = 2\n{SC}"), "`drive`"),
+        ] {
+            let s = write(&d, "s.toml", &file);
+            for sets in [&[][..], &["seed=4"]] {
+                let ovs: Vec<Override> = sets.iter().map(|t| Override::parse(t).unwrap()).collect();
+                let e = format!("{:#}", load_scenario_with(&s, &ovs).unwrap_err());
+                assert!(
+                    e.contains("s.toml") && e.contains(key) && e.contains("named keys"),
+                    "{key} with {sets:?}: {e}"
+                );
+                assert!(!e.contains("--set"), "{key} with {sets:?}: {e}");
+            }
+        }
+        let s = write(&d, "s.toml", SC);
+        let e = format!(
+            "{:#}",
+            with_sets(&["seed=4", "start=[1.0, 5.0, 0.0]"]).unwrap_err()
+        );
+        assert!(
+            e.contains("--set start=[1.0, 5.0, 0.0]") && e.contains("named keys"),
+            "{e}"
+        );
+        // An inline table with named keys is one.
+        let ovs = vec![Override::parse("start={x_m = 2.0, y_m = 5.0, heading_deg = 0.0}").unwrap()];
+        assert_eq!(load_scenario_with(&s, &ovs).unwrap().start.x_m, 2.0);
+        for (text, key) in [
+            (
+                "size_m = [20.0, 10.0]\ncell_m = 0.5\nhills = [[[10.0, 5.0], [3.0, 2.0], 1.0, 30.0]]\n",
+                "`hills[0]`",
+            ),
+            ("size_m = [20.0, 10.0]\ncell_m = 0.5\nhills = 3\n", "`hills`"),
+            ("size_m = [20.0, 10.0]\ncell_m = 0.5\ntexture = [1.0]\n", "`texture`"),
+            ("size_m = [20.0, 10.0]\ncell_m = 0.5\n[[tracks]]\npoints_m = [[1.0, 1.0], [5.0, 1.0]]\n[[hills]]\ncenter_m = [1.0, 1.0]\nsemi_axes_m = [1.0, 1.0]\nheight_m = 1.0\n", ""),
+        ] {
+            std::fs::write(&w, text).unwrap();
+            let r = load_world(&w);
+            if key.is_empty() {
+                r.unwrap();
+            } else {
+                let e = format!("{:#}", r.unwrap_err());
+                assert!(e.contains("w.toml") && e.contains(key) && e.contains("named keys") || e.contains("array of tables"), "{key}: {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn seeds_are_toml_integers() {
+        let d = tmpdir("seed_range");
+        write(&d, "w.toml", WORLD);
+        let s = write(
+            &d,
+            "s.toml",
+            &SC.replace("seed = 3", "seed = 9223372036854775808"),
+        );
+        for sets in [&[][..], &["duration_s=5"]] {
+            let ovs: Vec<Override> = sets.iter().map(|t| Override::parse(t).unwrap()).collect();
+            let e = format!("{:#}", load_scenario_with(&s, &ovs).unwrap_err());
+            assert!(
+                e.contains("s.toml") && e.contains("line 3"),
+                "{sets:?}: {e}"
+            );
+        }
+        let s = write(
+            &d,
+            "s.toml",
+            &SC.replace("seed = 3", "seed = 9223372036854775807"),
+        );
+        assert_eq!(load_scenario(&s).unwrap().seed, i64::MAX as u64);
+        let w = write(
+            &d,
+            "w.toml",
+            &format!("texture_seed = 18446744073709551615\n{WORLD}"),
+        );
+        let e = format!("{:#}", load_world(&w).unwrap_err());
+        assert!(e.contains("w.toml") && e.contains("line 1"), "{e}");
+    }
+
     #[test]
     fn a_file_error_is_not_blamed_on_an_override() {
         let d = tmpdir("file_error_sets");
