@@ -1310,3 +1310,97 @@ fn render_refuses_to_overwrite_the_worlds_heightmap() {
     );
     assert_eq!(std::fs::read(&hm).unwrap(), before, "the heightmap changed");
 }
+
+/// `sim run --out` into the folder that holds the scenario's own files is
+/// refused when an output would land on one of them (a world file named
+/// `summary.json`, a heightmap named `map.png`), and nothing changes.
+#[test]
+fn a_run_folder_holding_its_inputs_is_refused() {
+    let d = tmp("run-inputs");
+    let (w, h) = (121u32, 81u32);
+    let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, _| {
+        image::Luma([(x * 100) as u16])
+    });
+    img.save(d.join("map.png")).unwrap();
+    let world = "size_m = [30.0, 20.0]\ncell_m = 0.25\n[heightmap]\npath = \"map.png\"\nheight_range_m = [0.0, 1.0]\n";
+    for (world_name, clash) in [("summary.json", "summary.json"), ("w.toml", "map.png")] {
+        let _ = std::fs::remove_file(d.join("w.toml"));
+        let _ = std::fs::remove_file(d.join("summary.json"));
+        std::fs::write(d.join(world_name), world).unwrap();
+        std::fs::write(d.join("s.toml"), SCENARIO.replace("w.toml", world_name)).unwrap();
+        let before: Vec<(String, Vec<u8>)> = ["s.toml", world_name, "map.png"]
+            .iter()
+            .map(|n| (n.to_string(), std::fs::read(d.join(n)).unwrap()))
+            .collect();
+        let o = sim(&[
+            "run",
+            d.join("s.toml").to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+            "--no-rrd",
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{world_name}: {e}");
+        assert!(
+            e.contains(clash) && e.contains("which this scenario reads"),
+            "{world_name}: {e}"
+        );
+        for (n, bytes) in &before {
+            assert_eq!(&std::fs::read(d.join(n)).unwrap(), bytes, "{n} changed");
+        }
+        for n in ["path.csv", "estimates.csv", ".sim.lock"] {
+            assert!(!d.join(n).exists(), "{world_name}: wrote {n}");
+        }
+    }
+}
+
+/// A run that fails after its rows (here `path.csv` cannot be put in
+/// place) leaves neither a summary nor a finished recording.
+#[test]
+fn a_run_that_fails_at_the_end_leaves_no_recording() {
+    let d = scenario_dir("late-failure");
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("path.csv")).unwrap();
+    let o = sim(&[
+        "run",
+        d.join("s.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("path.csv"), "{e}");
+    for n in ["summary.json", "recording.rrd", "map.png"] {
+        assert!(!out.join(n).exists(), "{n} was left behind: {e}");
+    }
+}
+
+/// One trial that cannot start (its wheels off the world) stops `sim
+/// trials` before any of the six runs or its folder is made.
+#[test]
+fn trials_refuse_a_trial_that_cannot_start_before_any_runs() {
+    let d = tmp("trials-start");
+    let scen = d.join("scenarios");
+    std::fs::create_dir_all(&scen).unwrap();
+    std::fs::write(scen.join("w.toml"), WORLD).unwrap();
+    for i in 1..=6 {
+        let x = if i == 5 { "29.95" } else { "3" };
+        std::fs::write(
+            scen.join(format!("trial{i}.toml")),
+            SCENARIO.replace("x_m = 3", &format!("x_m = {x}")),
+        )
+        .unwrap();
+    }
+    let out = d.join("out");
+    let o = sim(&[
+        "trials",
+        out.to_str().unwrap(),
+        "--scenarios",
+        scen.to_str().unwrap(),
+        "--no-rrd",
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("trial5.toml") && e.contains("wheels"), "{e}");
+    assert!(!out.exists(), "{} was made: {e}", out.display());
+}

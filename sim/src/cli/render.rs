@@ -13,19 +13,8 @@ use crate::scenario::load;
 /// the scenario, its world, or the world's heightmap image.
 fn refuse_overwriting_inputs(sc: &crate::scenario::Scenario, out: &Path) -> Result<()> {
     let resolve = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
-    let mut inputs = vec![sc.path.clone(), sc.world_path.clone()];
-    let heightmap = std::fs::read_to_string(&sc.world_path)
-        .ok()
-        .and_then(|t| t.parse::<toml::Table>().ok())
-        .and_then(|t| {
-            t.get("heightmap")?
-                .get("path")?
-                .as_str()
-                .map(|p| sc.world_path.parent().unwrap_or(Path::new(".")).join(p))
-        });
-    inputs.extend(heightmap);
     let target = resolve(out);
-    if let Some(i) = inputs.iter().find(|i| resolve(i) == target) {
+    if let Some(i) = sc.input_files().iter().find(|i| resolve(i) == target) {
         bail!(
             "-o {}: that is {}, which this scenario reads (nothing was written)",
             out.display(),

@@ -69,6 +69,12 @@ fn load_six(scenarios: &Path, overrides: &[Override]) -> Result<Vec<(Scenario, w
             );
         }
     }
+    // A trial that cannot start is refused before any of the six runs (and
+    // before the folder changes), not after the other five have written.
+    for (sc, world) in &six {
+        closed_loop::preflight(sc, world)
+            .with_context(|| format!("{}: cannot start (nothing was run)", sc.path.display()))?;
+    }
     Ok(six)
 }
 

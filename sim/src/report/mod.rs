@@ -178,6 +178,7 @@ pub fn run_into(
     // Refuse a run that cannot start before an earlier run's outputs go.
     closed_loop::preflight(sc, world)
         .with_context(|| format!("{}: run failed", sc.path.display()))?;
+    output::refuse_inputs(dir, sinks.rrd.as_deref(), &sc.input_files())?;
     let held = output::hold(dir)?;
     run_into_held(sc, world, dir, &held, sinks, show)
 }
@@ -195,6 +196,7 @@ pub fn run_into_held(
 ) -> Result<(RunResult, summary::Summary)> {
     closed_loop::preflight(sc, world)
         .with_context(|| format!("{}: run failed", sc.path.display()))?;
+    output::refuse_inputs(dir, sinks.rrd.as_deref(), &sc.input_files())?;
     // The sinks open before any earlier output is removed: a viewer that
     // cannot be reached (`--connect`, `--spawn`) leaves an earlier run's
     // outputs alone. The recording is written to a temporary file.
@@ -246,10 +248,18 @@ pub fn run_into_held(
     }
     let summary = summary::summary(sc, &res);
     let figs = output::run_figures(sc, world, &res)?;
+    if let Some(e) = rec.as_mut().and_then(|r| r.error.take()) {
+        return Err(e.context("recording failed"));
+    }
+    // The tables and figures first, then the recording, the summary last:
+    // a run that fails (or is killed) on the way leaves no summary, and no
+    // recording that looks whole.
+    csv.commit()?;
+    if let Some(f) = &grab.best {
+        output::write_atomic(&dir.join("frame.png"), &figures::annotated_frame_png(f)?)?;
+    }
+    output::write_figures(dir, &figs)?;
     if let Some(r) = rec {
-        if let Some(e) = r.error {
-            return Err(e.context("recording failed"));
-        }
         r.recorder.log_result(
             &summary,
             &res.stats,
@@ -258,10 +268,11 @@ pub fn run_into_held(
         )?;
         r.recorder.finish()?;
     }
-    csv.commit()?;
-    if let Some(f) = &grab.best {
-        output::write_atomic(&dir.join("frame.png"), &figures::annotated_frame_png(f)?)?;
+    if let Err(e) = output::write_summary(dir, &summary) {
+        if let Some(p) = &sinks.rrd {
+            let _ = std::fs::remove_file(p);
+        }
+        return Err(e);
     }
-    output::write_run(dir, &figs, &summary)?;
     Ok((res, summary))
 }

@@ -131,6 +131,30 @@ pub fn hold(dir: &Path) -> Result<FolderLock> {
     )
 }
 
+/// Refuses a run folder `dir` (and a recording at `rrd`) in which one of
+/// the [`RUN_OUTPUTS`] would land on one of `inputs` (the files the
+/// scenario was read from), before anything is written.
+pub fn refuse_inputs(dir: &Path, rrd: Option<&Path>, inputs: &[PathBuf]) -> Result<()> {
+    let resolve = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+    let inputs: Vec<(PathBuf, &PathBuf)> = inputs.iter().map(|i| (resolve(i), i)).collect();
+    let outputs = RUN_OUTPUTS
+        .iter()
+        .map(|n| dir.join(n))
+        .chain(rrd.map(Path::to_path_buf));
+    for out in outputs {
+        let target = resolve(&out);
+        if let Some((_, i)) = inputs.iter().find(|(r, _)| *r == target) {
+            bail!(
+                "{}: the run would write {} over {}, which this scenario reads (nothing was run or written); choose another output folder",
+                dir.display(),
+                out.display(),
+                i.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Removes [`STALE_OUTPUTS`] of an earlier run from a folder this process
 /// holds ([`hold`]), so an interrupted run never looks complete and a
 /// folder never mixes figures of two runs, and the temporary files
@@ -272,14 +296,20 @@ pub fn run_figures(sc: &Scenario, world: &worlds::World, res: &RunResult) -> Res
     })
 }
 
-/// Writes the outputs of a finished run that come after its rows into
-/// `dir`: `map.png`, `scatter.png` and, last, `summary.json`. The CSV files
-/// must already be in place ([`CsvStreams::commit`](super::csv::CsvStreams::commit)).
-pub fn write_run(dir: &Path, figures: &RunFigures, summary: &Summary) -> Result<()> {
+/// Writes the figures of a finished run into `dir`: `map.png` and
+/// `scatter.png`. The CSV files must already be in place
+/// ([`CsvStreams::commit`](super::csv::CsvStreams::commit)); the recording
+/// and [`write_summary`] come after.
+pub fn write_figures(dir: &Path, figures: &RunFigures) -> Result<()> {
     write_atomic(&dir.join("map.png"), &figures.map_png)?;
     if let Some(png) = &figures.scatter_png {
         write_atomic(&dir.join("scatter.png"), png)?;
     }
+    Ok(())
+}
+
+/// Writes `summary.json`, a run's last output (see [`STALE_OUTPUTS`]).
+pub fn write_summary(dir: &Path, summary: &Summary) -> Result<()> {
     write_atomic(&dir.join("summary.json"), summary.to_pretty().as_bytes())
 }
 

@@ -32,3 +32,25 @@ impl std::fmt::Display for Shown {
     }
 }
 pub use schema::*;
+
+impl Scenario {
+    /// The files this scenario was read from: the scenario file, its world
+    /// file and the world's heightmap image, if it has one. Outputs must not
+    /// land on them.
+    pub fn input_files(&self) -> Vec<std::path::PathBuf> {
+        let mut inputs = vec![self.path.clone(), self.world_path.clone()];
+        let heightmap = std::fs::read_to_string(&self.world_path)
+            .ok()
+            .and_then(|t| t.parse::<toml::Table>().ok())
+            .and_then(|t| {
+                t.get("heightmap")?.get("path")?.as_str().map(|p| {
+                    self.world_path
+                        .parent()
+                        .unwrap_or(std::path::Path::new("."))
+                        .join(p)
+                })
+            });
+        inputs.extend(heightmap);
+        inputs
+    }
+}
