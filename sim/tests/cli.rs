@@ -1404,3 +1404,29 @@ fn trials_refuse_a_trial_that_cannot_start_before_any_runs() {
     assert!(e.contains("trial5.toml") && e.contains("wheels"), "{e}");
     assert!(!out.exists(), "{} was made: {e}", out.display());
 }
+
+/// `path.csv` gives headings in (-180, 180]: a start heading of -180 is
+/// written as 180, as the rover's own wrapped headings are.
+#[test]
+fn path_headings_are_wrapped_from_the_first_row() {
+    let d = scenario_dir("heading-wrap");
+    for (start, want) in [("-180", "180"), ("540", "180"), ("-90", "-90")] {
+        std::fs::write(
+            d.join("s.toml"),
+            SCENARIO.replace("heading_deg = 0", &format!("heading_deg = {start}")),
+        )
+        .unwrap();
+        let out = d.join(format!("out{start}"));
+        let o = sim(&[
+            "run",
+            d.join("s.toml").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-rrd",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = std::fs::read_to_string(out.join("path.csv")).unwrap();
+        let first = text.lines().nth(1).unwrap();
+        assert_eq!(first.split(',').nth(4), Some(want), "{start}: {first}");
+    }
+}

@@ -27,7 +27,8 @@ pub fn vision_json(name: &str, est: &vision::FrameEstimate) -> serde_json::Value
         "cells": est.cells.iter().map(|c| json!({
             "row": c.row,
             "col": c.col,
-            "angle_deg": c.angle_rad.to_degrees(),
+            // `+ 0.0` turns -0 into 0.
+            "angle_deg": c.angle_rad.to_degrees() + 0.0,
             "confidence": c.confidence,
             "u_px": c.u_px,
             "v_px": c.v_px,

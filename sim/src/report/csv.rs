@@ -66,9 +66,12 @@ fn path_line(s: &mut String, r: &StepRow) {
         p.x,
         p.y,
         p.z,
-        // The rover wraps its heading as it turns; the start pose's may not
-        // be wrapped yet (a start heading of 720°).
-        if r.state.heading_rad.abs() > std::f64::consts::PI {
+        // The rover wraps its heading to (-180°, 180°] as it turns; the
+        // start pose's may not be wrapped yet (a start heading of 720° or
+        // -180°).
+        if !(-std::f64::consts::PI < r.state.heading_rad
+            && r.state.heading_rad <= std::f64::consts::PI)
+        {
             crate::model::rover::wrap_pi(r.state.heading_rad).to_degrees()
         } else {
             r.state.heading_rad.to_degrees()

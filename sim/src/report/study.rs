@@ -276,8 +276,8 @@ fn heading_study(
     let _ = writeln!(
         md,
         "\n## Heading study: the winding drive with the bands turned\n\n\
-         Scenario `{}`: a scripted winding drive whose heading swings about ±60° \
-         from across the bands, over hill flanks rising left and right. Each run \
+         Scenario `{}` (the drive's own heading range from across the bands is \
+         the `heading` column of the row with `turn` 0). Each run \
          turns the bands by `turn`; `heading` is the range of the rover's true \
          heading offset from across the bands (folded into 0-90°). `az err` is the \
          vanishing estimator's fitted world band azimuth minus the true one, per \
@@ -373,7 +373,7 @@ fn crossed_study(md: &mut String, crossed: &Path, variants: &[Variant], results:
     let _ = writeln!(
         md,
         "\n## Two band families\n\n\
-         Scenario `{}`: a scripted winding drive over two band families (first \
+         Scenario `{}`: a drive over two band families (first \
          family {:.0}°, second {:.0}°). `families` is what the estimators are told \
          or look for: 1, the first family's azimuth (`bands`) and one vanishing \
          point (`vanishing`); 2, both azimuths (`vision.second_striation_azimuth_deg`) \

@@ -321,12 +321,12 @@ fn flatten(
     }
 }
 
-/// Integer in `0..=max` from a TOML value.
-fn uint(file: &Path, key: &str, v: &toml::Value, max: u64) -> Result<u64> {
+/// Integer in `min..=max` from a TOML value.
+fn uint(file: &Path, key: &str, v: &toml::Value, min: u64, max: u64) -> Result<u64> {
     match v {
-        toml::Value::Integer(i) if *i >= 0 && (*i as u64) <= max => Ok(*i as u64),
+        toml::Value::Integer(i) if *i >= 0 && (min..=max).contains(&(*i as u64)) => Ok(*i as u64),
         toml::Value::Integer(i) => bail!(
-            "{}: `{key}` must be an integer in 0..={max}, got {i}",
+            "{}: `{key}` must be an integer in {min}..={max}, got {i}",
             file.display()
         ),
         other => bail!(
@@ -615,8 +615,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
                 );
             }
             let max = i64::MAX as u64;
-            let first = uint(f, "seeds[0]", &a[0], max)?;
-            let last = uint(f, "seeds[1]", &a[1], max)?;
+            let first = uint(f, "seeds[0]", &a[0], 0, max)?;
+            let last = uint(f, "seeds[1]", &a[1], 0, max)?;
             if last < first {
                 bail!(
                     "{}: `seeds` = [{first}, {last}]: the last seed is below the first",
@@ -626,10 +626,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Spec> {
             Seeds::Range { first, last }
         }
         (None, Some(v)) => {
-            let r = uint(f, "runs_per_point", v, MAX_RUNS as u64)?;
-            if r == 0 {
-                bail!("{}: `runs_per_point` must be at least 1", f.display());
-            }
+            let r = uint(f, "runs_per_point", v, 1, MAX_RUNS as u64)?;
             Seeds::PerPoint(r as usize)
         }
     };
@@ -719,17 +716,14 @@ fn parse_random(f: &Path, t: &toml::Table) -> Result<RandomSpec> {
             "{}: `random.samples` (the number of random points) is required",
             f.display()
         ),
-        Some(v) => uint(f, "random.samples", v, MAX_RUNS as u64)? as usize,
+        Some(v) => uint(f, "random.samples", v, 1, MAX_RUNS as u64)? as usize,
     };
-    if samples == 0 {
-        bail!("{}: `random.samples` must be at least 1", f.display());
-    }
     let seed = match t.get("seed") {
         None => bail!(
             "{}: `random.seed` (the seed of the draws) is required",
             f.display()
         ),
-        Some(v) => uint(f, "random.seed", v, i64::MAX as u64)?,
+        Some(v) => uint(f, "random.seed", v, 0, i64::MAX as u64)?,
     };
     let mut rest = t.clone();
     rest.remove("samples");
@@ -781,6 +775,14 @@ fn parse_random(f: &Path, t: &toml::Table) -> Result<RandomSpec> {
                         f.display()
                     );
                 }
+                if !(hi - lo).is_finite() {
+                    bail!(
+                        "{}: `{key}.uniform` = [{}, {}]: the range hi - lo is too large for a number",
+                        f.display(),
+                        crate::scenario::Shown(lo),
+                        crate::scenario::Shown(hi)
+                    );
+                }
                 Dist::Uniform { lo, hi }
             }
             "normal" => {
@@ -789,6 +791,17 @@ fn parse_random(f: &Path, t: &toml::Table) -> Result<RandomSpec> {
                     bail!(
                         "{}: `{key}.normal` = [{mean}, {std}]: the standard deviation must be positive",
                         f.display()
+                    );
+                }
+                // Draws stay within 16 standard deviations (the normal
+                // sampler's tail ends near 9); beyond a number's range they
+                // would be infinite.
+                if !(mean.abs() + 16.0 * std).is_finite() {
+                    bail!(
+                        "{}: `{key}.normal` = [{}, {}]: draws would exceed the range of a number",
+                        f.display(),
+                        crate::scenario::Shown(mean),
+                        crate::scenario::Shown(std)
                     );
                 }
                 Dist::Normal { mean, std }
@@ -891,10 +904,7 @@ fn parse_report(
         r.heatmap = Some([h[0].clone(), h[1].clone()]);
     }
     if let Some(v) = t.get("bins") {
-        let b = uint(f, "report.bins", v, 50)?;
-        if b < 1 {
-            bail!("{}: `report.bins` must be 1..=50", f.display());
-        }
+        let b = uint(f, "report.bins", v, 1, 50)?;
         r.bins = b as usize;
     }
     Ok(r)
@@ -984,6 +994,18 @@ mod tests {
             (
                 &format!("{HEAD}[random]\nsamples = 3\nseed = 1\nx = {{ uniform = [2, 1] }}\n"),
                 "random.x.uniform",
+            ),
+            (
+                &format!("{HEAD}[random]\nsamples = 3\nseed = 1\nx = {{ uniform = [-1.7e308, 1.7e308] }}\n"),
+                "too large",
+            ),
+            (
+                &format!("{HEAD}[random]\nsamples = 3\nseed = 1\nx = {{ normal = [1e308, 1e308] }}\n"),
+                "exceed the range",
+            ),
+            (
+                &format!("{HEAD}[random]\nsamples = 0\nseed = 1\nx = {{ uniform = [0, 1] }}\n"),
+                "1..=10000000",
             ),
             (
                 &format!("{HEAD}[random]\nsamples = 3\nseed = 1\nx = {{ normal = [0, -1] }}\n"),
