@@ -18,7 +18,12 @@
 //! (default 1: the outermost pixels). The border pixels keep their gradient
 //! magnitude for the non-maximum suppression of their neighbours, so a
 //! gradient that merely falls off towards the border does not read as an
-//! edge line one pixel in from it.
+//! edge line one pixel in from it. Within `border_zone_px` of a border,
+//! edges that run along that border (within `border_zone_angle_deg` of
+//! it) are dropped too: the band-pass's replicated border turns any
+//! intensity slope that meets the border into a ridge along it (the two
+//! Gaussians extend the slope differently), which reads as a line there on
+//! smooth, wide bands. An edge across the border is kept.
 
 use crate::scratch;
 use image::GrayImage;
@@ -36,6 +41,13 @@ pub struct CannyParams {
     /// Edges closer than this to the image border are dropped, pixels (at
     /// least 1: the outermost pixels never have a gradient neighbour).
     pub border_margin_px: usize,
+    /// Width of the zone along each border in which edges running along
+    /// that border are dropped, pixels (0: none). The pipeline sets it to
+    /// the band-pass's wide σ, the reach of its border effect.
+    pub border_zone_px: usize,
+    /// An edge in the zone runs along the border when its direction is
+    /// within this angle of the border's, degrees.
+    pub border_zone_angle_deg: f64,
 }
 
 impl CannyParams {
@@ -49,6 +61,8 @@ impl CannyParams {
             low_ratio: 0.4,
             min_high_threshold: (4.0 * scale).min(4.0),
             border_margin_px: 1,
+            border_zone_px: 0,
+            border_zone_angle_deg: 20.0,
         }
     }
 }
@@ -242,9 +256,20 @@ pub fn canny(
         }
     }
     let margin = params.border_margin_px.max(1);
+    let zone = params.border_zone_px;
+    let tan_zone = params.border_zone_angle_deg.to_radians().tan() as f32;
     let inside = |i: usize| {
         let (x, y) = (i % w, i / w);
-        x >= margin && y >= margin && x + margin < w && y + margin < h
+        if !(x >= margin && y >= margin && x + margin < w && y + margin < h) {
+            return false;
+        }
+        // An edge runs along a horizontal border when its gradient is
+        // near vertical, and along a vertical border when it is near
+        // horizontal.
+        let (ax, ay) = (gx[i].abs(), gy[i].abs());
+        let near_row_border = y < zone || y + zone >= h;
+        let near_col_border = x < zone || x + zone >= w;
+        !(near_row_border && ax <= tan_zone * ay || near_col_border && ay <= tan_zone * ax)
     };
     for i in candidates {
         if state[i] == 2 && mask.is_none_or(|m| m[i] != 0) && inside(i) {
@@ -323,6 +348,62 @@ mod tests {
                 "edge at {x},{y}"
             );
         }
+    }
+
+    #[test]
+    fn no_line_along_the_border_from_the_band_pass() {
+        // Smooth bands at 5° of period 90 px (wider than the band-pass
+        // passes): with replicated borders, the band-pass makes a ridge
+        // along the top and bottom rows where the bands' slope meets them.
+        let (w, h) = (640usize, 480usize);
+        let gray: Vec<u8> = (0..w * h)
+            .map(|i| {
+                let (u, v) = ((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
+                let s = u * 5f64.to_radians().sin() + v * 5f64.to_radians().cos();
+                (150.0 + 60.0 * (std::f64::consts::TAU * s / 90.0).sin()) as u8
+            })
+            .collect();
+        let params = crate::EstimatorParams::for_size(w as u32, h as u32);
+        let bp = crate::bandpass::dog(&gray, w, h, &params.bandpass);
+        let zone = params.canny.border_zone_px;
+        assert!(zone >= 6, "zone {zone}");
+        let near = |e: &EdgeMap, z: usize| {
+            e.points
+                .iter()
+                .filter(|q| (q.y as usize) < z || q.y as usize + z >= h)
+                .count()
+        };
+        let without = canny(
+            &bp,
+            w,
+            h,
+            None,
+            &CannyParams {
+                border_zone_px: 0,
+                ..params.canny.clone()
+            },
+        );
+        assert!(
+            near(&without, 3) > 300,
+            "the border effect is gone: {}",
+            near(&without, 3)
+        );
+        let with = canny(&bp, w, h, None, &params.canny);
+        assert_eq!(near(&with, zone), 0, "edges along the border");
+        // Edges across the border stay: vertical bands.
+        let gray: Vec<u8> = (0..w * h)
+            .map(|i| (150.0 + 60.0 * (std::f64::consts::TAU * (i % w) as f64 / 24.0).sin()) as u8)
+            .collect();
+        let bp = crate::bandpass::dog(&gray, w, h, &params.bandpass);
+        let e = canny(&bp, w, h, None, &params.canny);
+        // As many per row in the zones (rows 1..zone and h-zone..h-1) as
+        // in the interior.
+        let per_row_interior = (e.points.len() - near(&e, zone)) as f64 / (h - 2 * zone) as f64;
+        let per_row_zone = near(&e, zone) as f64 / (2 * zone - 2) as f64;
+        assert!(
+            per_row_interior > 40.0 && per_row_zone > 0.9 * per_row_interior,
+            "{per_row_zone} edges per row in the zones, {per_row_interior} inside"
+        );
     }
 
     #[test]

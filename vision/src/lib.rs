@@ -115,12 +115,18 @@ impl EstimatorParams {
     /// sized by `2 × height` rather than stretched with its width.
     pub fn for_size(width: u32, height: u32) -> Self {
         let width = width.min(height.saturating_mul(2)).max(1);
+        let bandpass = BandPassParams::for_size(width, height);
+        let canny = CannyParams {
+            // The reach of the band-pass's border effect: its wide σ.
+            border_zone_px: (bandpass.sigma_low_px * bandpass.sigma_ratio).ceil() as usize,
+            ..CannyParams::for_size(width, height)
+        };
         Self {
             mask_mode: MaskMode::Auto,
             mask: MaskParams::for_size(width, height),
             terrain: TerrainMaskParams::for_size(width, height),
-            bandpass: BandPassParams::for_size(width, height),
-            canny: CannyParams::for_size(width, height),
+            bandpass,
+            canny,
             grid: GridParams::default(),
             hough: HoughParams::for_size(width, height),
             tracks: TrackParams::for_size(width, height),

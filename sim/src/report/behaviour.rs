@@ -380,7 +380,13 @@ pub fn evaluate(tracks: &[Track], trial4_world: &worlds::World) -> Vec<Check> {
         .map(|(_, r)| r.abs())
         .collect();
     rolls.sort_by(f64::total_cmp);
-    let med = rolls.get(rolls.len() / 2).copied().unwrap_or(f64::NAN);
+    // The median: the mean of the two middle values of an even count.
+    let n = rolls.len();
+    let med = match n {
+        0 => f64::NAN,
+        _ if n % 2 == 1 => rolls[n / 2],
+        _ => 0.5 * (rolls[n / 2 - 1] + rolls[n / 2]),
+    };
     out.push(Check {
         trial: 4,
         behaviour: "comes down the fall line",
