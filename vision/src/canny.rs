@@ -62,7 +62,7 @@ impl CannyParams {
             min_high_threshold: (4.0 * scale).min(4.0),
             border_margin_px: 1,
             border_zone_px: 0,
-            border_zone_angle_deg: 20.0,
+            border_zone_angle_deg: 10.0,
         }
     }
 }
@@ -389,7 +389,32 @@ mod tests {
             near(&without, 3)
         );
         let with = canny(&bp, w, h, None, &params.canny);
-        assert_eq!(near(&with, zone), 0, "edges along the border");
+        // A few scattered points may stay (their gradient tilted past the
+        // zone's angle), never a line.
+        assert!(
+            near(&with, zone) * 20 < near(&without, 3),
+            "{} edges in the zones ({} without the rule)",
+            near(&with, zone),
+            near(&without, 3)
+        );
+        for mode in [crate::MaskMode::Paper, crate::MaskMode::Auto] {
+            let img = GrayImage::from_raw(w as u32, h as u32, gray.clone()).unwrap();
+            let est = crate::estimate(
+                &img,
+                &crate::EstimatorParams {
+                    mask_mode: mode,
+                    min_confidence: 0.0,
+                    ..params.clone()
+                },
+            );
+            for c in &est.cells {
+                assert!(
+                    c.v_px > zone as f64 && c.v_px + (zone as f64) < h as f64,
+                    "{mode:?}: a line along the border at v = {}",
+                    c.v_px
+                );
+            }
+        }
         // Edges across the border stay: vertical bands.
         let gray: Vec<u8> = (0..w * h)
             .map(|i| (150.0 + 60.0 * (std::f64::consts::TAU * (i % w) as f64 / 24.0).sin()) as u8)
