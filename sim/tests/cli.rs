@@ -45,6 +45,16 @@ fn scenario_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// Writes a 121 × 81 16-bit heightmap (a ramp along x) to `path`: the
+/// vertex grid of [`WORLD`]'s 30 m × 20 m in 0.25 m cells.
+fn save_ramp_heightmap(path: &Path) {
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(121, 81, |x, _| {
+        image::Luma([(x * 100) as u16])
+    })
+    .save(path)
+    .unwrap();
+}
+
 /// Renders trial 1's start frame into `path` (RGB for `.jpg`), as a user
 /// makes a test image; panics if `sim render` fails.
 fn render_frame(path: &Path) {
@@ -268,11 +278,7 @@ fn heightmap_must_be_16_bit_and_match_size() {
     image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(10, 10)
         .save(d.join("h16_small.png"))
         .unwrap();
-    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(121, 81, |x, _| {
-        image::Luma([(x * 100) as u16])
-    })
-    .save(d.join("h16.png"))
-    .unwrap();
+    save_ramp_heightmap(&d.join("h16.png"));
     for (name, ok) in [
         ("h8.png", false),
         ("h16_small.png", false),
@@ -1280,12 +1286,8 @@ fn a_folder_another_run_is_writing_into_is_refused() {
 #[test]
 fn render_refuses_to_overwrite_the_worlds_heightmap() {
     let d = tmp("render-inputs");
-    let (w, h) = (121u32, 81u32);
-    let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, _| {
-        image::Luma([(x * 100) as u16])
-    });
     let hm = d.join("h.png");
-    img.save(&hm).unwrap();
+    save_ramp_heightmap(&hm);
     std::fs::write(
         d.join("w.toml"),
         "size_m = [30.0, 20.0]\ncell_m = 0.25\n[heightmap]\npath = \"h.png\"\nheight_range_m = [0.0, 1.0]\n",
@@ -1317,11 +1319,7 @@ fn render_refuses_to_overwrite_the_worlds_heightmap() {
 #[test]
 fn a_run_folder_holding_its_inputs_is_refused() {
     let d = tmp("run-inputs");
-    let (w, h) = (121u32, 81u32);
-    let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, _| {
-        image::Luma([(x * 100) as u16])
-    });
-    img.save(d.join("map.png")).unwrap();
+    save_ramp_heightmap(&d.join("map.png"));
     let world = "size_m = [30.0, 20.0]\ncell_m = 0.25\n[heightmap]\npath = \"map.png\"\nheight_range_m = [0.0, 1.0]\n";
     for (world_name, clash) in [("summary.json", "summary.json"), ("w.toml", "map.png")] {
         let _ = std::fs::remove_file(d.join("w.toml"));

@@ -114,6 +114,18 @@ impl Csv {
             .get(name)
             .unwrap_or_else(|| panic!("no column {name}"))
     }
+
+    /// The smallest and largest finite value of a column (`(inf, -inf)`
+    /// when it has none).
+    pub fn finite_range(&self, name: &str) -> (f64, f64) {
+        self.col(name)
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    }
 }
 
 /// The track of a run directory's `path.csv` (and whether `summary.json`

@@ -11,14 +11,7 @@ use tests::{out_dir, run_edited, run_scenario, Csv};
 
 fn check_range(dir: &std::path::Path) {
     let c = Csv::read(&dir.join("estimates.csv"));
-    let t: Vec<f64> = c
-        .col("truth_deg")
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .collect();
-    let lo = t.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = c.finite_range("truth_deg");
     assert!(hi - lo >= 15.0, "truth range only {lo:.1} to {hi:.1} deg");
     assert!(c.len > 500, "only {} estimates", c.len);
 }

@@ -71,14 +71,7 @@ fn fig5_holds_on_worlds_drawn_at_random() {
             let dir = out_dir(&format!("unseen_world_{seed}"));
             let s = run_edited(&scenario(seed), &dir).to_json();
             let c = tests::Csv::read(&dir.join("estimates.csv"));
-            let t: Vec<f64> = c
-                .col("truth_deg")
-                .iter()
-                .copied()
-                .filter(|v| v.is_finite())
-                .collect();
-            let lo = t.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = t.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let (lo, hi) = c.finite_range("truth_deg");
             (seed, s, hi - lo)
         })
         .collect();

@@ -12,9 +12,7 @@ use crate::scenario::load;
 /// Refuses an output that is one of the files the scenario was read from:
 /// the scenario, its world, or the world's heightmap image.
 fn refuse_overwriting_inputs(sc: &crate::scenario::Scenario, out: &Path) -> Result<()> {
-    let resolve = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
-    let target = resolve(out);
-    if let Some(i) = sc.input_files().iter().find(|i| resolve(i) == target) {
+    if let Some(i) = crate::report::output::input_at(out, &sc.input_files()) {
         bail!(
             "-o {}: that is {}, which this scenario reads (nothing was written)",
             out.display(),

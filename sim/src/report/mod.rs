@@ -175,12 +175,19 @@ pub fn run_into(
     sinks: &Sinks,
     show: Show<'_>,
 ) -> Result<(RunResult, summary::Summary)> {
-    // Refuse a run that cannot start before an earlier run's outputs go.
+    // Refused before the folder is taken, as well as before an earlier
+    // run's outputs go.
+    check_can_run(sc, world, dir, sinks)?;
+    let held = output::hold(dir)?;
+    run_checked(sc, world, dir, &held, sinks, show)
+}
+
+/// Refuses a run that cannot start, or whose outputs would land on the
+/// scenario's own files.
+fn check_can_run(sc: &Scenario, world: &worlds::World, dir: &Path, sinks: &Sinks) -> Result<()> {
     closed_loop::preflight(sc, world)
         .with_context(|| format!("{}: run failed", sc.path.display()))?;
-    output::refuse_inputs(dir, sinks.rrd.as_deref(), &sc.input_files())?;
-    let held = output::hold(dir)?;
-    run_into_held(sc, world, dir, &held, sinks, show)
+    output::refuse_inputs(dir, sinks.rrd.as_deref(), &sc.input_files())
 }
 
 /// [`run_into`] into a folder this process already holds
@@ -194,9 +201,19 @@ pub fn run_into_held(
     sinks: &Sinks,
     show: Show<'_>,
 ) -> Result<(RunResult, summary::Summary)> {
-    closed_loop::preflight(sc, world)
-        .with_context(|| format!("{}: run failed", sc.path.display()))?;
-    output::refuse_inputs(dir, sinks.rrd.as_deref(), &sc.input_files())?;
+    check_can_run(sc, world, dir, sinks)?;
+    run_checked(sc, world, dir, held, sinks, show)
+}
+
+/// [`run_into_held`] once [`check_can_run`] has passed.
+fn run_checked(
+    sc: &Scenario,
+    world: &worlds::World,
+    dir: &Path,
+    held: &output::FolderLock,
+    sinks: &Sinks,
+    show: Show<'_>,
+) -> Result<(RunResult, summary::Summary)> {
     // The sinks open before any earlier output is removed: a viewer that
     // cannot be reached (`--connect`, `--spawn`) leaves an earlier run's
     // outputs alone. The recording is written to a temporary file.

@@ -131,11 +131,23 @@ pub fn hold(dir: &Path) -> Result<FolderLock> {
     )
 }
 
+/// `p` with links and `..` resolved when it exists (as written otherwise),
+/// so that two names of one file compare equal.
+fn resolve(p: &Path) -> PathBuf {
+    p.canonicalize().unwrap_or_else(|_| p.to_path_buf())
+}
+
+/// The one of `inputs` that `out` names, if any (links and `..` resolved
+/// where the files exist).
+pub fn input_at<'a>(out: &Path, inputs: &'a [PathBuf]) -> Option<&'a PathBuf> {
+    let target = resolve(out);
+    inputs.iter().find(|i| resolve(i) == target)
+}
+
 /// Refuses a run folder `dir` (and a recording at `rrd`) in which one of
 /// the [`RUN_OUTPUTS`] would land on one of `inputs` (the files the
 /// scenario was read from), before anything is written.
 pub fn refuse_inputs(dir: &Path, rrd: Option<&Path>, inputs: &[PathBuf]) -> Result<()> {
-    let resolve = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
     let inputs: Vec<(PathBuf, &PathBuf)> = inputs.iter().map(|i| (resolve(i), i)).collect();
     let outputs = RUN_OUTPUTS
         .iter()
